@@ -1,0 +1,249 @@
+"""Calls of built-ins: arguments bound to a spec entry's parameters, type-checked and validated.
+
+`bind_call` picks the entry's first form (overload) that the call fits, coerces every argument
+to the parameter's type (spec.py lists the types) and runs the parameter checks and the entry's
+check on known values. A check on a value that depends on a param is run on the params'
+defaults now, and recorded as a `RuntimeCheck` for values set later (`--set`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from . import diagnostics as dg
+from . import spec
+from .ir import eval_sym
+from .syntax import ast
+from .values import BoolV, EnumV, Fault, ListV, Num, TextureV, describe
+
+
+class Bail(Exception):
+    """Abandon the current statement; the diagnostic has been recorded (or is carried)."""
+
+    def __init__(self, diag: dg.Diagnostic | None = None):
+        super().__init__(diag.message if diag else "")
+        self.diag = diag
+
+
+@dataclass(frozen=True)
+class RuntimeCheck:
+    """A validation whose input depends on params: re-run when param values are set."""
+
+    check: Callable
+    values: tuple  # Nums (or None) in the order the check takes them
+    names: tuple
+    target: str  # the argument the message speaks of
+    entry: str
+    span: object  # where to point
+
+    def run(self, params: dict) -> str | None:
+        memo: dict = {}
+        concrete = {n: (None if v is None else tuple(float(eval_sym(x, params, memo)) for x in v.c))
+                    for n, v in zip(self.names, self.values)}
+        return _run_check(self.check, self.target, concrete)
+
+
+def _run_check(check, target, concrete: dict) -> str | None:
+    if len(concrete) == 1 and target in concrete:
+        v = concrete[target]
+        return None if v is None else check(v)
+    found = check(concrete)
+    return None if found is None else found[1]
+
+
+@dataclass
+class Bound:
+    """A call bound to one form: argument values by parameter name, and their spans."""
+
+    entry: spec.Entry
+    form: int
+    values: dict
+    spans: dict
+    call_span: object
+
+
+def _bind_names(form, args, call_span):
+    """Map call arguments to the form's parameter names. Returns (mapping, None) or
+    (None, diagnostic)."""
+    out: dict = {}
+    positional = [a for a in args if a.name is None]
+    named = [a for a in args if a.name is not None]
+    seen_named = False
+    for a in args:
+        if a.name is None and seen_named:
+            return None, dg.ArgumentError(a.span, "a positional argument cannot follow a named one")
+        seen_named = seen_named or a.name is not None
+    params = [p for p in form if not p.named_only]
+    if len(positional) > len(params):
+        extra = positional[len(params)]
+        n = len(params)
+        return None, dg.ArgumentError(extra.span, f"too many arguments: this takes at most {n} "
+                                      f"positional argument{'s' if n != 1 else ''}")
+    for p, a in zip(params, positional):
+        out[p.name] = a
+    names = [p.name for p in form]
+    for a in named:
+        if a.name not in names:
+            hint = dg.similar(a.name, names)
+            return None, dg.ArgumentError(
+                a.span, f"unknown argument `{a.name}`",
+                help=f"did you mean `{hint}`?" if hint else f"the arguments are {', '.join(names)}")
+        if a.name in out:
+            return None, dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice")
+        out[a.name] = a
+    for p in form:
+        if p.required and p.name not in out:
+            return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}`")
+    return out, None
+
+
+def coerce(value, ptype: str, what: str):
+    """`value` as parameter type `ptype`, or a Fault("TypeErr", …)."""
+    def wrong(expected):
+        return Fault("TypeErr", f"{what} must be {expected}, not {describe(value)}")
+
+    if ptype == "num":
+        if isinstance(value, Num) and value.dim == 1:
+            return value
+        raise wrong("a number")
+    if ptype in ("vec2", "vec3"):
+        if isinstance(value, Num) and value.dim == int(ptype[3]):
+            return value
+        raise wrong(f"a {ptype}")
+    if ptype == "vec":
+        if isinstance(value, Num) and value.dim in (2, 3):
+            return value
+        raise wrong("a vec2 or vec3")
+    if ptype.startswith("num|vec"):
+        if isinstance(value, Num):
+            want = ptype[7:]
+            if value.dim == 1 and want:
+                return Num(value.c * int(want))
+            if value.dim == 1 or (value.dim in (2, 3) and (not want or value.dim == int(want))):
+                return value
+        raise wrong("a number or a " + ("vector" if ptype == "num|vec" else ptype[4:]))
+    if ptype == "bool":
+        if isinstance(value, BoolV):
+            return value
+        raise wrong("`true` or `false`")
+    if ptype.startswith("enum:"):
+        words = spec.enum_words(ptype)
+        if isinstance(value, EnumV) and value.word in words:
+            return value
+        raise wrong("one of " + ", ".join(f"`{w}`" for w in words))
+    if ptype == "color":
+        if isinstance(value, Num) and value.dim == 3 or isinstance(value, TextureV):
+            return value
+        raise wrong("a colour (a vec3) or a texture")
+    if ptype == "points":
+        if isinstance(value, ListV) and all(isinstance(x, Num) and x.dim == 2 for x in value.items):
+            if len(value.items) < 3:
+                raise Fault("InvalidValue", f"{what} needs at least 3 points, not {len(value.items)}")
+            for x in value.items:
+                if not x.const:
+                    raise _not_constant(what, x)
+            return value
+        raise wrong("a list of vec2 points")
+    if ptype in ("count", "count|vec"):
+        if isinstance(value, Num) and (value.dim == 1 or ptype == "count|vec"):
+            if not value.const:
+                raise _not_constant(what, value)
+            return value
+        raise wrong("a number" if ptype == "count" else "a number or a vector of counts")
+    raise AssertionError(ptype)
+
+
+def _not_constant(what, value: Num):
+    names = ", ".join(f"`{n}`" for n in sorted(value.params()))
+    return Fault("NotConstant", f"{what} must be known at compile time, but it depends on the "
+                 f"param {names}")
+
+
+def default_value(p: spec.P):
+    d = p.default
+    if d is None:
+        return None
+    if isinstance(d, bool):
+        return BoolV(d)
+    if isinstance(d, str):
+        return EnumV(d)
+    if isinstance(d, tuple):
+        return Num(tuple(float(x) for x in d))
+    return Num((float(d),))
+
+
+def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_defaults: dict,
+              runtime_checks: list) -> Bound:
+    """Bind and check a call of a built-in. `evaluate(ast_node)` evaluates an argument."""
+    cache: dict = {}
+
+    def value_of(a: ast.Arg, ptype: str):
+        node = a.value
+        if ptype.startswith("enum:") and isinstance(node, ast.Name) and node.id in spec.enum_words(ptype):
+            return EnumV(node.id)
+        if id(node) not in cache:
+            cache[id(node)] = evaluate(node)
+        return cache[id(node)]
+
+    first_error = None
+    for i, form in enumerate(entry.forms):
+        mapping, err = _bind_names(form, args, call_span)
+        if err is not None:
+            first_error = first_error or (0, err)
+            continue
+        values, spans = {}, {}
+        try:
+            for p in form:
+                if p.name in mapping:
+                    a = mapping[p.name]
+                    what = f"the argument `{p.name}` of `{entry.name}`"
+                    values[p.name] = coerce(value_of(a, p.type), p.type, what)
+                    spans[p.name] = a.value.span
+                else:
+                    values[p.name] = default_value(p)
+                    spans[p.name] = call_span
+        except Fault as f:
+            span = spans.get(p.name, call_span) if p.name not in mapping else mapping[p.name].value.span
+            diag = getattr(dg, f.kind)(span, f.message, f.help)
+            if first_error is None or first_error[0] == 0:
+                first_error = (1, diag)
+            continue
+        bound = Bound(entry, i, values, spans, call_span)
+        _validate(bound, form, param_defaults, runtime_checks)
+        return bound
+    raise Bail(first_error[1])
+
+
+def _concrete(v, defaults: dict):
+    if v is None or not isinstance(v, Num):
+        return None
+    if v.const:
+        return tuple(v.c)
+    memo: dict = {}
+    return tuple(float(eval_sym(x, defaults, memo)) for x in v.c)
+
+
+def _validate(b: Bound, form, defaults: dict, runtime_checks: list):
+    for p in form:
+        v = b.values[p.name]
+        if p.check is None or not isinstance(v, Num):
+            continue
+        msg = p.check(_concrete(v, defaults))
+        span = b.spans[p.name]
+        if msg:
+            tail = "" if v.const else " (with the params' default values)"
+            raise Bail(dg.InvalidValue(span, f"the argument `{p.name}` of `{b.entry.name}` {msg}{tail}"))
+        if not v.const:
+            runtime_checks.append(RuntimeCheck(p.check, (v,), (p.name,), p.name, b.entry.name, span))
+    if b.entry.check is not None and b.form == 0:
+        names = tuple(p.name for p in form)
+        vals = tuple(b.values[n] for n in names)
+        concrete = {n: _concrete(v, defaults) for n, v in zip(names, vals)}
+        found = b.entry.check(concrete)
+        if found:
+            name, msg = found
+            raise Bail(dg.InvalidValue(b.spans[name], f"the argument `{name}` of `{b.entry.name}` {msg}"))
+        if any(isinstance(v, Num) and not v.const for v in vals):
+            runtime_checks.append(RuntimeCheck(b.entry.check, vals, names, "", b.entry.name,
+                                               b.call_span))
+

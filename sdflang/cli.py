@@ -1,0 +1,163 @@
+"""The command line: `sdflang check | eval | …`; `main(argv) -> exit status`.
+
+Exit status: 0 ok, 1 an error in the scene, 2 a usage error. No traceback reaches a user.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import __version__, diagnostics as dg
+from .frontend import load
+from .scene import BackendUnavailable
+
+
+class _SceneFailed(Exception):
+    def __init__(self, diagnostics):
+        self.diagnostics = diagnostics
+
+
+def _report(diags) -> int:
+    for d in diags:
+        click.echo(dg.render(d), err=True)
+    usage_only = all(isinstance(d, dg.UsageErr) for d in diags)
+    return 2 if usage_only else 1
+
+
+def _load(path: str):
+    try:
+        return load(Path(path), name=path)
+    except dg.SdfError as e:
+        raise _SceneFailed(e.diagnostics) from None
+
+
+def parse_set(values) -> dict:
+    """`NAME=VALUE` options -> {name: float or tuple}; a vector VALUE is written `1,2,3`."""
+    out = {}
+    for item in values:
+        name, eq, raw = item.partition("=")
+        name = name.strip()
+        if not eq or not name:
+            raise click.UsageError(f"--set takes NAME=VALUE, not `{item}`")
+        try:
+            nums = tuple(float(x) for x in raw.split(","))
+        except ValueError:
+            raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3") from None
+        out[name] = nums[0] if len(nums) == 1 else nums
+    return out
+
+
+def write_atomic(path: Path, write) -> None:
+    """Write a file whole or not at all: `write(tmp_path)` fills a temporary file beside the
+    target, which is then renamed into place (a failure leaves an existing file as it was)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="sdflang")
+def cli():
+    """sdflang: compile signed-distance-field scenes (.sdf files)."""
+
+
+@cli.command()
+@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+def check(scenes):
+    """Report every error in SCENE… (nothing is rendered)."""
+    status = 0
+    for path in scenes:
+        if not Path(path).is_file():
+            raise click.UsageError(f"no such file: {path}")
+        try:
+            s = _load(path)
+        except _SceneFailed as f:
+            status = max(status, _report(f.diagnostics))
+            continue
+        params = f", {len(s.params)} param{'s' if len(s.params) != 1 else ''}" if s.params else ""
+        shapes = "no shapes" if s.root is None else f"{s.dim}D scene"
+        click.echo(f"{path}: ok ({shapes}, {s.node_count} IR nodes{params})")
+    return status
+
+
+@cli.command("eval")
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("--points", "points_path", required=True, type=click.Path(dir_okay=False),
+              help="an N×3 (N×2 for a 2D scene) float .npy array")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="write the result as .npy (default: print it)")
+@click.option("--backend", type=click.Choice(["opencl", "python"]), default="python",
+              show_default=True)
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
+@click.option("--color", is_flag=True, help="the material colour (N×3 linear RGB) instead")
+def eval_cmd(scene, points_path, output, backend, sets, color):
+    """Evaluate SCENE's distance (or colour) at the points of a .npy file."""
+    if not Path(scene).is_file():
+        raise click.UsageError(f"no such file: {scene}")
+    params = parse_set(sets)
+    try:
+        pts = np.load(points_path, allow_pickle=False)
+    except (OSError, ValueError) as e:
+        raise click.UsageError(f"cannot read the points file {points_path}: {e}") from None
+    s = _load(scene)
+    if pts.ndim != 2 or pts.shape[1] != s.dim or not np.issubdtype(pts.dtype, np.number):
+        raise click.UsageError(f"{points_path} must hold an N×{s.dim} array of numbers for this "
+                               f"{s.dim}D scene, not {pts.dtype} {pts.shape}")
+    try:
+        fn = s.color if color else s.eval
+        result = fn(pts, params=params, backend=backend)
+    except dg.SdfError as e:
+        raise _SceneFailed(e.diagnostics) from None
+    except BackendUnavailable as e:
+        raise click.UsageError(str(e)) from None
+    if output:
+        write_atomic(Path(output), lambda tmp: _save_npy(tmp, result))
+    else:
+        np.savetxt(sys.stdout, result, fmt="%.17g")
+    return 0
+
+
+def _save_npy(tmp: str, arr) -> None:
+    with open(tmp, "wb") as f:
+        np.save(f, arr)
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        rv = cli.main(args=argv, prog_name="sdflang", standalone_mode=False)
+        return rv if isinstance(rv, int) else 0
+    except _SceneFailed as f:
+        return _report(f.diagnostics)
+    except click.exceptions.Exit as e:
+        return e.exit_code
+    except click.ClickException as e:
+        e.show()
+        return 2
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        return 1
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        return 1
+    except Exception as e:  # noqa: BLE001 - the last line of defence: no traceback for users
+        click.echo(f"sdflang: internal error: {type(e).__name__}: {e}", err=True)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

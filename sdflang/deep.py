@@ -1,0 +1,46 @@
+"""Run deeply recursive work (elaborating or evaluating a deeply nested scene) on a thread with a
+large stack, so that nesting the contract allows never ends in a RecursionError or a crash."""
+from __future__ import annotations
+
+import sys
+import threading
+
+STACK_BYTES = 512 * 1024 * 1024
+RECURSION_LIMIT = 100_000
+
+
+class TooDeep(Exception):
+    """The input is nested beyond what even the large stack holds."""
+
+
+def run_deep(fn, *args, **kwargs):
+    """fn(*args, **kwargs) on a big-stack thread; exceptions are re-raised here."""
+    if getattr(_local, "inside", False):
+        return fn(*args, **kwargs)
+    box: dict = {}
+
+    def target():
+        _local.inside = True
+        try:
+            box["value"] = fn(*args, **kwargs)
+        except RecursionError:
+            box["error"] = TooDeep()
+        except BaseException as e:  # noqa: BLE001 - carried to the calling thread
+            box["error"] = e
+
+    old_size = threading.stack_size(STACK_BYTES)
+    old_limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old_limit, RECURSION_LIMIT))
+    try:
+        t = threading.Thread(target=target, name="sdflang-deep", daemon=True)
+        t.start()
+    finally:
+        threading.stack_size(old_size)
+    t.join()
+    sys.setrecursionlimit(old_limit)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+_local = threading.local()

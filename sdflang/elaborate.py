@@ -1,0 +1,592 @@
+"""AST -> IR: scopes, `let`/`param`/`def`/`for`/`import`, compile-time evaluation, checking.
+
+Everything not depending on a `param` is evaluated here; param-dependent numbers stay symbolic
+(`ir.Sym`) and become run-time arithmetic. Each statement is elaborated on its own: an error is
+recorded and the next statement goes on, so one run reports every independent mistake (a name
+whose definition failed is poisoned, and its uses report nothing more).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import diagnostics as dg
+from . import lower, spec
+from .builtins import Bail, bind_call
+from .ir import Interner, Sym
+from .scene import ParamInfo, Scene
+from .settings import Settings
+from .syntax import ast
+from .syntax.parser import decode, parse
+from .values import (APPLICABLE, BoolV, ChainV, Fault, ListV, MaterialV, ModifierV, Num, OperatorV,
+                     ShapeV, call_function, describe, elementwise, sop)
+
+MAX_DEPTH = 256
+MAX_NODES = 1_000_000
+MAX_ITERATIONS = 100_000
+MAX_ERRORS = 20
+# names that are both a math function and a modifier (the modifier where something follows)
+MODIFIER_FUNCTIONS = {n for n in spec.FUNCTIONS if n in spec.BY_NAME}
+
+
+class _Poison(Exception):
+    """Use of a name whose definition already failed: stop quietly."""
+
+
+@dataclass
+class _Def:
+    node: ast.Def
+    scope: "Scope"
+    file: "FileCtx"
+
+
+_POISON = object()
+
+
+class Scope:
+    def __init__(self, parent: "Scope | None" = None):
+        self.parent = parent
+        self.names: dict = {}
+
+    def define(self, name: str, binding, span):
+        if name in self.names and self.names[name] is not binding:
+            raise Bail(dg.Redefinition(span, f"`{name}` is already defined in this scope",
+                                       help="an inner block may shadow it; this one may not"))
+        self.names[name] = binding
+
+    def lookup(self, name: str):
+        s = self
+        while s is not None:
+            if name in s.names:
+                return s.names[name]
+            s = s.parent
+        return None
+
+    def visible(self):
+        s, out = self, set()
+        while s is not None:
+            out |= set(s.names)
+            s = s.parent
+        return out
+
+
+@dataclass
+class FileCtx:
+    source: dg.Source
+    path: Path | None
+    iterations: int = 0
+
+
+class Elaborator:
+    def __init__(self):
+        self.nodes = Interner()
+        self.errors: list = []
+        self.params: dict = {}
+        self.param_defaults: dict = {}
+        self.checks: list = []
+        self.calls: list = []  # names of the defs being expanded
+        self.settings = Settings()
+        self.imports: dict = {}  # resolved path -> Scope
+        self.importing: list = []
+
+    # ------------------------------------------------------------------ entry
+    def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
+        scope = Scope()
+        shapes, spans = self.statements(prog.stmts, scope, ctx, top=True)
+        if self.errors:
+            raise dg.SdfError(self.errors)
+        root, dim = None, 3
+        if shapes:
+            try:
+                union = OperatorV(spec.BY_NAME["union"], {}, prog.span)
+                s = lower.apply_operator(self.nodes, union, shapes, spans)
+                root, dim = s.node, s.dim
+            except Bail as b:
+                raise dg.SdfError([b.diag]) from None
+        return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
+                     checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes))
+
+    def report(self, diag):
+        if diag is None:
+            return
+        self.errors.append(diag)
+        if len(self.errors) >= MAX_ERRORS:
+            raise dg.SdfError(self.errors + [dg.LimitError(
+                None, f"stopped after {MAX_ERRORS} errors")])
+
+    # ------------------------------------------------------------------ statements
+    def statements(self, stmts, scope: Scope, ctx: FileCtx, top=False, names_only=False):
+        shapes, spans = [], []
+        for st in stmts:
+            try:
+                self.statement(st, scope, ctx, top, names_only, shapes, spans)
+            except Bail as b:
+                self.report(b.diag)
+                for name in _defined_names(st):
+                    scope.names.setdefault(name, _POISON)
+            except _Poison:
+                for name in _defined_names(st):
+                    scope.names.setdefault(name, _POISON)
+        return shapes, spans
+
+    def statement(self, st, scope, ctx, top, names_only, shapes, spans):
+        match st:
+            case ast.Let(name=name, value=value):
+                scope.define(name, self.expr(value, scope, ctx), st.name_span)
+            case ast.Def(name=name):
+                scope.define(name, _Def(st, scope, ctx), st.name_span)
+            case ast.Param():
+                if not top:
+                    raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
+                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
+            case ast.Import():
+                if not top:
+                    raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
+                self.import_(st, scope, ctx)
+            case ast.For():
+                if names_only:
+                    return
+                self.for_(st, scope, ctx, shapes, spans)
+            case ast.ExprStmt(expr=e):
+                if names_only:
+                    return
+                setting = _setting_name(e)
+                if setting:
+                    if not top:
+                        raise Bail(dg.SettingError(e.span, f"`{setting}` is a scene setting; "
+                                                   "it may only stand at the top level"))
+                    self.setting(setting, e, scope, ctx)
+                    return
+                v = self.expr(e, scope, ctx)
+                if not isinstance(v, ShapeV):
+                    raise Bail(_not_a_shape(v, e.span))
+                shapes.append(v)
+                spans.append(e.span)
+            case _:
+                raise AssertionError(st)
+
+    def param(self, st: ast.Param, scope, ctx):
+        if st.name in self.params:
+            raise Bail(dg.Redefinition(st.name_span, f"the param `{st.name}` is defined twice"))
+        v = self.expr(st.value, scope, ctx)
+        if not isinstance(v, Num):
+            raise Bail(dg.TypeErr(st.value.span, f"a param is a number or a vector, not {describe(v)}"))
+        if not v.const:
+            raise Bail(dg.NotConstant(st.value.span, "the default of a param must be known at "
+                                      "compile time"))
+        lo = hi = None
+        if st.lo is not None:
+            lo, hi = (self._range_end(x, v, scope, ctx) for x in (st.lo, st.hi))
+            if any(a > b for a, b in zip(lo, hi)):
+                raise Bail(dg.InvalidValue(st.lo.span, "the range is empty (low > high)"))
+            if any(not (a <= x <= b) for a, x, b in zip(lo, v.c, hi)):
+                raise Bail(dg.InvalidValue(st.value.span, f"the default of `{st.name}` is outside "
+                                           "its range"))
+        info = ParamInfo(st.name, tuple(v.c), lo, hi, st.span, ctx.source.name)
+        self.params[st.name] = info
+        self.param_defaults[st.name] = tuple(v.c)
+        return Num(tuple(Sym("param", (st.name, i)) for i in range(v.dim)))
+
+    def _range_end(self, e, v: Num, scope, ctx):
+        x = self.expr(e, scope, ctx)
+        if not isinstance(x, Num) or x.dim not in (1, v.dim) or not x.const:
+            raise Bail(dg.TypeErr(e.span, f"a range end of this param must be a known number"
+                                  f"{'' if v.dim == 1 else f' or vec{v.dim}'}"))
+        return x.c * v.dim if x.dim == 1 else x.c
+
+    def import_(self, st: ast.Import, scope, ctx):
+        base = ctx.path.parent if ctx.path else Path.cwd()
+        path = (base / st.path).resolve()
+        if path in self.importing:
+            chain = " -> ".join(p.name for p in [*self.importing, path])
+            raise Bail(dg.ImportErr(st.span, f"import cycle: {chain}"))
+        if path not in self.imports:
+            try:
+                data = path.read_bytes()
+            except OSError as e:
+                raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
+            src = decode(data, str(path))
+            prog = parse(src)
+            self.importing.append(path)
+            try:
+                sub = Scope()
+                self.statements(prog.stmts, sub, FileCtx(src, path), top=True, names_only=True)
+            finally:
+                self.importing.pop()
+            self.imports[path] = sub
+        for name, binding in self.imports[path].names.items():
+            scope.define(name, binding, st.span)
+
+    def for_(self, st: ast.For, scope, ctx, shapes, spans):
+        items = self.expr(st.iterable, scope, ctx)
+        if not isinstance(items, ListV):
+            raise Bail(dg.TypeErr(st.iterable.span, f"a `for` runs over a list or a range, not "
+                                  f"{describe(items)}"))
+        ctx.iterations += len(items.items)
+        if ctx.iterations > MAX_ITERATIONS:
+            raise Bail(dg.LimitError(st.span, f"more than {MAX_ITERATIONS} loop iterations in "
+                                     f"this file{self._inside()}"))
+        for item in items.items:
+            inner = Scope(scope)
+            inner.define(st.var, item, st.var_span)
+            s, sp = self.statements(st.body, inner, ctx)
+            shapes.extend(s)
+            spans.extend(sp)
+
+    def setting(self, name, e, scope, ctx):
+        entry = spec.BY_NAME[name]
+        if name in self.settings.given and name != "light":
+            raise Bail(dg.SettingError(e.span, f"`{name}` is given twice; a scene has one"))
+        args = e.args if isinstance(e, ast.Call) else ()
+        b = self.bind(entry, args, e.span, scope, ctx)
+        if name == "camera":
+            _check_camera(b)
+        self.settings.apply(b)
+
+    # ------------------------------------------------------------------ expressions
+    def expr(self, e, scope: Scope, ctx: FileCtx):
+        try:
+            return self._expr(e, scope, ctx)
+        except Fault as f:
+            raise Bail(getattr(dg, f.kind)(e.span, f.message, f.help)) from None
+
+    def _expr(self, e, scope, ctx):
+        match e:
+            case ast.Number(value=v):
+                if not math.isfinite(v):
+                    raise Fault("ArithmeticErr", "this number is too large")
+                return Num((v,))
+            case ast.Bool(value=v):
+                return BoolV(v)
+            case ast.Name(id=name):
+                return self.call(name, (), e, scope, ctx)
+            case ast.Call(func=ast.Name(id=name), args=args):
+                return self.call(name, args, e, scope, ctx)
+            case ast.Call():
+                raise Fault("TypeErr", "only a name can be called")
+            case ast.Vector(items=items):
+                if len(items) > 3:
+                    raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
+                comps = []
+                for it in items:
+                    v = self.expr(it, scope, ctx)
+                    if not isinstance(v, Num) or v.dim != 1:
+                        raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
+                                              f"not {describe(v)}"))
+                    comps.append(v.c[0])
+                return Num(tuple(comps))
+            case ast.ListLit(items=items):
+                return ListV(tuple(self.expr(it, scope, ctx) for it in items))
+            case ast.Unary(op=op, operand=x):
+                v = self.expr(x, scope, ctx)
+                if op == "-":
+                    if not isinstance(v, Num):
+                        raise Fault("TypeErr", f"cannot negate {describe(v)}")
+                    return elementwise("neg", v)
+                return BoolV(_bool_op("not", self._as_bool(v, x)))
+            case ast.Binary(op=op):
+                return self.binary(e, scope, ctx)
+            case ast.Cond():
+                return self.cond(e, scope, ctx)
+            case ast.Member(obj=obj, name=name):
+                v = self.expr(obj, scope, ctx)
+                return _swizzle(v, name)
+            case ast.Application(items=items):
+                values = [self.applied(it, scope, ctx) for it in items[:-1]]
+                return self.apply_all(items, values + [self.expr(items[-1], scope, ctx)])
+            case ast.BlockApp(items=items, body=body):
+                return self.block_app(e, items, body, scope, ctx)
+        raise AssertionError(e)
+
+    def apply_all(self, items, values):
+        acc = values[-1]
+        for it, f in zip(reversed(items[:-1]), reversed(values[:-1])):
+            acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span)
+            self._count()
+        return acc
+
+    def applied(self, e, scope, ctx):
+        """An item applied to what follows it. `round` names both a math function and a
+        modifier; standing before a shape or block it is the modifier."""
+        name = e.func.id if isinstance(e, ast.Call) and isinstance(e.func, ast.Name) else None
+        if name in MODIFIER_FUNCTIONS and scope.lookup(name) is None:
+            entry = spec.BY_NAME[name]
+            b = self.bind(entry, e.args, e.span, scope, ctx)
+            return ModifierV(entry, b.values, e.span, b.spans)
+        return self.expr(e, scope, ctx)
+
+    def block_app(self, e, items, body, scope, ctx):
+        head = self.applied(items[-1], scope, ctx)
+        inner = Scope(scope)
+        shapes, spans = self.statements(body, inner, ctx)
+        if not shapes:
+            raise Bail(dg.EmptyBlock(items[-1].span, "this block has no shapes"))
+        if isinstance(head, OperatorV):
+            result = lower.apply_operator(self.nodes, head, shapes, spans)
+        elif isinstance(head, APPLICABLE):
+            union = OperatorV(spec.BY_NAME["union"], {}, items[-1].span)
+            result = lower.apply(self.nodes, head, lower.apply_operator(self.nodes, union, shapes, spans),
+                                 e.span, items[-1].span)
+        else:
+            raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
+                                  f"not {describe(head)}"))
+        self._count()
+        values = [self.applied(it, scope, ctx) for it in items[:-1]] + [result]
+        return self.apply_all(tuple(items[:-1]) + (e,), values)
+
+    def binary(self, e: ast.Binary, scope, ctx):
+        op = e.op
+        if op in ("&&", "||"):
+            a = self._as_bool(self.expr(e.left, scope, ctx), e.left)
+            if not isinstance(a, Sym) and ((op == "&&" and not a) or (op == "||" and a)):
+                return BoolV(a)
+            b = self._as_bool(self.expr(e.right, scope, ctx), e.right)
+            return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
+        a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
+        if not isinstance(a, Num) or not isinstance(b, Num):
+            bad = e.left if not isinstance(a, Num) else e.right
+            raise Bail(dg.TypeErr(bad.span, f"`{op}` works on numbers and vectors, not on "
+                                  f"{describe(a if bad is e.left else b)}"))
+        if op in ("<", "<=", ">", ">=", "==", "!="):
+            if a.dim != 1 or b.dim != 1:
+                raise Fault("TypeErr", f"`{op}` compares numbers, not {describe(a)} and {describe(b)}")
+            name = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}[op]
+            r = sop(name, a.c[0], b.c[0])
+            return BoolV(r if isinstance(r, Sym) else bool(r))
+        name = {"+": "add", "-": "sub", "*": "mul", "/": "div", "%": "mod"}[op]
+        try:
+            return elementwise(name, a, b, what=f"`{op}`")
+        except Fault as f:
+            if f.message == "division by zero" and name == "mod":
+                f.message = "`%` by zero"
+            raise
+
+    def _as_bool(self, v, e):
+        if not isinstance(v, BoolV):
+            raise Bail(dg.TypeErr(e.span, f"expected a condition (true or false), not {describe(v)}"))
+        return v.v
+
+    def cond(self, e: ast.Cond, scope, ctx):
+        c = self._as_bool(self.expr(e.test, scope, ctx), e.test)
+        if not isinstance(c, Sym):
+            return self.expr(e.then if c else e.other, scope, ctx)
+        a, b = self.expr(e.then, scope, ctx), self.expr(e.other, scope, ctx)
+        names = ", ".join(f"`{n}`" for n in sorted(c.params()))
+        if isinstance(a, Num) and isinstance(b, Num):
+            if a.dim != b.dim:
+                raise Fault("TypeErr", f"both sides of `?:` must have the same type, not "
+                            f"{describe(a)} and {describe(b)}")
+            return Num(tuple(sop("select", c, x, y) for x, y in zip(a.c, b.c)))
+        if isinstance(a, BoolV) and isinstance(b, BoolV):
+            return BoolV(sop("select", c, *(x.v if isinstance(x.v, Sym) else float(x.v) for x in (a, b))))
+        raise Bail(dg.NotConstant(e.test.span, f"a condition that selects between "
+                                  f"{describe(a)} and {describe(b)} must be known at compile "
+                                  f"time, but it depends on the param {names}"))
+
+    # ------------------------------------------------------------------ calls
+    def call(self, name, args, e, scope: Scope, ctx):
+        binding = scope.lookup(name)
+        if binding is _POISON:
+            raise _Poison()
+        if binding is not None:
+            if isinstance(binding, _Def):
+                return self.call_def(binding, args, e, scope, ctx)
+            if args or isinstance(e, ast.Call):
+                raise Bail(dg.TypeErr(e.span, f"`{name}` is {describe(binding)}, not a function"))
+            return binding
+        if name in spec.CONSTANTS:
+            if isinstance(e, ast.Call):
+                raise Bail(dg.TypeErr(e.span, f"`{name}` is a number, not a function"))
+            return Num((spec.CONSTANTS[name],))
+        if name in spec.FUNCTIONS:
+            return self.call_function(name, args, e, scope, ctx)
+        entry = spec.BY_NAME.get(name)
+        if entry is None:
+            hint = dg.similar(name, scope.visible() | set(spec.all_names()))
+            what = "shape" if hint in spec.SHAPES else "name"
+            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`",
+                                      help=f"there is a {what} with a similar name: `{hint}`"
+                                      if hint else None))
+        if entry.kind == "setting":
+            raise Bail(dg.SettingError(e.span, f"`{name}` is a scene setting; it may only stand "
+                                       "at the top level as a statement of its own"))
+        b = self.bind(entry, args, e.span, scope, ctx)
+        self._count()
+        if entry.kind in ("shape3", "shape2"):
+            return lower.shape(self.nodes, b)
+        if entry.kind == "operator":
+            return OperatorV(entry, b.values, e.span)
+        if entry.kind == "modifier":
+            return ModifierV(entry, b.values, e.span, b.spans)
+        if entry.kind == "material":
+            return lower.material(self.nodes, b)
+        if entry.kind == "texture":
+            return lower.texture(self.nodes, b)
+        raise AssertionError(entry.kind)
+
+    def bind(self, entry, args, span, scope, ctx):
+        return bind_call(entry, args, span, lambda n: self.expr(n, scope, ctx),
+                         self.param_defaults, self.checks)
+
+    def call_function(self, name, args, e, scope, ctx):
+        for a in args:
+            if a.name is not None:
+                raise Bail(dg.ArgumentError(a.span, f"`{name}` takes no named arguments"))
+        values = [self.expr(a.value, scope, ctx) for a in args]
+        if name == "range":
+            return self.range_(values, args, e)
+        arity = spec.FUNCTIONS[name][0]
+        if len(values) != arity:
+            raise Bail(dg.ArgumentError(e.span, f"`{name}` takes {arity} argument"
+                                        f"{'s' if arity != 1 else ''}, not {len(values)}"))
+        for a, v in zip(args, values):
+            if not isinstance(v, Num):
+                raise Bail(dg.TypeErr(a.value.span, f"`{name}` works on numbers and vectors, "
+                                      f"not on {describe(v)}"))
+        return call_function(name, values)
+
+    def range_(self, values, args, e):
+        if not 1 <= len(values) <= 3:
+            raise Bail(dg.ArgumentError(e.span, f"`range` takes 1 to 3 arguments, not {len(values)}"))
+        for a, v in zip(args, values):
+            if not isinstance(v, Num) or v.dim != 1:
+                raise Bail(dg.TypeErr(a.value.span, f"a bound of `range` must be a number, not "
+                                      f"{describe(v)}"))
+            if not v.const:
+                names = ", ".join(f"`{n}`" for n in sorted(v.params()))
+                raise Bail(dg.NotConstant(a.value.span, f"a bound of `range` must be known at "
+                                          f"compile time, but it depends on the param {names}"))
+        nums = [v.c[0] for v in values]
+        start, stop, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (*nums[:2], nums[2] if len(nums) == 3 else 1.0)
+        if step == 0:
+            raise Bail(dg.InvalidValue(args[2].value.span, "the step of `range` must not be 0"))
+        n = max(0, math.ceil((stop - start) / step))
+        if n > MAX_ITERATIONS:
+            raise Bail(dg.LimitError(e.span, f"`range` of {n} items is more than the "
+                                     f"{MAX_ITERATIONS} loop iterations allowed"))
+        out = []
+        for k in range(n):
+            x = start + k * step
+            if (step > 0 and x >= stop) or (step < 0 and x <= stop):
+                break
+            out.append(Num((x,)))
+        return ListV(tuple(out))
+
+    def call_def(self, d: _Def, args, e, scope, ctx):
+        node = d.node
+        if len(self.calls) >= MAX_DEPTH:
+            raise Bail(dg.RecursionLimit(e.span, f"the expansion of `{node.name}` is deeper than "
+                                         f"{MAX_DEPTH} calls", help="does its recursion end at "
+                                         "compile time?"))
+        names = [p.name for p in node.params]
+        given: dict = {}
+        positional = [a for a in args if a.name is None]
+        if len(positional) > len(names):
+            raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
+                                        f"`{node.name}` takes {len(names)}"))
+        for p, a in zip(names, positional):
+            given[p] = a
+        for a in args:
+            if a.name is None:
+                continue
+            if a.name not in names:
+                hint = dg.similar(a.name, names)
+                raise Bail(dg.ArgumentError(a.span, f"`{node.name}` has no parameter `{a.name}`",
+                                            help=f"did you mean `{hint}`?" if hint else None))
+            if a.name in given:
+                raise Bail(dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"))
+            given[a.name] = a
+        # arguments are evaluated where the call is; defaults inside the function's scope
+        inner = Scope(d.scope)
+        values = {p: self.expr(a.value, scope, ctx) for p, a in given.items()}
+        self.calls.append(node.name)
+        try:
+            for p in node.params:
+                if p.name in values:
+                    inner.define(p.name, values[p.name], p.span)
+                elif p.default is not None:
+                    inner.define(p.name, self.expr(p.default, inner, d.file), p.span)
+                else:
+                    raise Bail(dg.ArgumentError(e.span, f"missing the argument `{p.name}` of "
+                                                f"`{node.name}`"))
+            if node.body is not None:
+                return self.expr(node.body, inner, d.file)
+            shapes, spans = self.statements(node.block, inner, d.file)
+            if not shapes:
+                raise Bail(dg.EmptyBlock(node.name_span, f"the body of `{node.name}` has no shapes"))
+            union = OperatorV(spec.BY_NAME["union"], {}, node.span)
+            return lower.apply_operator(self.nodes, union, shapes, spans)
+        finally:
+            self.calls.pop()
+
+    def _count(self):
+        if len(self.nodes) > MAX_NODES:
+            raise Bail(dg.LimitError(None, f"the scene has more than {MAX_NODES} IR nodes"
+                                     f"{self._inside()}"))
+
+    def _inside(self) -> str:
+        return f" (while expanding `{self.calls[-1]}`)" if self.calls else ""
+
+
+# ---------------------------------------------------------------------- helpers
+def _defined_names(st) -> list[str]:
+    if isinstance(st, (ast.Let, ast.Def, ast.Param)):
+        return [st.name]
+    return []
+
+
+def _setting_name(e) -> str | None:
+    if isinstance(e, ast.Call) and isinstance(e.func, ast.Name):
+        name = e.func.id
+    elif isinstance(e, ast.Name):
+        name = e.id
+    else:
+        return None
+    entry = spec.BY_NAME.get(name)
+    return name if entry is not None and entry.kind == "setting" else None
+
+
+def _name_span(e):
+    return e.func.span if isinstance(e, ast.Call) else e.span
+
+
+def _not_a_shape(v, span):
+    if isinstance(v, OperatorV):
+        return dg.TypeErr(span, f"`{v.entry.name}` needs its shapes in a block: "
+                          f"`{v.entry.name} {{ … }}`")
+    if isinstance(v, (ModifierV, ChainV, MaterialV)):
+        return dg.TypeErr(span, f"{describe(v)} needs a shape to apply to",
+                          help="write it before a shape or a block: `translate(1, 0, 0) sphere;`")
+    return dg.TypeErr(span, f"a statement must be a shape, not {describe(v)}")
+
+
+def _bool_op(op, *args):
+    vals = [a if isinstance(a, Sym) else float(a) for a in args]
+    r = sop(op, *vals)
+    return r if isinstance(r, Sym) else bool(r)
+
+
+def _swizzle(v, name):
+    if not isinstance(v, Num) or v.dim == 1:
+        raise Fault("TypeErr", f"`.{name}` needs a vector, not {describe(v)}")
+    if not 1 <= len(name) <= 3 or any(ch not in "xyz"[: v.dim] for ch in name):
+        raise Fault("TypeErr", f"{describe(v)} has no component `.{name}`",
+                    help=f"its components are {', '.join('.' + c for c in 'xyz'[: v.dim])}")
+    return Num(tuple(v.c["xyz".index(ch)] for ch in name))
+
+
+def _check_camera(b):
+    v = b.values
+    eye, target, up = v["eye"], v["target"], v["up"]
+    if not (eye.const and target.const and up.const):
+        return
+    f = [t - e for t, e in zip(target.c, eye.c)]
+    if not any(f):
+        raise Bail(dg.InvalidValue(b.spans["target"], "the camera's target is its eye"))
+    u = up.c
+    cr = (f[1] * u[2] - f[2] * u[1], f[2] * u[0] - f[0] * u[2], f[0] * u[1] - f[1] * u[0])
+    if max(abs(x) for x in cr) < 1e-12 * max(1.0, max(abs(x) for x in f)):
+        raise Bail(dg.InvalidValue(b.spans["up"], "the camera's up is parallel to its view "
+                                   "direction"))
+

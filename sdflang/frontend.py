@@ -1,0 +1,49 @@
+"""The front end as one call: text or file -> parsed, elaborated Scene (or SdfError)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from . import diagnostics as dg
+from .deep import TooDeep, run_deep
+from .elaborate import Elaborator, FileCtx
+from .scene import Scene
+from .syntax.parser import check_text, decode, parse
+
+
+def _source_of(src: str | os.PathLike, name: str | None):
+    if isinstance(src, os.PathLike) or (isinstance(src, str) and "\n" not in src
+                                         and len(src) < 4096 and src.endswith(".sdf")
+                                         and Path(src).is_file()):
+        path = Path(src)
+        try:
+            data = path.read_bytes()
+        except OSError as e:
+            raise dg.SdfError([dg.InputError(None, f"cannot read {path}: {e.strerror or e}")]) from None
+        return decode(data, name or str(path)), path.resolve()
+    return check_text(dg.Source(name or "<input>", str(src))), None
+
+
+def _front(source: dg.Source, path: Path | None) -> Scene:
+    prog = parse(source)
+    return Elaborator().program(prog, FileCtx(source, path))
+
+
+def load(src: str | os.PathLike, name: str | None = None) -> Scene:
+    """Parse and elaborate a scene: `src` is a path (a Path, or a str naming an existing .sdf
+    file) or the source text itself. Raises SdfError with every diagnostic found."""
+    source, path = _source_of(src, name)
+    try:
+        return run_deep(_front, source, path)
+    except TooDeep:
+        raise dg.SdfError([dg.LimitError(dg.span_at(source, 0, 0),
+                                         "the scene is nested too deeply to compile")]) from None
+
+
+def check(src: str | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
+    """Every diagnostic of a scene (an empty list when it is fine)."""
+    try:
+        load(src, name)
+    except dg.SdfError as e:
+        return e.diagnostics
+    return []

@@ -1,0 +1,125 @@
+"""An elaborated scene: its IR, params, settings, and evaluation through a back end."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import diagnostics as dg
+from .ir import Node
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    name: str
+    default: tuple  # one float per component
+    lo: tuple | None
+    hi: tuple | None
+    span: object
+    file: str
+
+    @property
+    def dim(self) -> int:
+        return len(self.default)
+
+
+class BackendUnavailable(Exception):
+    """The asked-for back end cannot run here (yet)."""
+
+
+BACKENDS = ("python", "opencl")
+
+
+@dataclass
+class Scene:
+    root: Node | None
+    dim: int
+    params: dict
+    settings: object
+    checks: tuple
+    source: dg.Source
+    node_count: int = 0
+
+    # ------------------------------------------------------------------ params
+    def param_values(self, overrides: dict | None = None) -> dict[str, np.ndarray]:
+        """Every param's value (float64 components): defaults, then `overrides` by name.
+        Raises SdfError (UsageErr) for an unknown name, a wrong size or a value out of range,
+        and (InvalidValue) when a value makes an argument invalid."""
+        values = {n: np.array(p.default, dtype=np.float64) for n, p in self.params.items()}
+        for name, raw in (overrides or {}).items():
+            info = self.params.get(name)
+            if info is None:
+                hint = dg.similar(name, self.params)
+                known = ", ".join(f"`{n}`" for n in self.params) or "none"
+                raise dg.SdfError([dg.UsageErr(None, f"the scene has no param `{name}`",
+                                               help=f"did you mean `{hint}`?" if hint else
+                                               f"its params are: {known}")])
+            v = np.atleast_1d(np.asarray(raw, dtype=np.float64))
+            if v.ndim != 1 or len(v) != info.dim:
+                kind = "a number" if info.dim == 1 else f"a vector of {info.dim} numbers"
+                raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` is {kind}")])
+            if not np.all(np.isfinite(v)):
+                raise dg.SdfError([dg.UsageErr(None, f"the value of `{name}` is not finite")])
+            if info.lo is not None and (np.any(v < info.lo) or np.any(v > info.hi)):
+                rng = f"{_fmt(info.lo)} .. {_fmt(info.hi)}"
+                raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` = {_fmt(v)} is outside "
+                                               f"its range {rng}")])
+            values[name] = v
+        errors = []
+        for check in self.checks:
+            msg = check.run(values)
+            if msg:
+                target = f"`{check.target}` of " if check.target else ""
+                errors.append(dg.InvalidValue(check.span, f"with these param values, the argument "
+                                              f"{target}`{check.entry}` {msg}"))
+        if errors:
+            raise dg.SdfError(errors)
+        return values
+
+    # ------------------------------------------------------------------ evaluation
+    def _points(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=np.float64)
+        if p.ndim == 1 and p.shape[0] == self.dim:
+            p = p[None, :]
+        if p.ndim != 2 or p.shape[1] != self.dim:
+            raise ValueError(f"points must be an (N, {self.dim}) array for this {self.dim}D scene, "
+                             f"not {p.shape}")
+        return p
+
+    def _need_root(self):
+        if self.root is None:
+            raise dg.SdfError([dg.TypeErr(None, f"{self.source.name} has no shapes to evaluate")])
+
+    def eval(self, points, params: dict | None = None, backend: str = "python") -> np.ndarray:
+        """Signed distances at points (N, dim): float64 from python."""
+        self._need_root()
+        p = self._points(points)
+        values = self.param_values(params)
+        if backend == "python":
+            from .deep import run_deep
+            from .oracle.field import Field
+            return run_deep(Field(values).distance, self.root, p)
+        _unavailable(backend)
+
+    def color(self, points, params: dict | None = None, backend: str = "python") -> np.ndarray:
+        """Linear RGB material colour (N, 3) at points, after the boolean rules."""
+        self._need_root()
+        p = self._points(points)
+        values = self.param_values(params)
+        if backend == "python":
+            from .deep import run_deep
+            from .oracle.field import Field, default_material
+            _, (rgb, _, _) = run_deep(Field(values).material, self.root, p, default_material(len(p)))
+            return rgb
+        _unavailable(backend)
+
+
+def _unavailable(backend: str):
+    if backend == "opencl":
+        raise BackendUnavailable("the OpenCL back end is not available yet in this version; "
+                                 "use --backend python")
+    raise BackendUnavailable(f"unknown back end `{backend}` (one of: {', '.join(BACKENDS)})")
+
+
+def _fmt(v) -> str:
+    return ",".join(f"{x:g}" for x in np.atleast_1d(v))

@@ -1,0 +1,2 @@
+"""The surface syntax: lark grammar -> AST (parser.py), AST node classes (ast.py), AST -> text
+(printer.py)."""

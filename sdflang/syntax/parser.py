@@ -1,0 +1,423 @@
+"""Source text -> AST: the lark LALR parser of grammar/sdf.lark, and friendly syntax errors.
+
+The lark tree is turned into AST nodes (ast.py) by a non-recursive transformer, so deeply nested
+input cannot exhaust the Python stack here. After a syntax error the parser resumes at the next
+top-level statement, so that several independent mistakes are all reported.
+"""
+from __future__ import annotations
+
+import functools
+
+import lark
+from lark import Transformer_NonRecursive, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from .. import diagnostics as dg
+from ..diagnostics import Source, Span
+from ..resources import read_text
+from . import ast
+
+MAX_ERRORS = 20
+KEYWORDS = ("let", "param", "def", "for", "in", "import", "true", "false")
+
+
+@functools.cache
+def _lark(start: str = "start") -> lark.Lark:
+    return lark.Lark(read_text("grammar", "sdf.lark"), parser="lalr", start=start,
+                     propagate_positions=True, maybe_placeholders=True, lexer="basic")
+
+
+def grammar_text() -> str:
+    return read_text("grammar", "sdf.lark")
+
+
+# --------------------------------------------------------------------------- tree -> AST
+def _span(source: Source, meta) -> Span | None:
+    if getattr(meta, "empty", True):
+        return None
+    return Span(source, meta.start_pos, meta.end_pos, meta.line, meta.column)
+
+
+def _tok_span(source: Source, tok) -> Span:
+    return Span(source, tok.start_pos, tok.end_pos, tok.line, tok.column)
+
+
+@v_args(meta=True)
+class _ToAst(Transformer_NonRecursive):
+    def __init__(self, source: Source):
+        super().__init__()
+        self.src = source
+
+    def _s(self, meta):
+        return _span(self.src, meta)
+
+    # statements
+    def start(self, meta, c):
+        return ast.Program(tuple(c), span=self._s(meta))
+
+    def let_stmt(self, meta, c):
+        name, value = c
+        return ast.Let(str(name), value, span=self._s(meta), name_span=_tok_span(self.src, name))
+
+    def param_stmt(self, meta, c):
+        name, value, rng = c
+        lo, hi = rng if rng is not None else (None, None)
+        return ast.Param(str(name), value, lo, hi, span=self._s(meta),
+                         name_span=_tok_span(self.src, name))
+
+    def range_clause(self, meta, c):
+        return tuple(c)
+
+    def decls(self, meta, c):
+        return tuple(c)
+
+    def decl(self, meta, c):
+        name, default = c
+        return ast.Decl(str(name), default, span=_tok_span(self.src, name))
+
+    def def_expr(self, meta, c):
+        name, decls, body = c
+        return ast.Def(str(name), decls or (), body, None, span=self._s(meta),
+                       name_span=_tok_span(self.src, name))
+
+    def def_block(self, meta, c):
+        name, decls, block = c
+        return ast.Def(str(name), decls or (), None, block, span=self._s(meta),
+                       name_span=_tok_span(self.src, name))
+
+    def for_stmt(self, meta, c):
+        var, it, stmt = c
+        return ast.For(str(var), it, (stmt,), False, span=self._s(meta),
+                       var_span=_tok_span(self.src, var))
+
+    def for_block(self, meta, c):
+        var, it, block = c
+        return ast.For(str(var), it, block, True, span=self._s(meta),
+                       var_span=_tok_span(self.src, var))
+
+    def import_stmt(self, meta, c):
+        return ast.Import(str(c[0])[1:-1], span=self._s(meta))
+
+    def expr_stmt(self, meta, c):
+        return ast.ExprStmt(c[0], span=self._s(meta))
+
+    def block(self, meta, c):
+        return tuple(c)
+
+    # expressions
+    def block_app(self, meta, c):
+        return ast.BlockApp(tuple(c[:-1]), c[-1], span=self._s(meta))
+
+    def cond(self, meta, c):
+        return ast.Cond(*c, span=self._s(meta))
+
+    def _bin(op):  # noqa: N805 - a rule-method factory
+        def rule(self, meta, c):
+            return ast.Binary(op, c[0], c[1], span=self._s(meta))
+        return rule
+
+    or_op, and_op = _bin("||"), _bin("&&")
+    lt, le, gt, ge, eq, ne = _bin("<"), _bin("<="), _bin(">"), _bin(">="), _bin("=="), _bin("!=")
+    add, sub, mul, div, mod = _bin("+"), _bin("-"), _bin("*"), _bin("/"), _bin("%")
+    del _bin
+
+    def neg(self, meta, c):
+        return ast.Unary("-", c[0], span=self._s(meta))
+
+    def not_(self, meta, c):
+        return ast.Unary("!", c[0], span=self._s(meta))
+
+    def application(self, meta, c):
+        return ast.Application(tuple(c), span=self._s(meta))
+
+    def call(self, meta, c):
+        func, args = c
+        return ast.Call(func, args or (), span=self._s(meta))
+
+    def name_call(self, meta, c):
+        name, args = c
+        fn = ast.Name(str(name), span=_tok_span(self.src, name))
+        return ast.Call(fn, args or (), span=self._s(meta))
+
+    def member(self, meta, c):
+        obj, name = c
+        return ast.Member(obj, str(name), span=self._s(meta))
+
+    def args(self, meta, c):
+        return tuple(a if isinstance(a, ast.Arg) else ast.Arg(None, a, span=a.span) for a in c)
+
+    def named_arg(self, meta, c):
+        name, value = c
+        return ast.Arg(str(name), value, span=_tok_span(self.src, name))
+
+    def vector(self, meta, c):
+        return ast.Vector(tuple(c), span=self._s(meta))
+
+    def list_lit(self, meta, c):
+        items = tuple(x for x in c if x is not None)
+        return ast.ListLit(items, span=self._s(meta))
+
+    def number(self, meta, c):
+        return ast.Number(float(c[0]), str(c[0]), span=self._s(meta))
+
+    def true(self, meta, c):
+        return ast.Bool(True, span=self._s(meta))
+
+    def false(self, meta, c):
+        return ast.Bool(False, span=self._s(meta))
+
+    def name(self, meta, c):
+        return ast.Name(str(c[0]), span=self._s(meta))
+
+
+# --------------------------------------------------------------------------- syntax errors
+# Friendly labels, chosen by lark's match_examples: a bad input is labelled like the example
+# that fails in the same parser state.
+_EXAMPLES = {
+    "missing_semicolon": [
+        "let a = 1 let", "let a = 1 param", "let a = 1 def", "let a = 1 for", "let a = 1 import",
+        "param a = 1 let", "sphere(1) let", "sphere(1) def", "sphere(1) for", "sphere(1) param",
+        "sphere let", "import \"a.sdf\" let", "import \"a.sdf\" sphere", "def f() = 1 let",
+        "def f() = 1 sphere", "let a = (1, 2) let", "let a = 1 + 2 let", "let a = 1 }",
+        "union { sphere }", "union { sphere(1) }", "union { box(1) + 2 }", "sphere(1)",
+        "let a = 1", "sphere", "a + 1",
+    ],
+    "missing_args": ["def f = 1;", "def f { }", "def f;", "def f sphere;"],
+    "missing_equals": ["let a 1;", "let a;", "let a sphere;", "param a;", "param a 1;",
+                       "let a == 1;"],
+    "missing_name": ["let = 1;", "let 1 = 2;", "param = 1;", "def (a) = 1;", "for in range(3) a;",
+                     "let (a) = 1;"],
+    "missing_expr": ["let a = ;", "sphere(1, , 2);", "let a = 1 + ;", "let a = 1 * ;",
+                     "sphere(r = );", "let a = (1, );", "let a = -;", "let a = ! ;",
+                     "let a = 1 < ;", "let a = c ? : 1;", "let a = c ? 1 : ;", "let a = );"],
+    "missing_in": ["for i range(3) a;", "for i = 0 a;", "for i range(3) { a; }"],
+    "missing_range": ["for i in 3 a;", "for i in ;", "for i in { a; }", "for i in a;"],
+    "string_outside_import": ['let a = "x";', 'sphere("x");', '"x";', 'import x;',
+                              'let a = 1 + "x";'],
+    "stray_block": ["{ sphere; }", "let a = 1; { sphere; }", "union { { a; } }"],
+    "unmatched_close": ["}", ")", "]", "let a = 1; }", "sphere(1));", "let a = 1 );"],
+}
+
+_MESSAGES = {
+    "missing_semicolon": ("expected `;` after this statement", "statements end with `;`"),
+    "missing_args": ("expected `(` after the name of a `def`",
+                     "a definition lists its parameters: `def NAME(A, B = 1) = …;`"),
+    "missing_equals": ("expected `=` after the name", None),
+    "missing_name": ("expected a name here", None),
+    "missing_expr": ("expected an expression", None),
+    "missing_in": ("expected `in` after the loop variable", "write `for NAME in range(N) …`"),
+    "missing_range": ("a `for` loop runs over `range(…)` or a list", "write `for NAME in range(N) …`"),
+    "string_outside_import": ("a string may only appear as the path of an `import`", None),
+    "stray_block": ("a block `{ … }` must follow an operator, a modifier, a `def` or a `for`",
+                    "to union shapes write `union { … }`"),
+    "unmatched_close": ("this closing bracket has no opening one", None),
+}
+
+_OPEN = {"(": ")", "[": "]", "{": "}"}
+
+
+@functools.cache
+def _display_names() -> dict[str, str]:
+    names = {"$END": "end of input", "NAME": "a name", "NUMBER": "a number", "STRING": "a string"}
+    for t in _lark().terminals:
+        if t.pattern.type == "str":
+            names.setdefault(t.name, f"`{t.pattern.value}`")
+    return names
+
+
+def _scan(text: str):
+    """Yield (offset, char) of the brackets and `;` outside comments and strings."""
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "/" and text.startswith("//", i):
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        if ch == "/" and text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            i = n if j < 0 else j + 2
+            continue
+        if ch == '"':
+            j = text.find('"', i + 1)
+            nl = text.find("\n", i + 1)
+            i = n if j < 0 else (j + 1 if nl < 0 or j < nl else nl)
+            continue
+        if ch in "()[]{};":
+            yield i, ch
+        i += 1
+
+
+def _unclosed(text: str, upto: int) -> int | None:
+    """Offset of the innermost bracket still open at `upto`, or None."""
+    stack = []
+    for i, ch in _scan(text[:upto]):
+        if ch in _OPEN:
+            stack.append(i)
+        elif ch in ")]}" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
+
+
+def _next_statement(text: str, after: int) -> int | None:
+    """Offset where the next top-level statement after offset `after` begins, or None."""
+    depth = 0
+    started = False
+    for i, ch in _scan(text):
+        if ch in _OPEN:
+            depth += 1
+        elif ch in ")]}":
+            depth = max(0, depth - 1)
+        if i < after:
+            continue
+        started = True
+        if depth == 0 and ch in ";}":
+            return i + 1
+    return None if not started else None
+
+
+def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnostic:
+    text = source.text
+    names = _display_names()
+    if isinstance(exc, UnexpectedCharacters):
+        pos = base + exc.pos_in_stream
+        ch = text[pos]
+        if ch == '"':
+            return dg.SyntaxErr(dg.span_at(source, pos, pos + 1), "this string is never closed")
+        return dg.SyntaxErr(dg.span_at(source, pos, pos + 1), f"unexpected character `{ch}`")
+    tok = getattr(exc, "token", None)
+    at_end = isinstance(exc, UnexpectedEOF) or (tok is not None and tok.type == "$END")
+    if at_end:
+        open_at = _unclosed(text, len(text))
+        if open_at is not None:
+            ch = text[open_at]
+            return dg.SyntaxErr(dg.span_at(source, open_at, open_at + 1),
+                                f"this `{ch}` is never closed",
+                                help=f"add `{_OPEN[ch]}` to close it")
+        span = dg.end_of_input(source)
+        label = _label(exc)
+        if label == "missing_semicolon":
+            return dg.SyntaxErr(span, "expected `;` at the end of the input",
+                                help="statements end with `;`")
+        return dg.SyntaxErr(span, "unexpected end of input")
+    pos = base + tok.start_pos
+    span = dg.span_at(source, pos, base + tok.end_pos)
+    found = names.get(tok.type, f"`{tok}`")
+    if tok.type in ("NAME", "NUMBER"):
+        found = f"`{tok}`"
+    label = _label(exc)
+    if tok.type in {k.upper() for k in KEYWORDS} and label in (None, "missing_name"):
+        return dg.SyntaxErr(span, f"`{tok}` is a keyword and cannot be used as a name")
+    if label == "missing_semicolon":
+        end = _prev_token_end(text, pos)
+        return dg.SyntaxErr(dg.span_at(source, end, end + 1 if end < pos else end),
+                            f"expected `;` after this statement, found {found}",
+                            help="statements end with `;`")
+    if label:
+        msg, hlp = _MESSAGES[label]
+        return dg.SyntaxErr(span, f"{msg}, found {found}" if label.startswith("missing")
+                            else msg, help=hlp)
+    expected = sorted(names.get(e, e) for e in exc.expected if not e.startswith("__"))
+    if expected and len(expected) <= 6:
+        return dg.SyntaxErr(span, f"unexpected {found}; expected {', '.join(expected)}")
+    return dg.SyntaxErr(span, f"unexpected {found}")
+
+
+def _prev_token_end(text: str, pos: int) -> int:
+    """The offset just after the last non-space, non-comment character before `pos`."""
+    i = pos
+    while i > 0:
+        j = i
+        while j > 0 and text[j - 1].isspace():
+            j -= 1
+        k = text.rfind("\n", 0, j) + 1
+        line = text[k:j]
+        c = line.find("//")
+        if c >= 0 and c < len(line):
+            i = k + c
+            continue
+        return j
+    return 0
+
+
+@functools.cache
+def _example_states() -> dict:
+    """(LR state, accepted terminals) of each example's error -> [(token type, label)]."""
+    table: dict = {}
+    for label, examples in _EXAMPLES.items():
+        for text in examples:
+            try:
+                _lark().parse(text)
+            except UnexpectedToken as ut:
+                key = (ut.state.position, frozenset(ut.accepts or ut.expected))
+                table.setdefault(key, []).append((ut.token.type, label))
+            except UnexpectedInput:
+                pass
+    return table
+
+
+def _label(exc: UnexpectedInput) -> str | None:
+    """The label of the example that fails in the same parser state as `exc` (lark's
+    match_examples idea, keyed on the LR state alone so that nesting depth does not matter)."""
+    if not isinstance(exc, UnexpectedToken) or exc.state is None:
+        return None
+    found = _example_states().get((exc.state.position, frozenset(exc.accepts or exc.expected)))
+    if not found:
+        return None
+    same_token = [label for typ, label in found if typ == exc.token.type]
+    return same_token[0] if same_token else found[0][1]
+
+
+# --------------------------------------------------------------------------- entry points
+def decode(data: bytes, name: str) -> Source:
+    """Bytes of a file -> Source, or SdfError for input that is not a program."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        ok = data[: e.start].decode("utf-8")
+        src = Source(name, ok)
+        sp = dg.span_at(src, len(ok), len(ok))
+        raise dg.SdfError([dg.InputError(
+            sp, f"the file is not valid UTF-8 (byte 0x{data[e.start]:02x} at offset {e.start})")])
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    return check_text(Source(name, text))
+
+
+def check_text(source: Source) -> Source:
+    nul = source.text.find("\0")
+    if nul >= 0:
+        raise dg.SdfError([dg.InputError(dg.span_at(source, nul, nul + 1),
+                                         "the file contains a NUL byte")])
+    return source
+
+
+def parse(source: Source) -> ast.Program:
+    """Parse one source; raises SdfError with every syntax error found (up to MAX_ERRORS)."""
+    check_text(source)
+    text = source.text
+    try:
+        tree = _lark().parse(text)
+    except UnexpectedInput as first:
+        raise dg.SdfError(_collect_errors(source, first)) from None
+    return _ToAst(source).transform(tree)
+
+
+def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnostic]:
+    errors = [_syntax_diag(source, first, 0)]
+    text = source.text
+    pos = errors[0].span.end
+    while len(errors) < MAX_ERRORS:
+        resume = _next_statement(text, max(pos, errors[-1].span.start))
+        if resume is None or resume >= len(text):
+            break
+        try:
+            _lark().parse(text[resume:])
+            break
+        except UnexpectedInput as e:
+            d = _syntax_diag(source, e, resume)
+            if d.span.start < resume or (d.span.start == errors[-1].span.start):
+                break
+            errors.append(d)
+            pos = d.span.end
+    return errors
