@@ -179,8 +179,14 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
 
     def value_of(a: ast.Arg, ptype: str):
         node = a.value
-        if ptype.startswith("enum:") and isinstance(node, ast.Name) and node.id in spec.enum_words(ptype):
-            return EnumV(node.id)
+        if ptype.startswith("enum:") and isinstance(node, ast.Name):
+            words = spec.enum_words(ptype)
+            if node.id in words:
+                return EnumV(node.id)
+            hint = dg.similar(node.id, words)
+            raise Bail(dg.InvalidValue(node.span, f"`{node.id}` is not one of "
+                                       + ", ".join(f"`{w}`" for w in words),
+                                       help=f"did you mean `{hint}`?" if hint else None))
         if id(node) not in cache:
             cache[id(node)] = evaluate(node)
         return cache[id(node)]
