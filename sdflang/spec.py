@@ -51,6 +51,11 @@ class Entry:
     check: Callable | None = None  # (dict of concrete args) -> (arg name, message) or None
     dims: tuple = (3,)  # the shape dimensions a modifier or operator accepts
     formula: str = ""  # for the docs
+    ir_ops: tuple = ()  # the IR ops it lowers to (default: its own name)
+
+    @property
+    def lowers_to(self) -> tuple:
+        return self.ir_ops or (self.name,)
 
     @property
     def params(self) -> tuple:
@@ -192,12 +197,14 @@ ENTRIES: tuple[Entry, ...] = (
           dims=(2, 3), formula="f(transpose(R)*p)"),
     Entry("scale", "modifier", ((P("s", "num|vec", REQUIRED, positive, "factor, or one per axis"),),),
           "scales the shape (a vector of factors gives a bound)", "exact", dims=(2, 3),
+          ir_ops=("scale", "scale_axes"),
           formula="f(p/s)*s, or f(p/s)*min(s) per axis"),
     Entry("repeat", "modifier", ((P("period", "num|vec", REQUIRED, nonneg,
                                     "cell size per axis; 0 leaves the axis alone"),
                                   P("count", "count|vec", None, count_at_least(1),
                                     "copies per axis, centred on the origin (infinite if absent)")),),
           "repeats the shape in a grid", "exact", dims=(2, 3), check=_period_check,
+          ir_ops=("repeat", "repeat_limited"),
           formula="p = mod(p + c/2, c) - c/2; limited: p - c*clamp(round(p/c + (n-1)/2), 0, n-1) + c*(n-1)/2"),
     Entry("repeat_polar", "modifier", ((P("n", "count", REQUIRED, count_at_least(1), "copies"),),),
           "n copies around the y axis (the origin in 2D), the first on +x", "exact", dims=(2, 3),
@@ -215,11 +222,13 @@ ENTRIES: tuple[Entry, ...] = (
     # materials and textures
     Entry("color", "material", ((P("c", "color", REQUIRED, None, "linear RGB or a texture"),),
                                 (P("r", "num", REQUIRED), P("g", "num", REQUIRED), P("b", "num", REQUIRED))),
-          "sets the colour of the shapes below it that have none", dims=(2, 3)),
+          "sets the colour of the shapes below it that have none", dims=(2, 3),
+          ir_ops=("material",)),
     Entry("material", "material", ((P("color", "color", _C, None, "linear RGB or a texture"),
                                     P("specular", "num", 0.2, nonneg, "specular strength"),
                                     P("shininess", "num", 32.0, positive, "specular exponent")),),
-          "a material for the shapes below it that have none", dims=(2, 3)),
+          "a material for the shapes below it that have none", dims=(2, 3),
+          ir_ops=("material",)),
     Entry("checker", "texture", ((P("size", "num", 1.0, positive, "cell size"),
                                   P("a", "color", (1.0, 1.0, 1.0)), P("b", "color", (0.1, 0.1, 0.1))),),
           "a 3D checkerboard", formula="a where floor(x/size)+floor(y/size)+floor(z/size) is even"),
