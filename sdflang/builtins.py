@@ -62,7 +62,7 @@ class Bound:
     call_span: object
 
 
-def _bind_names(form, args, call_span):
+def _bind_names(form, args, call_span, entry_name):
     """Map call arguments to the form's parameter names. Returns (mapping, None) or
     (None, diagnostic)."""
     out: dict = {}
@@ -77,8 +77,9 @@ def _bind_names(form, args, call_span):
     if len(positional) > len(params):
         extra = positional[len(params)]
         n = len(params)
-        return None, dg.ArgumentError(extra.span, f"too many arguments: this takes at most {n} "
-                                      f"positional argument{'s' if n != 1 else ''}")
+        return None, dg.ArgumentError(extra.span, f"too many arguments: `{entry_name}` takes at "
+                                      f"most {n} argument{'s' if n != 1 else ''}"
+                                      f"{' by position' if len(params) < len(form) else ''}")
     for p, a in zip(params, positional):
         out[p.name] = a
     names = [p.name for p in form]
@@ -87,13 +88,14 @@ def _bind_names(form, args, call_span):
             hint = dg.similar(a.name, names)
             return None, dg.ArgumentError(
                 a.span, f"unknown argument `{a.name}`",
-                help=f"did you mean `{hint}`?" if hint else f"the arguments are {', '.join(names)}")
+                help=f"did you mean `{hint}`?" if hint else
+                f"the arguments are {', '.join(f'`{n}`' for n in names)}")
         if a.name in out:
             return None, dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice")
         out[a.name] = a
     for p in form:
         if p.required and p.name not in out:
-            return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}`")
+            return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}` of `{entry_name}`")
     return out, None
 
 
@@ -193,7 +195,7 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
 
     first_error = None
     for i, form in enumerate(entry.forms):
-        mapping, err = _bind_names(form, args, call_span)
+        mapping, err = _bind_names(form, args, call_span, entry.name)
         if err is not None:
             first_error = first_error or (0, err)
             continue

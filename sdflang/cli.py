@@ -82,7 +82,10 @@ def check(scenes):
     status = 0
     for path in scenes:
         if not Path(path).is_file():
-            raise click.UsageError(f"no such file: {path}")
+            what = "a directory, not a scene file" if Path(path).is_dir() else "no such file"
+            click.echo(f"sdflang: error: {path}: {what}", err=True)
+            status = 2
+            continue
         try:
             s = _load(path)
         except _SceneFailed as f:
@@ -109,10 +112,14 @@ def eval_cmd(scene, points_path, output, backend, sets, color):
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
     params = parse_set(sets)
+    if output and not Path(output).resolve().parent.is_dir():
+        raise click.UsageError(f"cannot write {output}: its directory does not exist")
     try:
         pts = np.load(points_path, allow_pickle=False)
-    except (OSError, ValueError) as e:
-        raise click.UsageError(f"cannot read the points file {points_path}: {e}") from None
+    except OSError as e:
+        raise click.UsageError(f"cannot read the points file {points_path}: {e.strerror or e}") from None
+    except ValueError:
+        raise click.UsageError(f"{points_path} is not a .npy file of numbers") from None
     s = _load(scene)
     if pts.ndim != 2 or pts.shape[1] != s.dim or not np.issubdtype(pts.dtype, np.number):
         raise click.UsageError(f"{points_path} must hold an N×{s.dim} array of numbers for this "

@@ -185,14 +185,15 @@ def render(diag: Diagnostic) -> str:
     head = f"{diag.severity}[{diag.code}]: {diag.message}"
     span = diag.span
     if span is None:
-        return f"sdflang: {head}"
+        return f"sdflang: {head}" + (f"\n  = help: {diag.help}" if diag.help else "")
     lines = [f"{span.source.name}:{span.line}:{span.col}: {head}"]
     text = span.source.text
     line_start = span.start - (span.col - 1)
     line_end = text.find("\n", line_start)
     if line_end < 0:
         line_end = len(text)
-    src_line = text[line_start:line_end]
+    src_line = "".join(ch if ch == "\t" or ch.isprintable() else "\ufffd"
+                       for ch in text[line_start:line_end])
     shown = src_line if len(src_line) <= 300 else src_line[: max(300, span.col + 40)] + " …"
     gutter = str(span.line)
     pad = " " * len(gutter)

@@ -8,6 +8,8 @@ whose definition failed is poisoned, and its uses report nothing more).
 from __future__ import annotations
 
 import math
+import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,12 +50,17 @@ class Scope:
     def __init__(self, parent: "Scope | None" = None):
         self.parent = parent
         self.names: dict = {}
+        self.spans: dict = {}
 
     def define(self, name: str, binding, span):
         if name in self.names and self.names[name] is not binding:
-            raise Bail(dg.Redefinition(span, f"`{name}` is already defined in this scope",
-                                       help="an inner block may shadow it; this one may not"))
+            first = self.spans.get(name)
+            where = f" (at line {first.line})" if first is not None and first.source is span.source \
+                else (f" (in {first.source.name})" if first is not None else "")
+            raise Bail(dg.Redefinition(span, f"`{name}` is already defined in this scope{where}",
+                                       help="use another name, or define it in an inner block"))
         self.names[name] = binding
+        self.spans[name] = span
 
     def lookup(self, name: str):
         s = self
@@ -89,10 +96,13 @@ class Elaborator:
         self.settings = Settings()
         self.imports: dict = {}  # resolved path -> Scope
         self.importing: list = []
+        self._reported: set = set()
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
         scope = Scope()
+        if ctx.path is not None:
+            self.importing.append(ctx.path)
         shapes, spans = self.statements(prog.stmts, scope, ctx, top=True)
         if self.errors:
             raise dg.SdfError(self.errors)
@@ -107,9 +117,17 @@ class Elaborator:
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
                      checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes))
 
+    def fatal(self, diag):
+        """A limit was hit: stop elaborating, reporting what was found so far."""
+        raise dg.SdfError(self.errors + [diag])
+
     def report(self, diag):
         if diag is None:
             return
+        key = (diag.code, diag.message, diag.span and (diag.span.source.name, diag.span.start))
+        if key in self._reported:
+            return  # the same mistake met again (a loop body, a def called twice)
+        self._reported.add(key)
         self.errors.append(diag)
         if len(self.errors) >= MAX_ERRORS:
             raise dg.SdfError(self.errors + [dg.LimitError(
@@ -151,7 +169,7 @@ class Elaborator:
             case ast.ExprStmt(expr=e):
                 if names_only:
                     return
-                setting = _setting_name(e)
+                setting = _setting_name(e, scope)
                 if setting:
                     if not top:
                         raise Bail(dg.SettingError(e.span, f"`{setting}` is a scene setting; "
@@ -206,8 +224,17 @@ class Elaborator:
                 data = path.read_bytes()
             except OSError as e:
                 raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
-            src = decode(data, str(path))
-            prog = parse(src)
+            try:
+                src = decode(data, _display_path(ctx.source.name, st.path))
+                prog = parse(src)
+            except dg.SdfError as e:
+                for d in e.diagnostics:
+                    self.report(d)
+                # the names it would have brought are poisoned, so their uses report nothing
+                text = data.decode("utf-8", "replace")
+                for name in re.findall(r"\b(?:let|def|param)\s+([A-Za-z_]\w*)", text):
+                    scope.names.setdefault(name, _POISON)
+                raise Bail(dg.ImportErr(st.span, f"`{st.path}` has errors")) from None
             self.importing.append(path)
             try:
                 sub = Scope()
@@ -225,12 +252,12 @@ class Elaborator:
                                   f"{describe(items)}"))
         ctx.iterations += len(items.items)
         if ctx.iterations > MAX_ITERATIONS:
-            raise Bail(dg.LimitError(st.span, f"more than {MAX_ITERATIONS} loop iterations in "
+            self.fatal(dg.LimitError(st.span, f"more than {MAX_ITERATIONS} loop iterations in "
                                      f"this file{self._inside()}"))
         for item in items.items:
-            inner = Scope(scope)
-            inner.define(st.var, item, st.var_span)
-            s, sp = self.statements(st.body, inner, ctx)
+            var = Scope(scope)
+            var.define(st.var, item, st.var_span)
+            s, sp = self.statements(st.body, Scope(var), ctx)  # the body may shadow the variable
             shapes.extend(s)
             spans.extend(sp)
 
@@ -293,7 +320,12 @@ class Elaborator:
                 v = self.expr(obj, scope, ctx)
                 return _swizzle(v, name)
             case ast.Application(items=items):
-                values = [self.applied(it, scope, ctx) for it in items[:-1]]
+                values = []
+                for it, nxt in zip(items[:-1], items[1:]):
+                    v = self.applied(it, scope, ctx)
+                    if not isinstance(v, APPLICABLE):
+                        raise Bail(_not_applicable(v, it, nxt))
+                    values.append(v)
                 return self.apply_all(items, values + [self.expr(items[-1], scope, ctx)])
             case ast.BlockApp(items=items, body=body):
                 return self.block_app(e, items, body, scope, ctx)
@@ -319,8 +351,11 @@ class Elaborator:
     def block_app(self, e, items, body, scope, ctx):
         head = self.applied(items[-1], scope, ctx)
         inner = Scope(scope)
+        before = len(self.errors)
         shapes, spans = self.statements(body, inner, ctx)
         if not shapes:
+            if len(self.errors) > before:
+                raise _Poison()
             raise Bail(dg.EmptyBlock(items[-1].span, "this block has no shapes"))
         if isinstance(head, OperatorV):
             result = lower.apply_operator(self.nodes, head, shapes, spans)
@@ -380,9 +415,10 @@ class Elaborator:
             return Num(tuple(sop("select", c, x, y) for x, y in zip(a.c, b.c)))
         if isinstance(a, BoolV) and isinstance(b, BoolV):
             return BoolV(sop("select", c, *(x.v if isinstance(x.v, Sym) else float(x.v) for x in (a, b))))
-        raise Bail(dg.NotConstant(e.test.span, f"a condition that selects between "
-                                  f"{describe(a)} and {describe(b)} must be known at compile "
-                                  f"time, but it depends on the param {names}"))
+        what = "shapes" if isinstance(a, ShapeV) and isinstance(b, ShapeV) else \
+            f"{describe(a)} and {describe(b)}"
+        raise Bail(dg.NotConstant(e.test.span, f"a condition that selects between {what} must "
+                                  f"be known at compile time, but it depends on the param {names}"))
 
     # ------------------------------------------------------------------ calls
     def call(self, name, args, e, scope: Scope, ctx):
@@ -404,10 +440,11 @@ class Elaborator:
         entry = spec.BY_NAME.get(name)
         if entry is None:
             hint = dg.similar(name, scope.visible() | set(spec.all_names()))
-            what = "shape" if hint in spec.SHAPES else "name"
-            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`",
-                                      help=f"there is a {what} with a similar name: `{hint}`"
-                                      if hint else None))
+            if hint in spec.SHAPES:
+                help = f"there is a shape with a similar name: `{hint}`"
+            else:
+                help = f"did you mean `{hint}`?" if hint else None
+            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`", help=help))
         if entry.kind == "setting":
             raise Bail(dg.SettingError(e.span, f"`{name}` is a scene setting; it may only stand "
                                        "at the top level as a statement of its own"))
@@ -481,6 +518,9 @@ class Elaborator:
                                          "compile time?"))
         names = [p.name for p in node.params]
         given: dict = {}
+        for a, b in zip(args, args[1:]):
+            if a.name is not None and b.name is None:
+                raise Bail(dg.ArgumentError(b.span, "a positional argument cannot follow a named one"))
         positional = [a for a in args if a.name is None]
         if len(positional) > len(names):
             raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
@@ -512,7 +552,10 @@ class Elaborator:
                                                 f"`{node.name}`"))
             if node.body is not None:
                 return self.expr(node.body, inner, d.file)
+            before = len(self.errors)
             shapes, spans = self.statements(node.block, inner, d.file)
+            if not shapes and len(self.errors) > before:
+                raise _Poison()
             if not shapes:
                 raise Bail(dg.EmptyBlock(node.name_span, f"the body of `{node.name}` has no shapes"))
             union = OperatorV(spec.BY_NAME["union"], {}, node.span)
@@ -522,7 +565,7 @@ class Elaborator:
 
     def _count(self):
         if len(self.nodes) > MAX_NODES:
-            raise Bail(dg.LimitError(None, f"the scene has more than {MAX_NODES} IR nodes"
+            self.fatal(dg.LimitError(None, f"the scene has more than {MAX_NODES} IR nodes"
                                      f"{self._inside()}"))
 
     def _inside(self) -> str:
@@ -536,7 +579,7 @@ def _defined_names(st) -> list[str]:
     return []
 
 
-def _setting_name(e) -> str | None:
+def _setting_name(e, scope) -> str | None:
     if isinstance(e, ast.Call) and isinstance(e.func, ast.Name):
         name = e.func.id
     elif isinstance(e, ast.Name):
@@ -544,7 +587,9 @@ def _setting_name(e) -> str | None:
     else:
         return None
     entry = spec.BY_NAME.get(name)
-    return name if entry is not None and entry.kind == "setting" else None
+    if entry is None or entry.kind != "setting" or scope.lookup(name) is not None:
+        return None  # a user name shadows the setting
+    return name
 
 
 def _name_span(e):
@@ -559,6 +604,22 @@ def _not_a_shape(v, span):
         return dg.TypeErr(span, f"{describe(v)} needs a shape to apply to",
                           help="write it before a shape or a block: `translate(1, 0, 0) sphere;`")
     return dg.TypeErr(span, f"a statement must be a shape, not {describe(v)}")
+
+
+def _not_applicable(v, item, nxt):
+    text = item.span.source.text
+    newline = "\n" in text[item.span.end:nxt.span.start]
+    if newline or isinstance(v, ShapeV):
+        return dg.TypeErr(item.span, f"{describe(v)} cannot be applied to what follows it",
+                          help="is a `;` missing after it?")
+    return dg.TypeErr(item.span, f"{describe(v)} cannot be applied to anything; only modifiers "
+                      "and operators can")
+
+
+def _display_path(importer: str, relative: str) -> str:
+    """How an imported file is named in diagnostics: its path joined to the importing file's
+    name as that is shown (so a scene given as `a/b.sdf` reports `a/lib/parts.sdf`)."""
+    return os.path.normpath(os.path.join(os.path.dirname(importer), relative))
 
 
 def _bool_op(op, *args):

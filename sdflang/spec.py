@@ -108,7 +108,8 @@ def _cone_check(a):
 
 
 def _period_check(a):
-    if a.get("count") is not None and len(a["count"]) not in (1, len(a["period"])):
+    count, period = a.get("count"), a["period"]
+    if count is not None and len(count) > 1 and len(period) > 1 and len(count) != len(period):
         return "count", "must be a number or a vector of the same size as the period"
     return None
 

@@ -181,7 +181,7 @@ def elementwise(op: str, *nums: Num, what: str | None = None) -> Num:
     for x in nums:
         if x.dim not in (1, n):
             raise Fault("TypeErr", f"{what} needs vectors of the same size, not "
-                        f"{', '.join(describe(y) for y in nums)}")
+                        f"{' and '.join(describe(y) for y in nums)}")
         comps.append(x.c * n if x.dim == 1 else x.c)
     return Num(tuple(sop(op, *col) for col in zip(*comps)))
 

@@ -95,6 +95,12 @@ class _ToAst(Transformer_NonRecursive):
         return ast.For(str(var), it, block, True, span=self._s(meta),
                        var_span=_tok_span(self.src, var))
 
+    def for_name(self, meta, c):
+        var, name, block = c
+        it = ast.Name(str(name), span=_tok_span(self.src, name))
+        return ast.For(str(var), it, block, True, span=self._s(meta),
+                       var_span=_tok_span(self.src, var))
+
     def import_stmt(self, meta, c):
         return ast.Import(str(c[0])[1:-1], span=self._s(meta))
 
@@ -192,8 +198,8 @@ _EXAMPLES = {
                      "let a = 1 < ;", "let a = c ? : 1;", "let a = c ? 1 : ;", "let a = );"],
     "missing_in": ["for i range(3) a;", "for i = 0 a;", "for i range(3) { a; }"],
     "missing_range": ["for i in 3 a;", "for i in ;", "for i in { a; }", "for i in a;"],
-    "string_outside_import": ['let a = "x";', 'sphere("x");', '"x";', 'import x;',
-                              'let a = 1 + "x";'],
+    "string_outside_import": ['let a = "x";', 'sphere("x");', '"x";', 'let a = 1 + "x";'],
+    "import_needs_string": ["import x;", "import ;", "import 1;", "import (x);"],
     "stray_block": ["{ sphere; }", "let a = 1; { sphere; }", "union { { a; } }"],
     "unmatched_close": ["}", ")", "]", "let a = 1; }", "sphere(1));", "let a = 1 );"],
 }
@@ -208,6 +214,8 @@ _MESSAGES = {
     "missing_in": ("expected `in` after the loop variable", "write `for NAME in range(N) …`"),
     "missing_range": ("a `for` loop runs over `range(…)` or a list", "write `for NAME in range(N) …`"),
     "string_outside_import": ("a string may only appear as the path of an `import`", None),
+    "import_needs_string": ("expected the path of the file to import, as a string",
+                            'write `import "relative/path.sdf";`'),
     "stray_block": ("a block `{ … }` must follow an operator, a modifier, a `def` or a `for`",
                     "to union shapes write `union { … }`"),
     "unmatched_close": ("this closing bracket has no opening one", None),
@@ -284,7 +292,11 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
         ch = text[pos]
         if ch == '"':
             return dg.SyntaxErr(dg.span_at(source, pos, pos + 1), "this string is never closed")
-        return dg.SyntaxErr(dg.span_at(source, pos, pos + 1), f"unexpected character `{ch}`")
+        if text.startswith("/*", pos):
+            return dg.SyntaxErr(dg.span_at(source, pos, pos + 2), "this comment is never closed",
+                                help="a block comment ends with `*/`")
+        shown = f"`{ch}`" if ch.isprintable() else f"U+{ord(ch):04X}"
+        return dg.SyntaxErr(dg.span_at(source, pos, pos + 1), f"unexpected character {shown}")
     tok = getattr(exc, "token", None)
     at_end = isinstance(exc, UnexpectedEOF) or (tok is not None and tok.type == "$END")
     if at_end:
@@ -299,9 +311,14 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
         if label == "missing_semicolon":
             return dg.SyntaxErr(span, "expected `;` at the end of the input",
                                 help="statements end with `;`")
+        if label == "missing_expr":
+            return dg.SyntaxErr(span, "expected an expression at the end of the input")
         return dg.SyntaxErr(span, "unexpected end of input")
     pos = base + tok.start_pos
     span = dg.span_at(source, pos, base + tok.end_pos)
+    if text.startswith("/*", pos):
+        return dg.SyntaxErr(dg.span_at(source, pos, pos + 2), "this comment is never closed",
+                            help="a block comment ends with `*/`")
     found = names.get(tok.type, f"`{tok}`")
     if tok.type in ("NAME", "NUMBER"):
         found = f"`{tok}`"
@@ -310,9 +327,11 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
         return dg.SyntaxErr(span, f"`{tok}` is a keyword and cannot be used as a name")
     if label == "missing_semicolon":
         end = _prev_token_end(text, pos)
-        return dg.SyntaxErr(dg.span_at(source, end, end + 1 if end < pos else end),
-                            f"expected `;` after this statement, found {found}",
-                            help="statements end with `;`")
+        d = dg.SyntaxErr(dg.span_at(source, end, end + 1 if end < pos else end),
+                         f"expected `;` after this statement, found {found}",
+                         help="statements end with `;`")
+        d.resume_at = pos  # the next statement starts at the unexpected token
+        return d
     if label:
         msg, hlp = _MESSAGES[label]
         return dg.SyntaxErr(span, f"{msg}, found {found}" if label.startswith("missing")
@@ -408,7 +427,9 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
     text = source.text
     pos = errors[0].span.end
     while len(errors) < MAX_ERRORS:
-        resume = _next_statement(text, max(pos, errors[-1].span.start))
+        resume = getattr(errors[-1], "resume_at", None)
+        if resume is None:
+            resume = _next_statement(text, max(pos, errors[-1].span.start))
         if resume is None or resume >= len(text):
             break
         try:
@@ -416,7 +437,7 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
             break
         except UnexpectedInput as e:
             d = _syntax_diag(source, e, resume)
-            if d.span.start < resume or (d.span.start == errors[-1].span.start):
+            if d.span.start < resume and not hasattr(d, "resume_at") or d.span.start == errors[-1].span.start:
                 break
             errors.append(d)
             pos = d.span.end
