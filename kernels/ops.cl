@@ -1,0 +1,110 @@
+// sdflang operators: op_* combine two distances (a the left child, b the right one; a left fold
+// applies them child by child), p_* fold or move the point before the child is evaluated.
+// The smooth operators also give h, the weight of a's material in the blend (1 keeps a's).
+
+// union; exact outside the shapes, a bound inside where they overlap
+FN VT op_union(VT a, VT b) { return vmin(a, b); }
+
+// intersection; bound
+FN VT op_intersection(VT a, VT b) { return vmax(a, b); }
+
+// difference a - b; bound
+FN VT op_difference(VT a, VT b) { return vmax(a, -b); }
+
+// Quilez's polynomial smooth union of radius k (k <= 0: the hard union); bound
+FN VT op_smooth_union(VT a, VT b, float k, VT *h) {
+    if (k <= 0.0f) {
+        *h = VSEL((VT)(0.0f), (VT)(1.0f), VM(a <= b));
+        return vmin(a, b);
+    }
+    VT w = vclamp(0.5f + 0.5f * (b - a) / k, 0.0f, 1.0f);
+    *h = w;
+    return b + (a - b) * w - k * w * (1.0f - w);
+}
+
+// smooth intersection of radius k (k <= 0: the hard intersection); bound
+FN VT op_smooth_intersection(VT a, VT b, float k, VT *h) {
+    if (k <= 0.0f) {
+        *h = VSEL((VT)(0.0f), (VT)(1.0f), VM(a >= b));
+        return vmax(a, b);
+    }
+    VT w = vclamp(0.5f - 0.5f * (b - a) / k, 0.0f, 1.0f);
+    *h = w;
+    return b + (a - b) * w + k * w * (1.0f - w);
+}
+
+// smooth difference a - b of radius k (k <= 0: the hard difference); bound
+FN VT op_smooth_difference(VT a, VT b, float k) {
+    if (k <= 0.0f) return vmax(a, -b);
+    VT w = vclamp(0.5f - 0.5f * (a + b) / k, 0.0f, 1.0f);
+    return a + (-b - a) * w + k * w * (1.0f - w);
+}
+
+// one axis of infinite repetition with period c > 0: mod(x + c/2, c) - c/2
+FN VT p_repeat(VT x, float c) { return vmod(x + 0.5f * c, c) - 0.5f * c; }
+
+// one axis of n copies with period c, centred: i = clamp(round(x/c + (n-1)/2), 0, n-1)
+FN VT p_repeat_limited(VT x, float c, float n) {
+    float mid = 0.5f * (n - 1.0f);
+    VT i = vclamp(floor(x / c + mid + 0.5f), 0.0f, n - 1.0f);
+    return x - c * (i - mid);
+}
+
+// n copies around an axis: (u, v) is the plane around it (xz in 3D, xy in 2D), the copy at
+// angle 0 on +u; s = tau/n
+FN void p_repeat_polar(VT *u, VT *v, float s) {
+    VT r = vlen2(*u, *v);
+    VT a = atan2(*v, *u);
+    a = vmod(a + 0.5f * s, s) - 0.5f * s;
+    *u = r * cos(a);
+    *v = r * sin(a);
+}
+
+// the xy profile of an extrusion of full height h along z; d2 the 2D distance; exact
+FN VT op_extrude(VT d2, VT z, float h) {
+    VT wy = fabs(z) - 0.5f * h;
+    return vmin(vmax(d2, wy), (VT)(0.0f)) + vlen2(vmax(d2, (VT)(0.0f)), vmax(wy, (VT)(0.0f)));
+}
+
+// ---------------------------------------------------------------- solid textures
+
+// mask: where floor(x/size) + floor(y/size) + floor(z/size) is even
+FN VI tx_checker(VT x, VT y, VT z, float size) {
+    VT k = floor(x / size) + floor(y / size) + floor(z / size);
+    return VM(vmod(k, 2.0f) == 0.0f);
+}
+
+// mask: where floor(x/width) is even
+FN VI tx_stripes(VT x, float width) { return VM(vmod(floor(x / width), 2.0f) == 0.0f); }
+
+// the noise's lattice hash (docs/language.md, "the noise texture"), on wrapping uint32
+FN VU tx_hash(VI ix, VI iy, VI iz) {
+    VU h = VASU(ix) * 0x8DA6B343u + VASU(iy) * 0xD8163841u + VASU(iz) * 0xCB1AB31Fu;
+    h ^= h >> 16;
+    h *= 0x7FEB352Du;
+    h ^= h >> 15;
+    h *= 0x846CA68Bu;
+    h ^= h >> 16;
+    return h;
+}
+
+// lattice value in [0, 1): the top 24 bits of the hash / 2^24 (exact in float)
+FN VT tx_lattice(VI ix, VI iy, VI iz) {
+    return VCONVF(VCONVI(tx_hash(ix, iy, iz) >> 8)) * (1.0f / 16777216.0f);
+}
+
+// value noise at q (already divided by the scale): trilinear, smoothstep fade
+FN VT tx_noise(VT x, VT y, VT z) {
+    VT fx = floor(x), fy = floor(y), fz = floor(z);
+    VI ix = VCONVI(fx), iy = VCONVI(fy), iz = VCONVI(fz);
+    VT tx = x - fx, ty = y - fy, tz = z - fz;
+    VT ux = tx * tx * (3.0f - 2.0f * tx), uy = ty * ty * (3.0f - 2.0f * ty),
+       uz = tz * tz * (3.0f - 2.0f * tz);
+    VT n = (VT)(0.0f);
+    for (int c = 0; c < 8; c++) {
+        int dx = c >> 2, dy = (c >> 1) & 1, dz = c & 1;
+        VT w = (dx ? ux : 1.0f - ux) * (dy ? uy : 1.0f - uy) * (dz ? uz : 1.0f - uz);
+        n += w * tx_lattice(ix + dx, iy + dy, iz + dz);
+    }
+    return n;
+}

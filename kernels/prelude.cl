@@ -1,0 +1,73 @@
+// sdflang kernel prelude: the lane type, attributes and small vector helpers.
+//
+// Conventions of every file in kernels/: right-handed, y up, every primitive centred on the
+// origin; a point is passed as separate lane coordinates (x, y[, z]) first, then the shape's
+// parameters as uniform floats. One comment line per function says what it is and ends with
+// *exact* or *bound* where it returns a distance.
+//
+// Build options (set by sdflang/opencl/runtime.py):
+//   LANES      1 or 16: the lane type VT is float or float16; scene code is written once
+//              against VT, so the same source serves the packet tracer and the evaluator.
+//   SDF_TARGET_FIX  on x86-64 PoCL: give our functions the target feature of PoCL's builtin
+//              library so that sqrt/fma/floor... inline instead of becoming calls.
+
+#ifndef LANES
+#define LANES 16
+#endif
+
+#ifdef SDF_TARGET_FIX
+#define SDF_TARGET __attribute__((target("clwb")))
+#else
+#define SDF_TARGET
+#endif
+
+#define FN static inline __attribute__((always_inline)) SDF_TARGET
+// kernels: force 512-bit code, or LLVM may split float16 into two halves
+#if defined(__clang__) && LANES == 16
+#define SDF_KERNEL __attribute__((min_vector_width(512))) SDF_TARGET
+#else
+#define SDF_KERNEL SDF_TARGET
+#endif
+
+#if LANES == 1
+typedef float VT;
+typedef int VI;
+typedef uint VU;
+// a mask: all bits set where the condition holds (as vector comparisons give)
+#define VM(c) (-(int)(c))
+#define VSEL(a, b, m) ((m) ? (b) : (a))
+#define VANY(m) ((m) != 0)
+#define VCONVF(x) ((float)(x))
+#define VCONVI(x) ((int)(x))
+#define VASU(x) as_uint(x)
+#else
+typedef float16 VT;
+typedef int16 VI;
+typedef uint16 VU;
+#define VM(c) (c)
+// select(a, b, m): b where m (all bits set), else a; one blend instruction on AVX-512
+#define VSEL(a, b, m) select((a), (b), (m))
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_or)
+#define VANY(m) (__builtin_reduce_or(m) < 0)
+#endif
+#endif
+#ifndef VANY
+#define VANY(m) any(m)
+#endif
+#define VCONVF(x) convert_float16(x)
+#define VCONVI(x) convert_int16(x)
+#define VASU(x) as_uint16(x)
+#endif
+
+// min/max as comparisons: one instruction, no NaN bookkeeping (fmin/fmax keep it)
+FN VT vmin(VT a, VT b) { return VSEL(b, a, a < b); }
+FN VT vmax(VT a, VT b) { return VSEL(b, a, a > b); }
+FN VT vclamp(VT x, float lo, float hi) { return vmin(vmax(x, (VT)(lo)), (VT)(hi)); }
+FN VT vclampv(VT x, VT lo, VT hi) { return vmin(vmax(x, lo), hi); }
+FN VT vlen2(VT x, VT y) { return sqrt(x * x + y * y); }
+FN VT vlen3(VT x, VT y, VT z) { return sqrt(x * x + y * y + z * z); }
+// mod(x, c) = x - c*floor(x/c): floor-based, as GLSL (not C's fmod)
+FN VT vmod(VT x, float c) { return x - c * floor(x / c); }
+// the contract's mix: b + (a - b)*h written out (OpenCL's mix() may be off by 1e-3)
+FN VT vmix(VT a, VT b, VT t) { return a + (b - a) * t; }

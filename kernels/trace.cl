@@ -1,0 +1,253 @@
+// sdflang tracer: camera, sphere tracing in 16-lane packets, normals, shading, and the
+// evaluation kernels. Concatenated after prelude.cl, sdf.cl, ops.cl and the generated scene,
+// which defines
+//     FN VT scene_dist(VT x, VT y, VT z, constant float *U)
+//     FN VT scene_mat(VT x, VT y, VT z, constant float *U, VT *r, VT *g, VT *b, VT *sp, VT *sh)
+// (2D scenes take (x, y) and have no tracer).
+//
+// Everything that may change between frames lives in the uniform buffer U (layout below, kept
+// identical in sdflang/opencl/layout.py), so a new camera, light or param never rebuilds.
+// A work-item traces PACKETS packets of TX x TY pixels, interleaved step by step so that the
+// core always has independent work (PERFORMANCE.md, findings 1 and 2).
+
+#define U_EYE 0
+#define U_FWD 3
+#define U_RIGHT 6
+#define U_UP 9
+#define U_TAN 12
+#define U_EPS 13
+#define U_TMAX 14
+#define U_SHADOWS 15
+#define U_SOFT 16
+#define U_AMBIENT 17
+#define U_BG_TOP 18
+#define U_BG_BOTTOM 21
+#define U_NLIGHTS 24
+#define U_LIGHTS 32
+#define LIGHT_STRIDE 8
+
+#ifndef TX
+#define TX 8
+#endif
+#ifndef TY
+#define TY 2
+#endif
+#ifndef PACKETS
+#define PACKETS 3
+#endif
+// set from sdflang/shading.py by the runtime; the defaults are the same numbers
+#ifndef SHADOW_STEPS
+#define SHADOW_STEPS 64
+#endif
+#ifndef SHADOW_OFFSET_REL
+#define SHADOW_OFFSET_REL 4.0f
+#endif
+
+#if defined(SCENE_3D) && LANES == 16
+#define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+
+// the normal step: float32 needs it to grow with the distance from the origin
+FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
+
+// unit normal by the tetrahedral stencil; (0, 1, 0) where the gradient vanishes
+FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
+    VT h = normal_step(x, y, z);
+    VT a = scene_dist(x + h, y - h, z - h, U);
+    VT b = scene_dist(x - h, y - h, z + h, U);
+    VT c = scene_dist(x - h, y + h, z - h, U);
+    VT d = scene_dist(x + h, y + h, z + h, U);
+    VT gx = a - b - c + d, gy = c + d - a - b, gz = b + d - a - c;
+    VT len = vlen3(gx, gy, gz);
+    VI zero = VM(len == 0.0f);
+    VT inv = 1.0f / VSEL(len, (VT)(1.0f), zero);
+    *nx = VSEL(gx * inv, (VT)(0.0f), zero);
+    *ny = VSEL(gy * inv, (VT)(1.0f), zero);
+    *nz = VSEL(gz * inv, (VT)(0.0f), zero);
+}
+
+// render one tile: pixels [ox, ox + tw) x [oy, oy + th) of a W x H image; writes RGBA (linear,
+// A = 1 on a hit) and AOVs (t, normal x y z, steps) at the pixels' places in the whole image
+SDF_KERNEL
+kernel void render(global float *restrict rgba, global float *restrict aov,
+                   constant float *U, int W, int H, int ox, int oy, int tw, int th,
+                   int max_steps) {
+    const int gx = get_global_id(0), gy = get_global_id(1);
+    const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
+    const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
+    const float eps = U[U_EPS], tmax = U[U_TMAX];
+
+    VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
+    VI act[PACKETS], hit[PACKETS], steps[PACKETS], inside[PACKETS];
+    const VI lx = IOTA % TX + (ox + gx * TX);
+    #pragma unroll
+    for (int k = 0; k < PACKETS; k++) {
+        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
+        inside[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
+        // LANGUAGE.md §8: u = (2*(i+0.5)/W - 1) * (W/H) * tan(fov/2), v = (1 - 2*(j+0.5)/H) * tan(fov/2)
+        VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
+        VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
+        VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
+        VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
+        VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
+        VT inv = 1.0f / vlen3(rx, ry, rz);
+        dx[k] = rx * inv; dy[k] = ry * inv; dz[k] = rz * inv;
+        t[k] = (VT)(0.0f);
+        act[k] = inside[k];
+        hit[k] = (VI)(0);
+        steps[k] = (VI)(0);
+    }
+    for (int i = 0; i < max_steps; i++) {
+        VI any_active = (VI)(0);
+        #pragma unroll
+        for (int k = 0; k < PACKETS; k++) {
+            if (VANY(act[k])) {
+                VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], U);
+                steps[k] -= act[k];
+                VI h = (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];
+                hit[k] |= h;
+                act[k] &= ~h;
+                t[k] = VSEL(t[k], t[k] + d, act[k]);
+                act[k] &= (t[k] < tmax);
+                any_active |= act[k];
+            }
+        }
+        if (!VANY(any_active)) break;
+    }
+
+    #pragma unroll
+    for (int k = 0; k < PACKETS; k++) {
+        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
+        // background: a vertical gradient by the ray's elevation
+        VT s = 0.5f * (dy[k] + 1.0f);
+        VT r = U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s;
+        VT g = U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s;
+        VT b = U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s;
+        VT depth = VSEL((VT)(INFINITY), t[k], hit[k]);
+        VT nx = (VT)(0.0f), ny = (VT)(0.0f), nz = (VT)(0.0f);
+        if (VANY(hit[k])) {
+            VT px = ex + dx[k] * t[k], py = ey + dy[k] * t[k], pz = ez + dz[k] * t[k];
+            VT mnx, mny, mnz;
+            normal_at(px, py, pz, U, &mnx, &mny, &mnz);
+            VT cr, cg, cb, sp, sh;
+            scene_mat(px, py, pz, U, &cr, &cg, &cb, &sp, &sh);
+            VT lr = (VT)(U[U_AMBIENT]), lg = lr, lb = lr;
+            const int nl = (int)U[U_NLIGHTS];
+            for (int l = 0; l < nl; l++) {
+                constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
+                VT Lx, Ly, Lz, ldist;
+                if (L[0] == 0.0f) {  // directional: towards the light
+                    Lx = (VT)(L[1]); Ly = (VT)(L[2]); Lz = (VT)(L[3]);
+                    ldist = (VT)(tmax);
+                } else {             // point light
+                    Lx = L[1] - px; Ly = L[2] - py; Lz = L[3] - pz;
+                    ldist = vlen3(Lx, Ly, Lz);
+                    VT inv = 1.0f / vmax(ldist, (VT)(1e-20f));
+                    Lx *= inv; Ly *= inv; Lz *= inv;
+                }
+                VT lam = vmax(mnx * Lx + mny * Ly + mnz * Lz, (VT)(0.0f));
+                VI lit = hit[k] & VM(lam > 0.0f);
+                VT vis = (VT)(1.0f);
+                if (U[U_SHADOWS] > 0.0f && VANY(lit)) {
+                    // march towards the light from just above the surface
+                    VT off = SHADOW_OFFSET_REL * eps * vmax(t[k], (VT)(1.0f)) + 1e-3f;
+                    VT sx = px + mnx * off, sy = py + mny * off, sz = pz + mnz * off;
+                    VT st = (VT)(0.0f);
+                    VI sact = lit;
+                    const float soft = U[U_SOFT];
+                    const int hard = U[U_SHADOWS] < 1.5f;
+                    for (int j = 0; j < SHADOW_STEPS && VANY(sact); j++) {
+                        VT d = scene_dist(sx + Lx * st, sy + Ly * st, sz + Lz * st, U);
+                        VI blocked = VM(d < eps * vmax(st, (VT)(1.0f))) & sact;
+                        vis = VSEL(vis, (VT)(0.0f), blocked);
+                        sact &= ~blocked;
+                        if (!hard) {
+                            VT pen = soft * d / vmax(st, (VT)(1e-3f));
+                            vis = VSEL(vis, vmin(vis, vclamp(pen, 0.0f, 1.0f)), sact);
+                        }
+                        st = VSEL(st, st + d, sact);
+                        sact &= VM(st < ldist);
+                    }
+                }
+                VT e = lam * vis;
+                lr += e * L[4]; lg += e * L[5]; lb += e * L[6];
+            }
+            r = VSEL(r, cr * lr, hit[k]);
+            g = VSEL(g, cg * lg, hit[k]);
+            b = VSEL(b, cb * lb, hit[k]);
+            nx = VSEL(nx, mnx, hit[k]); ny = VSEL(ny, mny, hit[k]); nz = VSEL(nz, mnz, hit[k]);
+        }
+        VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit[k]);
+        VT stp = VCONVF(steps[k]);
+        float fr[16], fg[16], fb[16], fa[16], fd[16], fx[16], fy[16], fz[16], fs[16];
+        int in[16];
+        vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
+        vstore16(depth, 0, fd); vstore16(nx, 0, fx); vstore16(ny, 0, fy); vstore16(nz, 0, fz);
+        vstore16(stp, 0, fs); vstore16(inside[k], 0, in);
+        for (int l = 0; l < 16; l++) {
+            if (!in[l]) continue;
+            const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
+            vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
+            aov[5 * pix + 0] = fd[l];
+            aov[5 * pix + 1] = fx[l];
+            aov[5 * pix + 2] = fy[l];
+            aov[5 * pix + 3] = fz[l];
+            aov[5 * pix + 4] = fs[l];
+        }
+        (void)ly;
+    }
+}
+#endif
+
+// ---------------------------------------------------------------- evaluation at points
+
+// distances at n points given as planes x[], y[], z[] (z ignored in 2D)
+SDF_KERNEL
+kernel void eval_dist(global const float *restrict px, global const float *restrict py,
+                      global const float *restrict pz, global float *restrict out,
+                      constant float *U, int n) {
+    const int i = get_global_id(0) * LANES;
+    if (i >= n) return;
+#if LANES == 1
+    VT x = px[i], y = py[i], z = pz[i];
+#else
+    // the host pads the arrays to a multiple of LANES
+    VT x = vload16(0, px + i), y = vload16(0, py + i), z = vload16(0, pz + i);
+#endif
+#ifdef SCENE_3D
+    VT d = scene_dist(x, y, z, U);
+#else
+    VT d = scene_dist(x, y, U);
+    (void)z;
+#endif
+#if LANES == 1
+    out[i] = d;
+#else
+    vstore16(d, 0, out + i);
+#endif
+}
+
+// material colours (r, g, b planes) at n points
+SDF_KERNEL
+kernel void eval_color(global const float *restrict px, global const float *restrict py,
+                       global const float *restrict pz, global float *restrict out,
+                       constant float *U, int n) {
+    const int i = get_global_id(0) * LANES;
+    if (i >= n) return;
+#if LANES == 1
+    VT x = px[i], y = py[i], z = pz[i];
+#else
+    VT x = vload16(0, px + i), y = vload16(0, py + i), z = vload16(0, pz + i);
+#endif
+    VT r, g, b, sp, sh;
+#ifdef SCENE_3D
+    scene_mat(x, y, z, U, &r, &g, &b, &sp, &sh);
+#else
+    scene_mat(x, y, U, &r, &g, &b, &sp, &sh);
+    (void)z;
+#endif
+#if LANES == 1
+    out[i] = r; out[n + i] = g; out[2 * n + i] = b;
+#else
+    vstore16(r, 0, out + i); vstore16(g, 0, out + n + i); vstore16(b, 0, out + 2 * n + i);
+#endif
+}

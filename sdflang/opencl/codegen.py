@@ -1,0 +1,314 @@
+"""IR -> OpenCL C: the scene functions `scene_dist` and `scene_mat` as straight-line SSA text.
+
+Every node becomes a call of the hand-written library (kernels/sdf.cl, kernels/ops.cl) or a
+line of arithmetic; a node reached twice with the same point is emitted once. Numbers that
+depend on a param are not literals: they are slots of the uniform buffer U, computed on the host
+(`Scene.uniforms`), so new param values never rebuild the program. No user text reaches the C
+source: names are generated (`d12`, `p3x`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..ir import Node, Sym
+from ..values import sop
+
+SCENE_BASE = 96  # U[0:96] is the tracer's header (kernels/trace.cl); scene slots follow
+
+
+def lit(x: float) -> str:
+    """A float32 literal that reads back as the same float32, printed deterministically."""
+    f = np.float32(x)
+    if not np.isfinite(f):
+        raise ValueError(f"non-finite constant {x!r}")
+    s = str(f)  # numpy's shortest repr that reads back as the same float32: 0.1, 1e-05, 2.0
+    if "." not in s and "e" not in s:
+        s += ".0"
+    return f"{s}f" if not s.startswith("-") else f"({s}f)"
+
+
+@dataclass
+class Emitted:
+    """The generated scene code and the host-side values of its uniform slots."""
+
+    source: str
+    slots: tuple  # floats or Syms, U[SCENE_BASE + i]
+    dim: int
+
+
+class _Emitter:
+    def __init__(self, dim: int):
+        self.dim = dim
+        self.lines: list[str] = []
+        self.count = 0
+        self.slots: list = []
+        self.slot_of: dict = {}
+        self.consts: list[str] = []
+        self.const_of: dict = {}
+        self.memo: dict = {}
+
+    # ---------------------------------------------------------------- values
+    def u(self, x) -> str:
+        """A uniform scalar: a literal, or the U slot holding a param-dependent value."""
+        if not isinstance(x, Sym):
+            return lit(x)
+        if x not in self.slot_of:
+            self.slot_of[x] = len(self.slots)
+            self.slots.append(x)
+        return f"U[{SCENE_BASE + self.slot_of[x]}]"
+
+    def tmp(self, expr: str, kind: str = "VT") -> str:
+        self.count += 1
+        name = f"v{self.count}"
+        self.lines.append(f"    {kind} {name} = {expr};")
+        return name
+
+    def const_array(self, points) -> str:
+        key = tuple(points)
+        if key not in self.const_of:
+            name = f"poly{len(self.consts)}"
+            body = ", ".join(f"(float2)({lit(x)}, {lit(y)})" for x, y in points)
+            self.consts.append(f"constant float2 {name}[{len(points)}] = {{{body}}};")
+            self.const_of[key] = name
+        return self.const_of[key]
+
+    # ---------------------------------------------------------------- distance
+    def dist(self, node: Node, p: tuple) -> str:
+        key = (id(node), p)
+        if key not in self.memo:
+            self.memo[key] = self._dist(node, p)
+        return self.memo[key]
+
+    def _dist(self, node: Node, p: tuple) -> str:
+        op, a = node.op, node.args
+        if op in PRIMS:
+            return self.tmp(PRIMS[op](self, p, *a))
+        if op in COMBINE:
+            d = self.dist(node.children[0], p)
+            for child in node.children[1:]:
+                d, _ = self.combine(op, a, d, self.dist(child, p))
+            return d
+        q, post = self.point_op(node, p)
+        d = self.dist(node.children[0], q)
+        return self.tmp(post(d)) if post else d
+
+    def combine(self, op, args, d, e):
+        """One step of the left fold: (distance, h or None); h weighs d's material."""
+        if op in ("union", "intersection", "difference"):
+            return self.tmp(f"op_{op}({d}, {e})"), None
+        if op == "smooth_difference":
+            return self.tmp(f"op_smooth_difference({d}, {e}, {self.u(args[0])})"), None
+        h = self.tmp("(VT)(0.0f)")
+        return self.tmp(f"op_{op}({d}, {e}, {self.u(args[0])}, &{h})"), h
+
+    def point_op(self, node: Node, p: tuple):
+        """The point the child sees, and the text finishing the child's distance (or None)."""
+        op, a = node.op, node.args
+        if op == "translate":
+            return tuple(c if _zero(v) else self.tmp(f"{c} - {self.u(v)}")
+                         for c, v in zip(p, a[0])), None
+        if op == "rotate":
+            n = len(p)
+            m = a[0]
+            # p' = transpose(R) p; exact zeros and ones of the matrix are left out
+            cols = []
+            for col in range(n):
+                terms = [p[r] if _one(m[r * n + col]) else f"{self.u(m[r * n + col])} * {p[r]}"
+                         for r in range(n) if not _zero(m[r * n + col])]
+                cols.append(self.tmp(" + ".join(terms) or "(VT)(0.0f)"))
+            return tuple(cols), None
+        if op == "scale":
+            s = self.u(a[0])
+            return tuple(self.tmp(f"{c} / {s}") for c in p), (lambda d: f"{d} * {s}")
+        if op == "scale_axes":
+            q = tuple(self.tmp(f"{c} / {self.u(s)}") for c, s in zip(p, a[0]))
+            smin = a[0][0]
+            for s in a[0][1:]:
+                smin = sop("min", smin, s)
+            return q, (lambda d: f"{d} * {self.u(smin)}")
+        if op == "repeat":
+            return tuple(self._repeat_axis(c, per) for c, per in zip(p, a[0])), None
+        if op == "repeat_limited":
+            return tuple(c if _zero(per) else self._guard(per, f"p_repeat_limited({c}, {self.u(per)}, "
+                                                            f"{lit(n)})", c)
+                         for c, per, n in zip(p, a[0], a[1])), None
+        if op == "repeat_polar":
+            u, v = (0, 2) if len(p) == 3 else (0, 1)
+            cu, cv = self.tmp(p[u]), self.tmp(p[v])
+            self.lines.append(f"    p_repeat_polar(&{cu}, &{cv}, {lit(2 * math.pi / a[0])});")
+            q = list(p)
+            q[u], q[v] = cu, cv
+            return tuple(q), None
+        if op == "round":
+            return p, (lambda d: f"{d} - {self.u(a[0])}")
+        if op == "onion":
+            return p, (lambda d: f"fabs({d}) - {self.u(a[0])}")
+        if op == "extrude":
+            z = p[2]
+            return p[:2], (lambda d: f"op_extrude({d}, {z}, {self.u(a[0])})")
+        if op == "revolve":
+            r = self.tmp(f"vlen2({p[0]}, {p[2]}) - {self.u(a[0])}")
+            return (r, p[1]), None
+        if op == "material":
+            return p, None
+        raise KeyError(op)
+
+    def _repeat_axis(self, c: str, per) -> str:
+        if _zero(per):
+            return c
+        return self._guard(per, f"p_repeat({c}, {self.u(per)})", c)
+
+    def _guard(self, per, expr: str, c: str) -> str:
+        """A period known > 0 folds unconditionally; a param period of 0 leaves the axis."""
+        if not isinstance(per, Sym):
+            return self.tmp(expr)
+        return self.tmp(f"({self.u(per)} > 0.0f) ? {expr} : {c}")
+
+    # ---------------------------------------------------------------- materials
+    def mat(self, node: Node, p: tuple, m: tuple):
+        """(distance, material) where material is 5 names (r, g, b, specular, shininess)."""
+        key = (id(node), p, m)
+        if key in self.memo:
+            return self.memo[key]
+        out = self._mat(node, p, m)
+        self.memo[key] = out
+        return out
+
+    def _mat(self, node, p, m):
+        op, a = node.op, node.args
+        if op in PRIMS:
+            return self.dist(node, p), m
+        if op in COMBINE:
+            d, ma = self.mat(node.children[0], p, m)
+            for child in node.children[1:]:
+                e, mb = self.mat(child, p, m)
+                if op in ("union", "intersection"):
+                    cmp = "<=" if op == "union" else ">="
+                    mask = self.tmp(f"VM({d} {cmp} {e})", "VI")
+                    d, _ = self.combine(op, a, d, e)
+                    ma = tuple(x if x == y else self.tmp(f"VSEL({y}, {x}, {mask})")
+                               for x, y in zip(ma, mb))
+                elif op in ("smooth_union", "smooth_intersection"):
+                    d, h = self.combine(op, a, d, e)
+                    ma = tuple(x if x == y else self.tmp(f"{y} + ({x} - {y}) * {h}")
+                               for x, y in zip(ma, mb))
+                else:  # the differences keep the first child's material
+                    d, _ = self.combine(op, a, d, e)
+            return d, ma
+        q, post = self.point_op(node, p)
+        if op == "material":
+            color, spec, shin = a
+            rgb = self.color(color, q)
+            m = (*rgb, self.tmp(f"(VT)({self.u(spec)})"), self.tmp(f"(VT)({self.u(shin)})"))
+        d, mm = self.mat(node.children[0], q, m)
+        return (self.tmp(post(d)) if post else d), mm
+
+    def color(self, node: Node, p: tuple) -> tuple:
+        key = ("color", id(node), p)
+        if key in self.memo:
+            return self.memo[key]
+        op, a = node.op, node.args
+        if op == "rgb":
+            out = tuple(self.tmp(f"(VT)({self.u(c)})") for c in a)
+        else:
+            ca, cb = self.color(node.children[0], p), self.color(node.children[1], p)
+            z = p[2] if len(p) == 3 else "(VT)(0.0f)"
+            if op == "noise":
+                s = self.u(a[0])
+                n = self.tmp(f"tx_noise({p[0]} / {s}, {p[1]} / {s}, {z} / {s})")
+                out = tuple(self.tmp(f"{x} + ({y} - {x}) * {n}") for x, y in zip(ca, cb))
+            else:
+                if op == "checker":
+                    mask = self.tmp(f"tx_checker({p[0]}, {p[1]}, {z}, {self.u(a[0])})", "VI")
+                else:
+                    axis, width = a
+                    coord = p[axis] if axis < len(p) else "(VT)(0.0f)"
+                    mask = self.tmp(f"tx_stripes({coord}, {self.u(width)})", "VI")
+                out = tuple(self.tmp(f"VSEL({y}, {x}, {mask})") for x, y in zip(ca, cb))
+        self.memo[key] = out
+        return out
+
+
+def _zero(x) -> bool:
+    return not isinstance(x, Sym) and x == 0.0
+
+
+def _one(x) -> bool:
+    return not isinstance(x, Sym) and x == 1.0
+
+
+# ------------------------------------------------------------------ primitives
+def _half(x):
+    return sop("mul", x, 0.5)
+
+
+def _seg(e, a, b):
+    ba = tuple(sop("sub", y, x) for x, y in zip(a, b))
+    dd = 0.0
+    for c in ba:
+        dd = sop("add", dd, sop("mul", c, c))
+    if isinstance(dd, Sym):
+        inv = Sym("select", (Sym("gt", (dd, 0.0)), Sym("div", (1.0, dd)), 0.0))
+    else:
+        inv = 1.0 / dd if dd > 0 else 0.0
+    return ", ".join(e.u(x) for x in (*a, *ba, inv))
+
+
+def _poly(e, p, points):
+    return f"sd_polygon({p[0]}, {p[1]}, {e.const_array(points)}, {len(points)}, 1.0f)"
+
+
+def _regular(e, p, n, r):
+    k = np.arange(n) * (2 * math.pi / n)
+    unit = [(float(-np.sin(x)), float(np.cos(x))) for x in k]
+    return f"sd_polygon({p[0]}, {p[1]}, {e.const_array(unit)}, {n}, {e.u(r)})"
+
+
+def _pt(p):
+    return ", ".join(p)
+
+
+PRIMS = {
+    "sphere": lambda e, p, r: f"sd_sphere({_pt(p)}, {e.u(r)})",
+    "box": lambda e, p, s, rnd: f"sd_box({_pt(p)}, {', '.join(e.u(_half(x)) for x in s)}, {e.u(rnd)})",
+    "torus": lambda e, p, a, b: f"sd_torus({_pt(p)}, {e.u(a)}, {e.u(b)})",
+    "cylinder": lambda e, p, r, h: f"sd_cylinder({_pt(p)}, {e.u(r)}, {e.u(_half(h))})",
+    "capsule": lambda e, p, a, b, r: f"sd_capsule({_pt(p)}, {_seg(e, a, b)}, {e.u(r)})",
+    "cone": lambda e, p, r1, r2, h: f"sd_cone({_pt(p)}, {e.u(r1)}, {e.u(r2)}, {e.u(_half(h))})",
+    "plane": lambda e, p, n, o: f"sd_plane({_pt(p)}, {', '.join(e.u(x) for x in n)}, {e.u(o)})",
+    "ellipsoid": lambda e, p, r: f"sd_ellipsoid({_pt(p)}, {', '.join(e.u(x) for x in r)})",
+    "octahedron": lambda e, p, s: f"sd_octahedron({_pt(p)}, {e.u(s)})",
+    "circle": lambda e, p, r: f"sd_circle({_pt(p)}, {e.u(r)})",
+    "rect": lambda e, p, s, rnd: f"sd_rect({_pt(p)}, {', '.join(e.u(_half(x)) for x in s)}, {e.u(rnd)})",
+    "segment": lambda e, p, a, b: f"sd_segment({_pt(p)}, {_seg(e, a, b)})",
+    "polygon": _poly,
+    "regular_polygon": _regular,
+}
+
+COMBINE = ("union", "intersection", "difference", "smooth_union", "smooth_intersection",
+           "smooth_difference")
+
+
+def emit_scene(root: Node, dim: int) -> Emitted:
+    """The C text of scene_dist and scene_mat for the IR rooted at `root`."""
+    p = ("x", "y", "z")[:dim]
+    params = ", ".join(f"VT {c}" for c in p)
+    e = _Emitter(dim)
+    d = e.dist(root, p)
+    dist_body = e.lines
+    e.lines, e.memo = [], {}
+    default = tuple(e.tmp(f"(VT)({lit(v)})") for v in (0.8, 0.8, 0.8, 0.2, 32.0))
+    dm, m = e.mat(root, p, default)
+    mat_body = e.lines
+    outs = ("r", "g", "b", "sp", "sh")
+    text = [f"// generated by sdflang from the scene's IR: {dim}D",
+            f"#define SCENE_{dim}D 1", *e.consts, "",
+            f"FN VT scene_dist({params}, constant float *U) {{", *dist_body,
+            f"    return {d};", "}", "",
+            f"FN VT scene_mat({params}, constant float *U, "
+            + ", ".join(f"VT *{o}" for o in outs) + ") {", *mat_body,
+            *(f"    *{o} = {v};" for o, v in zip(outs, m)), f"    return {dm};", "}", ""]
+    return Emitted("\n".join(text), tuple(e.slots), dim)

@@ -1,0 +1,226 @@
+"""pyopencl runtime: device choice, sdflang's own PoCL cache, one program per scene source,
+and launching the kernels (tiles for the tracer, padded batches for evaluation).
+
+PoCL compiles a kernel's real code at its first launch, once per local size and per global
+offset being zero or not (PERFORMANCE.md, finding 6): the local size is fixed and tile offsets
+are kernel arguments, so a scene compiles once per process and PoCL's disk cache (keyed on the
+source) makes the next process fast.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import shading
+from .program import PACKET, full_source, uniforms
+
+ENV_DEVICE = "SDFLANG_DEVICE"
+ENV_CACHE = "SDFLANG_CACHE_DIR"
+LOCAL_SIZE = (1, 1)
+TILE = (256, 48)  # pixels per launch: a multiple of the packet (8 x 2*3)
+
+
+class DeviceError(Exception):
+    """No usable OpenCL device, or the one asked for does not exist."""
+
+
+def cache_dir() -> Path:
+    base = os.environ.get(ENV_CACHE) or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "sdflang")
+    return Path(base)
+
+
+def clear_cache() -> Path:
+    d = cache_dir()
+    shutil.rmtree(d, ignore_errors=True)
+    return d
+
+
+_CL = None
+
+
+def _cl():
+    """pyopencl, imported after PoCL has been pointed at sdflang's cache directory."""
+    global _CL
+    if _CL is None:
+        pocl = cache_dir() / "pocl"
+        pocl.mkdir(parents=True, exist_ok=True)
+        os.environ.setdefault("POCL_CACHE_DIR", str(pocl))
+        os.environ.setdefault("POCL_KERNEL_CACHE", "1")
+        os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
+        import pyopencl
+        _CL = pyopencl
+    return _CL
+
+
+def all_devices() -> list:
+    cl = _cl()
+    out = []
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:
+        return []
+    for pi, p in enumerate(platforms):
+        try:
+            devs = p.get_devices()
+        except cl.Error:
+            continue
+        for di, d in enumerate(devs):
+            out.append((f"{pi}:{di}", p, d))
+    return out
+
+
+def choose(spec: str | None = None):
+    """(id, platform, device): `spec` (or $SDFLANG_DEVICE) is "P:D" or part of the device or
+    platform name; by default the first CPU device, else the first device."""
+    spec = spec or os.environ.get(ENV_DEVICE)
+    devs = all_devices()
+    if not devs:
+        raise DeviceError("no OpenCL device found (pip install pocl-binary-distribution)")
+    if spec:
+        for ident, p, d in devs:
+            if spec == ident or spec.lower() in d.name.lower() or spec.lower() in p.name.lower():
+                return ident, p, d
+        raise DeviceError(f"no OpenCL device matches `{spec}`; `sdflang devices` lists them")
+    cl = _cl()
+    for ident, p, d in devs:
+        if d.type & cl.device_type.CPU:
+            return ident, p, d
+    return devs[0]
+
+
+@dataclass
+class Runtime:
+    ident: str
+    platform: object
+    device: object
+    ctx: object
+    queue: object
+    programs: dict = field(default_factory=dict)
+    builds: int = 0
+
+    @property
+    def is_pocl_x86(self) -> bool:
+        return "portable computing language" in self.platform.name.lower() and \
+            platform.machine().lower() in ("x86_64", "amd64")
+
+    def describe(self) -> str:
+        return f"{self.device.name.strip()} ({self.platform.name.strip()}, {self.ident})"
+
+    def build_options(self, lanes: int) -> list[str]:
+        tx, ty, packets = PACKET
+        opts = [f"-DLANES={lanes}", f"-DTX={tx}", f"-DTY={ty}", f"-DPACKETS={packets}",
+                f"-DSHADOW_STEPS={shading.SHADOW_STEPS}",
+                f"-DSHADOW_OFFSET_REL={shading.SHADOW_OFFSET_REL!r}f", "-cl-mad-enable"]
+        if self.is_pocl_x86:
+            opts.append("-DSDF_TARGET_FIX")
+        return opts
+
+    def program(self, scene, lanes: int = 16):
+        """The built program of a scene (one per distinct source and lane count)."""
+        source = full_source(scene)
+        key = (hashlib.sha256(source.encode()).hexdigest(), lanes)
+        prog = self.programs.get(key)
+        if prog is None:
+            cl = _cl()
+            prog = cl.Program(self.ctx, source).build(options=self.build_options(lanes))
+            self.builds += 1
+            kernels = {k.function_name: k for k in prog.all_kernels()}
+            self.programs[key] = prog = (prog, kernels)
+        return prog
+
+
+_RUNTIMES: dict = {}
+
+
+def get_runtime(spec: str | None = None) -> Runtime:
+    ident, p, d = choose(spec)
+    rt = _RUNTIMES.get(ident)
+    if rt is None:
+        cl = _cl()
+        ctx = cl.Context([d])
+        rt = Runtime(ident, p, d, ctx, cl.CommandQueue(ctx))
+        _RUNTIMES[ident] = rt
+    return rt
+
+
+# ------------------------------------------------------------------ evaluation
+def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
+             device: str | None = None, lanes: int = 16) -> np.ndarray:
+    """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
+    cl = _cl()
+    rt = get_runtime(device)
+    _, kernels = rt.program(scene, lanes)
+    n = len(points)
+    npad = max(lanes, -(-n // lanes) * lanes)
+    planes = np.zeros((3, npad), dtype=np.float32)
+    planes[: points.shape[1], :n] = points.T
+    mf = cl.mem_flags
+    bufs = [cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
+            for c in planes]
+    u = uniforms(scene, params, scene.settings.render)
+    ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    out = np.empty((3 if color else 1) * npad, dtype=np.float32)
+    obuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, out.nbytes)
+    k = kernels["eval_color" if color else "eval_dist"]
+    k.set_args(*bufs, obuf, ubuf, np.int32(npad))
+    cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), None)
+    cl.enqueue_copy(rt.queue, out, obuf)
+    rt.queue.finish()
+    if color:
+        return out.reshape(3, npad)[:, :n].T.copy()
+    return out[:n].copy()
+
+
+# ------------------------------------------------------------------ rendering
+@dataclass
+class Frame:
+    rgba: np.ndarray  # (H, W, 4) linear RGB, A
+    aov: np.ndarray  # (H, W, 5): t, normal xyz, steps
+    seconds: float
+
+
+def render(scene, width: int, height: int, params: dict, render_settings: dict,
+           device: str | None = None, progress=None) -> Frame:
+    """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
+    after each tile. Ctrl-C stops between tiles (KeyboardInterrupt propagates)."""
+    cl = _cl()
+    rt = get_runtime(device)
+    _, kernels = rt.program(scene, 16)
+    k = kernels["render"]
+    mf = cl.mem_flags
+    u = uniforms(scene, params, render_settings)
+    ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    rgba = np.empty((height, width, 4), dtype=np.float32)
+    aov = np.empty((height, width, 5), dtype=np.float32)
+    rbuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, rgba.nbytes)
+    abuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, aov.nbytes)
+    tx, ty, packets = PACKET
+    tiles = [(x, y, min(TILE[0], width - x), min(TILE[1], height - y))
+             for y in range(0, height, TILE[1]) for x in range(0, width, TILE[0])]
+    t0 = time.perf_counter()
+    events = []
+    for ox, oy, tw, th in tiles:
+        k.set_args(rbuf, abuf, ubuf, np.int32(width), np.int32(height), np.int32(ox),
+                   np.int32(oy), np.int32(tw), np.int32(th),
+                   np.int32(render_settings["max_steps"]))
+        gsize = (-(-TILE[0] // tx), -(-TILE[1] // (ty * packets)))
+        events.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
+    try:
+        for i, ev in enumerate(events):
+            ev.wait()
+            if progress is not None:
+                progress(i + 1, len(events))
+    finally:
+        rt.queue.finish()
+    cl.enqueue_copy(rt.queue, rgba, rbuf)
+    cl.enqueue_copy(rt.queue, aov, abuf)
+    rt.queue.finish()
+    return Frame(rgba, aov, time.perf_counter() - t0)

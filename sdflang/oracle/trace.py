@@ -1,0 +1,127 @@
+"""The oracle's renderer: the same camera, sphere tracer, normals and shading as
+kernels/trace.cl, in numpy float64, vectorised over the pixels (the reference, not the fast path).
+
+Shading (sdflang/shading.py): colour = albedo * (ambient + sum over lights of
+max(dot(n, L), 0) * visibility * light colour * intensity); a miss shows the background gradient.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..shading import (AMBIENT, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_SOFTNESS, SHADOW_STEPS,
+                       camera_basis, lights, vec)
+from .field import Field, default_material
+
+
+def primary_rays(settings, params, width: int, height: int):
+    """Ray origins (3,) and unit directions (H*W, 3) of LANGUAGE.md §8's camera."""
+    eye, fwd, right, up, tan_half = camera_basis(settings, params)
+    i = np.arange(width) + 0.5
+    j = np.arange(height) + 0.5
+    u = (2 * i / width - 1) * (width / height) * tan_half
+    v = (1 - 2 * j / height) * tan_half
+    uu, vv = np.meshgrid(u, v)
+    d = fwd[None, :] + uu.reshape(-1, 1) * right[None, :] + vv.reshape(-1, 1) * up[None, :]
+    return eye, d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def march(field: Field, root, origins, dirs, max_steps, eps, tmax):
+    """Sphere tracing of every ray: (t, hit mask, steps)."""
+    n = len(dirs)
+    t = np.zeros(n)
+    hit = np.zeros(n, bool)
+    active = np.ones(n, bool)
+    steps = np.zeros(n, np.int64)
+    for _ in range(max_steps):
+        idx = np.nonzero(active)[0]
+        if len(idx) == 0:
+            break
+        o = origins if origins.ndim == 1 else origins[idx]
+        d = field.distance(root, o + dirs[idx] * t[idx, None])
+        steps[idx] += 1
+        h = d < eps * np.maximum(t[idx], 1.0)
+        hit[idx[h]] = True
+        go = idx[~h]
+        t[go] += d[~h]
+        active[idx[h]] = False
+        active[go[t[go] >= tmax]] = False
+    return t, hit, steps
+
+
+def normals(field: Field, root, p):
+    """Tetrahedral-stencil unit normals; (0, 1, 0) where the gradient vanishes."""
+    h = np.maximum(5e-4, 2e-5 * np.linalg.norm(p, axis=1))[:, None]
+    ks = np.array([[1, -1, -1], [-1, -1, 1], [-1, 1, -1], [1, 1, 1]], dtype=np.float64)
+    g = sum(k[None, :] * field.distance(root, p + k[None, :] * h)[:, None] for k in ks)
+    length = np.linalg.norm(g, axis=1, keepdims=True)
+    out = np.where(length > 0, g / np.where(length > 0, length, 1), 0.0)
+    out[length[:, 0] == 0] = (0.0, 1.0, 0.0)
+    return out
+
+
+def visibility(field, root, p, n, t, L, ldist, mode, eps):
+    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows."""
+    vis = np.ones(len(p))
+    if mode == 0:
+        return vis
+    off = SHADOW_OFFSET_REL * eps * np.maximum(t, 1.0) + 1e-3
+    s0 = p + n * off[:, None]
+    st = np.zeros(len(p))
+    act = np.ones(len(p), bool)
+    for _ in range(SHADOW_STEPS):
+        idx = np.nonzero(act)[0]
+        if len(idx) == 0:
+            break
+        d = field.distance(root, s0[idx] + L[idx] * st[idx, None])
+        blocked = d < eps * np.maximum(st[idx], 1.0)
+        vis[idx[blocked]] = 0.0
+        go, dg = idx[~blocked], d[~blocked]
+        if mode == 2:
+            pen = np.clip(SHADOW_SOFTNESS * dg / np.maximum(st[go], 1e-3), 0.0, 1.0)
+            vis[go] = np.minimum(vis[go], pen)
+        st[go] += dg
+        act[idx[blocked]] = False
+        act[go[st[go] >= ldist[go]]] = False
+    return vis
+
+
+def render(scene, width: int, height: int, params: dict, render: dict):
+    """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre."""
+    field = Field(params)
+    root = scene.root
+    st = scene.settings
+    eps, tmax = float(render["epsilon"]), float(render["max_distance"])
+    eye, dirs = primary_rays(st, params, width, height)
+    t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax)
+    top, bottom = (vec(c, params) for c in st.background)
+    s = 0.5 * (dirs[:, 1:2] + 1)
+    rgb = bottom + (top - bottom) * s
+    nrm = np.zeros_like(dirs)
+    idx = np.nonzero(hit)[0]
+    if len(idx):
+        p = eye + dirs[idx] * t[idx, None]
+        n = normals(field, root, p)
+        _, (albedo, _, _) = field.material(root, p, default_material(len(p)))
+        light = np.full((len(p), 3), AMBIENT)
+        mode = SHADOW_MODES[render["shadows"]]
+        for kind, v, color in lights(st, params):
+            if kind == 0:
+                L = np.tile(v, (len(p), 1))
+                ldist = np.full(len(p), tmax)
+            else:
+                L = v[None, :] - p
+                ldist = np.linalg.norm(L, axis=1)
+                L = L / np.maximum(ldist, 1e-20)[:, None]
+            lam = np.maximum(np.sum(n * L, axis=1), 0.0)
+            vis = np.ones(len(p))
+            lit = lam > 0
+            if np.any(lit):
+                vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
+                                      ldist[lit], mode, eps)
+            light += (lam * vis)[:, None] * color[None, :]
+        rgb[idx] = albedo * light
+        nrm[idx] = n
+    rgba = np.concatenate([rgb, hit[:, None].astype(np.float64)], axis=1).reshape(height, width, 4)
+    depth = np.where(hit, t, np.inf)
+    aov = np.concatenate([depth[:, None], nrm, steps[:, None].astype(np.float64)], axis=1)
+    return rgba, aov.reshape(height, width, 5)

@@ -1,0 +1,55 @@
+"""The shading model shared by both back ends: camera basis, lights, constants.
+
+colour = albedo * (AMBIENT + sum over lights of max(dot(n, L), 0) * visibility * colour *
+intensity); visibility is 1 (shadows = none), 0 or 1 from a shadow ray (hard), or Quilez's
+penumbra min(SHADOW_SOFTNESS * d / s) along it (soft). A miss shows the background gradient
+bottom + (top - bottom) * (dir.y + 1)/2.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .ir import eval_sym
+
+AMBIENT = 0.15
+SHADOW_SOFTNESS = 8.0
+SHADOW_STEPS = 64
+SHADOW_OFFSET_REL = 4.0  # the shadow ray starts 4*epsilon*max(1, t) + 1e-3 above the surface
+SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
+MAX_LIGHTS = 8
+
+
+def vec(v, params: dict, memo: dict | None = None) -> np.ndarray:
+    """A setting's vector (floats or Syms) as float64 with the given param values."""
+    memo = {} if memo is None else memo
+    return np.array([float(eval_sym(x, params, memo)) for x in v], dtype=np.float64)
+
+
+def camera_basis(settings, params: dict):
+    """eye, forward, right, up' and tan(fov/2) of LANGUAGE.md §8, as float64."""
+    memo: dict = {}
+    cam = settings.camera
+    eye, target, up = (vec(cam[k], params, memo) for k in ("eye", "target", "up"))
+    fov = float(eval_sym(cam["fov"], params, memo))
+    forward = target - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    up2 = np.cross(right, forward)
+    return eye, forward, right, up2, math.tan(math.radians(fov) / 2)
+
+
+def lights(settings, params: dict) -> list[tuple]:
+    """(0 directional / 1 point, unit vector towards the light or the position, rgb*intensity)."""
+    memo: dict = {}
+    out = []
+    for li in settings.all_lights()[:MAX_LIGHTS]:
+        v = vec(li.vector, params, memo)
+        rgb = vec(li.color, params, memo) * float(eval_sym(li.intensity, params, memo))
+        if li.kind == "directional":
+            out.append((0, -v / np.linalg.norm(v), rgb))
+        else:
+            out.append((1, v, rgb))
+    return out
