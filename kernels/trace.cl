@@ -114,7 +114,6 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         if (!VANY(any_active)) break;
     }
 
-    #pragma unroll
     for (int k = 0; k < PACKETS; k++) {
         const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
         // background: a vertical gradient by the ray's elevation
@@ -194,6 +193,61 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             aov[5 * pix + 4] = fs[l];
         }
         (void)ly;
+    }
+}
+#endif
+
+#if defined(SCENE_2D) && LANES == 16
+#define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+
+// a 2D scene seen through the camera: each ray meets the plane z = 0, where the shape shows
+// its material colour (unlit); elsewhere the background. Same arguments as the 3D render.
+SDF_KERNEL
+kernel void render(global float *restrict rgba, global float *restrict aov,
+                   constant float *U, int W, int H, int ox, int oy, int tw, int th,
+                   int max_steps) {
+    const int gx = get_global_id(0), gy = get_global_id(1);
+    const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
+    const VI lx = IOTA % TX + (ox + gx * TX);
+    (void)max_steps;
+    for (int k = 0; k < PACKETS; k++) {
+        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
+        VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
+        VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
+        VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
+        VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
+        VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
+        VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
+        VT inv = 1.0f / vlen3(rx, ry, rz);
+        rx *= inv; ry *= inv; rz *= inv;
+        VT t = -U[U_EYE + 2] / rz;
+        VI front = VM(rz != 0.0f) & VM(t > 0.0f);
+        t = VSEL((VT)(0.0f), t, front);
+        VT px = U[U_EYE] + rx * t, py = U[U_EYE + 1] + ry * t;
+        VT cr, cg, cb, sp, sh;
+        VT d = scene_mat(px, py, U, &cr, &cg, &cb, &sp, &sh);
+        VI hit = front & VM(d < 0.0f);
+        VT s = 0.5f * (ry + 1.0f);
+        VT r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, cr, hit);
+        VT g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, cg, hit);
+        VT b = VSEL(U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s, cb, hit);
+        VT nz = VSEL((VT)(0.0f), (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f), hit);
+        VT depth = VSEL((VT)(INFINITY), t, hit);
+        VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
+        float fr[16], fg[16], fb[16], fa[16], fd[16], fz[16];
+        int in[16];
+        vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
+        vstore16(depth, 0, fd); vstore16(nz, 0, fz); vstore16(inside, 0, in);
+        for (int l = 0; l < 16; l++) {
+            if (!in[l]) continue;
+            const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
+            vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
+            aov[5 * pix + 0] = fd[l];
+            aov[5 * pix + 1] = 0.0f;
+            aov[5 * pix + 2] = 0.0f;
+            aov[5 * pix + 3] = fz[l];
+            aov[5 * pix + 4] = 1.0f;
+        }
     }
 }
 #endif

@@ -4,9 +4,11 @@ Exit status: 0 ok, 1 an error in the scene, 2 a usage error. No traceback reache
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import click
@@ -14,6 +16,7 @@ import numpy as np
 
 from . import __version__, diagnostics as dg
 from .frontend import load
+from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
 
 
@@ -107,7 +110,9 @@ def check(scenes):
               show_default=True)
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
 @click.option("--color", is_flag=True, help="the material colour (N×3 linear RGB) instead")
-def eval_cmd(scene, points_path, output, backend, sets, color):
+@click.option("--device", help="OpenCL device: P:D or part of its name (default $SDFLANG_DEVICE "
+              "or the first CPU)")
+def eval_cmd(scene, points_path, output, backend, sets, color, device):
     """Evaluate SCENE's distance (or colour) at the points of a .npy file."""
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
@@ -124,6 +129,8 @@ def eval_cmd(scene, points_path, output, backend, sets, color):
     if pts.ndim != 2 or pts.shape[1] != s.dim or not np.issubdtype(pts.dtype, np.number):
         raise click.UsageError(f"{points_path} must hold an N×{s.dim} array of numbers for this "
                                f"{s.dim}D scene, not {pts.dtype} {pts.shape}")
+    if device:
+        os.environ["SDFLANG_DEVICE"] = device
     try:
         fn = s.color if color else s.eval
         result = fn(pts, params=params, backend=backend)
@@ -131,10 +138,152 @@ def eval_cmd(scene, points_path, output, backend, sets, color):
         raise _SceneFailed(e.diagnostics) from None
     except BackendUnavailable as e:
         raise click.UsageError(str(e)) from None
+    except DeviceError as e:
+        raise click.UsageError(str(e)) from None
     if output:
         write_atomic(Path(output), lambda tmp: _save_npy(tmp, result))
     else:
         np.savetxt(sys.stdout, result, fmt="%.17g")
+    return 0
+
+
+@cli.command()
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="png, jpg, tif or exr by the extension (default: SCENE's stem + .png)")
+@click.option("--width", type=click.IntRange(1, 16384))
+@click.option("--height", type=click.IntRange(1, 16384))
+@click.option("--aa", type=click.IntRange(1, 16), help="N×N samples per pixel")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
+@click.option("--aov", "aov_list", default="", metavar="LIST",
+              help="EXR only: depth,normal,steps as extra float channels")
+@click.option("--backend", type=click.Choice(["opencl", "python"]), default="opencl",
+              show_default=True)
+@click.option("--device", help="OpenCL device: P:D or part of its name")
+def render(scene, output, width, height, aa, sets, aov_list, backend, device):
+    """Render SCENE to an image."""
+    from . import image
+    from .render import render as do_render
+
+    if not Path(scene).is_file():
+        raise click.UsageError(f"no such file: {scene}")
+    params = parse_set(sets)
+    aovs = tuple(a.strip() for a in aov_list.split(",") if a.strip())
+    for a in aovs:
+        if a not in image.AOVS:
+            raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
+    out = Path(output) if output else Path(Path(scene).stem + ".png")
+    try:
+        image.check_target(out, aovs)
+    except image.ImageError as e:
+        raise click.UsageError(str(e)) from None
+    s = _load(scene)
+    if s.root is None:
+        raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to render")])
+    progress = _Progress()
+    try:
+        r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
+                      aov=bool(aovs), device=device, progress=progress)
+    except dg.SdfError as e:
+        raise _SceneFailed(e.diagnostics) from None
+    except DeviceError as e:
+        raise click.UsageError(str(e)) from None
+    finally:
+        progress.close()
+    meta = {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
+            "device": r.device, "render_seconds": f"{r.seconds:.3f}",
+            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
+            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
+                                for k, v in s.param_values(params).items())}
+    try:
+        image.write(out, r.rgba, r.aov, aovs, meta)
+    except image.ImageError as e:
+        raise click.UsageError(str(e)) from None
+    h, w = r.rgba.shape[:2]
+    click.echo(f"{out}: {w}x{h}, {r.seconds:.2f} s on {r.device}", err=True)
+    return 0
+
+
+class _Progress:
+    """A progress line on stderr, shown only once a render has taken a second."""
+
+    def __init__(self):
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if time.perf_counter() - self.start < 1.0 or not sys.stderr.isatty():
+            return
+        self.shown = True
+        width = 30
+        filled = int(width * done / total)
+        sys.stderr.write(f"\rrendering [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+@cli.command()
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="the .cl file (default: stdout)")
+def compile(scene, output):
+    """Write SCENE as one self-contained OpenCL C file."""
+    if not Path(scene).is_file():
+        raise click.UsageError(f"no such file: {scene}")
+    s = _load(scene)
+    if s.root is None:
+        raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to compile")])
+    text = s.opencl_source()
+    if output:
+        if not Path(output).resolve().parent.is_dir():
+            raise click.UsageError(f"cannot write {output}: its directory does not exist")
+        write_atomic(Path(output), lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    else:
+        click.echo(text, nl=False)
+    return 0
+
+
+@cli.command()
+@click.option("--device", help="the device to mark as in use")
+def devices(device):
+    """List the OpenCL devices and the one sdflang uses."""
+    from .opencl import runtime
+
+    found = runtime.all_devices()
+    if not found:
+        raise click.UsageError("no OpenCL device found (pip install pocl-binary-distribution)")
+    try:
+        chosen = runtime.choose(device)[0]
+    except DeviceError as e:
+        raise click.UsageError(str(e)) from None
+    for ident, p, d in found:
+        mark = "*" if ident == chosen else " "
+        click.echo(f"{mark} {ident}  {d.name.strip()}  [{p.name.strip()}, {p.version.strip()}]")
+    return 0
+
+
+@cli.group()
+def cache():
+    """sdflang's kernel cache (PoCL binaries)."""
+
+
+@cache.command("clear")
+def cache_clear():
+    """Delete the cached kernel binaries."""
+    from .opencl import runtime
+
+    click.echo(f"removed {runtime.clear_cache()}")
+    return 0
+
+
+@cache.command("dir")
+def cache_dir_cmd():
+    """Print the cache directory."""
+    from .opencl import runtime
+
+    click.echo(str(runtime.cache_dir()))
     return 0
 
 

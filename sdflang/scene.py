@@ -99,6 +99,9 @@ class Scene:
             from .deep import run_deep
             from .oracle.field import Field
             return run_deep(Field(values).distance, self.root, p)
+        if backend == "opencl":
+            from .opencl.runtime import evaluate
+            return evaluate(self, p, values)
         _unavailable(backend)
 
     def color(self, points, params: dict | None = None, backend: str = "python") -> np.ndarray:
@@ -111,13 +114,29 @@ class Scene:
             from .oracle.field import Field, default_material
             _, (rgb, _, _) = run_deep(Field(values).material, self.root, p, default_material(len(p)))
             return rgb
+        if backend == "opencl":
+            from .opencl.runtime import evaluate
+            return evaluate(self, p, values, color=True)
         _unavailable(backend)
+
+    def render(self, width=None, height=None, backend: str = "opencl", params=None, aa=None,
+               **settings) -> np.ndarray:
+        """The image (H, W, 4): linear RGB and coverage; settings default to the scene's."""
+        self._need_root()
+        if backend not in BACKENDS:
+            _unavailable(backend)
+        from .render import render
+        return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
+                      **settings).rgba
+
+    def opencl_source(self) -> str:
+        """One self-contained OpenCL C file: library, this scene's functions, tracer, kernels."""
+        self._need_root()
+        from .opencl.program import standalone_source
+        return standalone_source(self)
 
 
 def _unavailable(backend: str):
-    if backend == "opencl":
-        raise BackendUnavailable("the OpenCL back end is not available yet in this version; "
-                                 "use --backend python")
     raise BackendUnavailable(f"unknown back end `{backend}` (one of: {', '.join(BACKENDS)})")
 
 

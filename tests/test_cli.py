@@ -152,12 +152,19 @@ def test_sub_failed_eval_leaves_the_output_untouched(work):
         ["scene.sdf", "flat.sdf", "bad.sdf", "pts.npy", "pts2.npy", "out.npy"])
 
 
-def test_sub_backend_opencl_not_available(work):
+def test_sub_backend_opencl_matches_python(work):
     p = run("eval", "scene.sdf", "--points", "pts.npy", "--backend", "opencl", "-o", "o.npy",
             cwd=work)
-    assert p.returncode == 2
-    assert "opencl" in p.stderr.lower() and "not available" in p.stderr
-    assert not (work / "o.npy").exists()
+    assert p.returncode == 0, p.stderr
+    got = np.load(work / "o.npy")
+    assert got.dtype == np.float32
+    np.testing.assert_allclose(got, expected(SCENE, PTS), atol=1e-5 * (1 + np.abs(PTS).max()) * 2)
+
+
+def test_sub_unknown_device_is_a_usage_error(work):
+    p = run("eval", "scene.sdf", "--points", "pts.npy", "--backend", "opencl", "--device",
+            "no-such-device", cwd=work)
+    assert p.returncode == 2 and "no-such-device" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_sub_hostile_files(tmp_path):
@@ -303,9 +310,10 @@ def test_eval_overwrites_an_existing_output_when_it_succeeds(work, capsys):
     ["eval", "bad.sdf", "--points", "pts.npy", "-o", "out.npy"],                        # scene
     ["eval", "scene.sdf", "--points", "pts2.npy", "-o", "out.npy"],                     # points
     ["eval", "scene.sdf", "--points", "pts.npy", "-o", "out.npy", "--set", "q=1"],      # param
-    ["eval", "scene.sdf", "--points", "pts.npy", "-o", "out.npy", "--backend", "opencl"],
+    ["eval", "scene.sdf", "--points", "pts.npy", "-o", "out.npy", "--backend", "opencl",
+     "--device", "no-such-device"],
     ["eval", "empty.sdf", "--points", "pts.npy", "-o", "out.npy"],                      # no shapes
-], ids=["scene-error", "points", "unknown-param", "opencl", "no-shapes"])
+], ids=["scene-error", "points", "unknown-param", "bad-device", "no-shapes"])
 def test_failed_eval_leaves_output_byte_identical(work, capsys, args):
     (work / "empty.sdf").write_text("// nothing\n")
     np.save(work / "out.npy", np.array([1.5, 2.5]))

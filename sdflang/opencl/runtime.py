@@ -55,6 +55,7 @@ def _cl():
         os.environ.setdefault("POCL_CACHE_DIR", str(pocl))
         os.environ.setdefault("POCL_KERNEL_CACHE", "1")
         os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
+        os.environ.setdefault("PYOPENCL_COMPILER_OUTPUT", "0")
         import pyopencl
         _CL = pyopencl
     return _CL

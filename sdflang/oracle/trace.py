@@ -87,6 +87,8 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps):
 
 def render(scene, width: int, height: int, params: dict, render: dict):
     """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre."""
+    if scene.dim == 2:
+        return render_2d(scene, width, height, params)
     field = Field(params)
     root = scene.root
     st = scene.settings
@@ -124,4 +126,27 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     rgba = np.concatenate([rgb, hit[:, None].astype(np.float64)], axis=1).reshape(height, width, 4)
     depth = np.where(hit, t, np.inf)
     aov = np.concatenate([depth[:, None], nrm, steps[:, None].astype(np.float64)], axis=1)
+    return rgba, aov.reshape(height, width, 5)
+
+
+def render_2d(scene, width: int, height: int, params: dict):
+    """A 2D scene through the camera: rays meet the plane z = 0; inside a shape the pixel shows
+    its material colour (unlit), elsewhere the background."""
+    field = Field(params)
+    eye, dirs = primary_rays(scene.settings, params, width, height)
+    dz = dirs[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -eye[2] / dz
+    front = (dz != 0) & (t > 0)
+    t = np.where(front, t, 0.0)
+    p = eye[None, :2] + dirs[:, :2] * t[:, None]
+    d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
+    hit = front & (d < 0)
+    top, bottom = (vec(c, params) for c in scene.settings.background)
+    rgb = bottom + (top - bottom) * (0.5 * (dirs[:, 1:2] + 1))
+    rgb[hit] = albedo[hit]
+    n = np.zeros((len(p), 3))
+    n[hit, 2] = -1.0 if eye[2] < 0 else 1.0
+    rgba = np.concatenate([rgb, hit[:, None] * 1.0], axis=1).reshape(height, width, 4)
+    aov = np.concatenate([np.where(hit, t, np.inf)[:, None], n, np.ones((len(p), 1))], axis=1)
     return rgba, aov.reshape(height, width, 5)

@@ -1,0 +1,208 @@
+"""The OpenCL back end against the numpy oracle: distances, colours and renders of every
+example, generated scenes, the compiled standalone file, rebuild counting."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import sdflang
+from sdflang.opencl import runtime
+from sdflang.oracle import trace
+from sdflang.render import render
+
+from conftest import EXAMPLES, ROOT
+
+BENCH = sorted((ROOT.parent / "shared" / "bench" / "scenes").glob("*.sdf"))
+SCENES = EXAMPLES + BENCH
+
+
+def sample_points(scene, n: int, seed: int = 0) -> np.ndarray:
+    """Uniform in a box around the scene, pulled onto the surface, and far out."""
+    rng = np.random.default_rng(seed)
+    dim = scene.dim
+    box = rng.uniform(-5, 5, (n // 2, dim))
+    near = rng.uniform(-4, 4, (n // 3, dim))
+    for _ in range(3):  # a few Newton steps towards the surface, by the oracle
+        d = scene.eval(near)
+        h = 1e-4
+        g = np.stack([(scene.eval(near + h * e) - d) / h for e in np.eye(dim)], axis=1)
+        gn = np.linalg.norm(g, axis=1, keepdims=True)
+        near = near - d[:, None] * g / np.where(gn > 0, gn, 1) ** 2 * np.where(gn > 0, gn, 0)
+    far = rng.normal(0, 60, (n - len(box) - len(near), dim))
+    return np.concatenate([box, near, far])
+
+
+@pytest.fixture(scope="session")
+def device():
+    try:
+        return runtime.get_runtime()
+    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
+        pytest.skip(str(e))
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_distances_agree_with_the_oracle(path, device):
+    scene = sdflang.load(path)
+    pts = sample_points(scene, 100_000)
+    d_cl = scene.eval(pts, backend="opencl")
+    d_py = scene.eval(pts)
+    assert d_cl.dtype == np.float32 and np.all(np.isfinite(d_cl))
+    err = np.abs(d_cl - d_py) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5, f"worst at {pts[err.argmax()]}: {d_cl[err.argmax()]} vs {d_py[err.argmax()]}"
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_colours_agree_with_the_oracle(path, device):
+    scene = sdflang.load(path)
+    pts = sample_points(scene, 10_000, seed=1)
+    c_cl = scene.color(pts, backend="opencl")
+    c_py = scene.color(pts)
+    assert np.all(np.isfinite(c_cl))
+    # where the colour jumps within the distance tolerance (two children tie, as an object
+    # resting on the floor does; a texture cell border), float32 may fall either side: those
+    # points are compared with the oracle's colours all around them
+    delta = 1e-5 * (1 + np.linalg.norm(pts, axis=1, keepdims=True))
+    around = [scene.color(pts + sgn * delta * e) for e in np.eye(scene.dim) for sgn in (-1, 1)]
+    near = np.stack([c_py, *around])
+    ok = np.any(np.all(np.abs(near - c_cl[None]) <= 1e-5, axis=2), axis=0)
+    stable = np.all(np.abs(near - c_py[None]) <= 1e-5, axis=(0, 2))
+    assert stable.mean() > 0.95
+    assert ok.all(), f"{(~ok).sum()} points differ, e.g. {pts[~ok][:3]}"
+
+
+def _compare_renders(scene, w=160, h=90, **kw):
+    a = render(scene, width=w, height=h, aa=1, backend="opencl", aov=True, **kw)
+    b = render(scene, width=w, height=h, aa=1, backend="python", aov=True, **kw)
+    for img in (a.rgba, a.aov[..., 1:]):
+        assert np.all(np.isfinite(img))
+    hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
+    assert np.mean(hit_a != hit_b) <= 1e-3 + 1.5 / (w * h)
+    both = hit_a & hit_b
+    eps = a.settings["epsilon"]
+    ta, tb = a.aov[..., 0][both], b.aov[..., 0][both]
+    assert np.all(np.abs(ta - tb) <= 2 * eps * (1 + tb) + 1e-6)
+    cos = np.sum(a.aov[..., 1:4] * b.aov[..., 1:4], axis=-1)[both]
+    assert np.all(cos >= np.cos(np.radians(1.0)))
+    mse = np.mean((np.clip(a.rgba[..., :3], 0, 1) - np.clip(b.rgba[..., :3], 0, 1)) ** 2)
+    assert mse == 0 or 10 * np.log10(1 / mse) >= 40
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_renders_agree_with_the_oracle(path, device):
+    _compare_renders(sdflang.load(path))
+
+
+def test_camera_inside_a_solid_gives_no_nan(device):
+    scene = sdflang.load("camera(eye = (0, 0, 0), target = (0, 0, -1)); box(4); sphere(0.5);")
+    _compare_renders(scene, 32, 18)
+
+
+@pytest.mark.parametrize("shadows", ["none", "hard", "soft"])
+def test_shadow_modes_agree(shadows, device):
+    scene = sdflang.load("light(position = (2, 3, 2)); light((-0.5, -1, -0.4));"
+                         "plane((0, 1, 0), -1); translate(0, 0.2, 0) sphere(0.8);")
+    _compare_renders(scene, shadows=shadows)
+
+
+# ---------------------------------------------------------------- generated scenes
+_C_WORDS = ["kernel", "float3", "int", "sqrt", "main", "__kernel", "NAN", "half", "global",
+            "x", "U", "d", "v1", "return"]
+
+_PRIMS = ["sphere({r})", "box(({r}, {s}, {r}), round = 0.1)", "torus({s}, {q})",
+          "cylinder({q}, {s})", "capsule((0, -{q}, 0), ({r}, {q}, 0), {q})", "cone({r}, {q}, {s})",
+          "ellipsoid(({r}, {s}, {q}))", "octahedron({s})", "extrude({s}) circle({r})",
+          "revolve({q}) rect(({r}, {s}))", "extrude({r}) regular_polygon(5, {s})"]
+_MODS = ["translate({a}, {b}, {c})", "rotate({a}0, {b}0, {c}0)", "scale({s})",
+         "scale(({s}, {r}, {s}))", "repeat(({s}3, 0, {r}3))", "repeat({s}2, 3)",
+         "repeat_polar(5)", "round({q})", "onion({q})", "color({q}, {s}, 0.5)",
+         "rotate(angle = {a}0, axis = ({b}, 1, {c}))"]
+_OPS = ["union", "intersection", "difference", "smooth_union({q})", "smooth_intersection({q})",
+        "smooth_difference({q})"]
+
+num = st.sampled_from(["0.3", "0.5", "0.7", "1"])
+sgn = st.sampled_from(["-1", "0", "1", "2"])
+
+
+@st.composite
+def shapes(draw, depth=0):
+    fill = {k: draw(num if k in "rsq" else sgn) for k in "rsqabc"}
+    if depth < 2 and draw(st.booleans()):
+        kids = draw(st.lists(shapes(depth + 1), min_size=1, max_size=3))
+        return f"{draw(st.sampled_from(_OPS)).format(**fill)} {{ {' '.join(kids)} }}"
+    mods = draw(st.lists(st.sampled_from(_MODS), max_size=2))
+    return " ".join(m.format(**fill) for m in mods) + " " + draw(st.sampled_from(_PRIMS)).format(**fill) + ";"
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(body=shapes(), name=st.sampled_from(_C_WORDS), k=st.sampled_from(["0", "0.25"]))
+def test_generated_scenes_agree(body, name, k, device):
+    src = f"param {name} = {k}; let {name}_s = 1; smooth_union({name}) {{ {body} sphere({name}_s); }}"
+    scene = sdflang.load(src)
+    text = scene.opencl_source()
+    generated = text.split("// ---- the scene")[1].split("// ---- kernels/")[0]
+    assert not re.search(rf"\b{name}_s\b", generated)  # user names never reach C
+    pts = np.random.default_rng(3).uniform(-3, 3, (4096, 3))
+    err = np.abs(scene.eval(pts, backend="opencl") - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5
+    other = {name: 0.5 - float(k)}
+    err = np.abs(scene.eval(pts, params=other, backend="opencl") - scene.eval(pts, params=other))
+    assert (err / (1 + np.linalg.norm(pts, axis=1))).max() <= 1e-5
+
+
+# ---------------------------------------------------------------- building
+def test_params_and_camera_change_without_rebuilding(device):
+    scene = sdflang.load("param r = 1 in 0.5 .. 2; camera(eye = (0, 1, 5)); sphere(r);")
+    render(scene, width=32, height=18, backend="opencl")
+    builds = device.builds
+    for r in (0.6, 1.5):
+        img = render(scene, width=32, height=18, params={"r": r}, backend="opencl").rgba
+        assert img[..., 3].any()
+    other = sdflang.load("param r = 1 in 0.5 .. 2; camera(eye = (3, 1, 5), fov = 30); sphere(r);")
+    render(other, width=32, height=18, backend="opencl")
+    assert device.builds == builds  # same source: one program
+    d = other.eval(np.array([[0.0, 0.0, 0.0]]), params={"r": 1.5}, backend="opencl")
+    assert d[0] == pytest.approx(-1.5)
+    assert device.builds == builds
+
+
+def test_standalone_compile_output_runs_on_a_plain_host(device, tmp_path):
+    import pyopencl as cl
+
+    scene = sdflang.load(ROOT / "examples" / "primitives.sdf")
+    src = scene.opencl_source()
+    prg = cl.Program(device.ctx, src).build()
+    from sdflang.opencl.program import uniforms
+
+    u = uniforms(scene, scene.param_values(), scene.settings.render)
+    n = 64
+    pts = np.random.default_rng(5).uniform(-2, 2, (3, n)).astype(np.float32)
+    mf = cl.mem_flags
+    bufs = [cl.Buffer(device.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
+            for c in pts]
+    ub = cl.Buffer(device.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    out = np.empty(n, np.float32)
+    ob = cl.Buffer(device.ctx, mf.WRITE_ONLY, out.nbytes)
+    prg.eval_dist(device.queue, (n // 16,), None, *bufs, ob, ub, np.int32(n))
+    cl.enqueue_copy(device.queue, out, ob)
+    np.testing.assert_allclose(out, scene.eval(pts.T), atol=1e-5 * 5)
+
+
+def test_one_lane_evaluator_agrees(device):
+    scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
+    pts = sample_points(scene, 2000, seed=7)
+    d1 = runtime.evaluate(scene, pts, scene.param_values(), lanes=1)
+    d16 = runtime.evaluate(scene, pts, scene.param_values(), lanes=16)
+    np.testing.assert_allclose(d1, d16, atol=1e-5, rtol=1e-5)
+
+
+def test_oracle_trace_is_vectorised_and_matches_kernel_camera():
+    scene = sdflang.load("camera(eye = (0, 0, 5), fov = 90); sphere(1);")
+    eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 4, 2)
+    # pixel (0, 0): u = (2*0.5/4 - 1) * 2 * 1 = -1.5, v = (1 - 2*0.5/2) * 1 = 0.5
+    d = np.array([-1.5, 0.5, -1.0])
+    np.testing.assert_allclose(dirs[0], d / np.linalg.norm(d))
+    np.testing.assert_allclose(eye, [0, 0, 5])
