@@ -17,7 +17,7 @@ FN VT op_smooth_union(VT a, VT b, float k, VT *h) {
         *h = VSEL((VT)(0.0f), (VT)(1.0f), VM(a <= b));
         return vmin(a, b);
     }
-    VT w = vclamp(0.5f + 0.5f * (b - a) / k, 0.0f, 1.0f);
+    VT w = vclamp(0.5f + (b - a) * (0.5f / k), 0.0f, 1.0f);
     *h = w;
     return b + (a - b) * w - k * w * (1.0f - w);
 }
@@ -28,7 +28,7 @@ FN VT op_smooth_intersection(VT a, VT b, float k, VT *h) {
         *h = VSEL((VT)(0.0f), (VT)(1.0f), VM(a >= b));
         return vmax(a, b);
     }
-    VT w = vclamp(0.5f - 0.5f * (b - a) / k, 0.0f, 1.0f);
+    VT w = vclamp(0.5f - (b - a) * (0.5f / k), 0.0f, 1.0f);
     *h = w;
     return b + (a - b) * w + k * w * (1.0f - w);
 }
@@ -36,7 +36,7 @@ FN VT op_smooth_intersection(VT a, VT b, float k, VT *h) {
 // smooth difference a - b of radius k (k <= 0: the hard difference); bound
 FN VT op_smooth_difference(VT a, VT b, float k) {
     if (k <= 0.0f) return vmax(a, -b);
-    VT w = vclamp(0.5f - 0.5f * (a + b) / k, 0.0f, 1.0f);
+    VT w = vclamp(0.5f - (a + b) * (0.5f / k), 0.0f, 1.0f);
     return a + (-b - a) * w + k * w * (1.0f - w);
 }
 

@@ -68,6 +68,6 @@ FN VT vclampv(VT x, VT lo, VT hi) { return vmin(vmax(x, lo), hi); }
 FN VT vlen2(VT x, VT y) { return sqrt(x * x + y * y); }
 FN VT vlen3(VT x, VT y, VT z) { return sqrt(x * x + y * y + z * z); }
 // mod(x, c) = x - c*floor(x/c): floor-based, as GLSL (not C's fmod)
-FN VT vmod(VT x, float c) { return x - c * floor(x / c); }
+FN VT vmod(VT x, float c) { return x - c * floor(x * (1.0f / c)); }
 // the contract's mix: b + (a - b)*h written out (OpenCL's mix() may be off by 1e-3)
 FN VT vmix(VT a, VT b, VT t) { return a + (b - a) * t; }

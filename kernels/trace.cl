@@ -65,6 +65,130 @@ FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
     *nz = VSEL(gz * inv, (VT)(0.0f), zero);
 }
 
+// shade one packet and write its pixels: kept out of line so that the kernel's per-packet
+// arrays are indexed by constants only (and stay in registers), and the shading code, with its
+// several scene evaluations, is compiled once
+static __attribute__((noinline)) SDF_TARGET
+void shade_packet(global float *restrict rgba, global float *restrict aov, constant float *U,
+                  int W, int H, int ox, int oy, int tw, int th, VI lx, VI ly,
+                  VT dx, VT dy, VT dz, VT t, VI hit, VI steps) {
+    const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
+    const float eps = U[U_EPS], tmax = U[U_TMAX];
+    // background: a vertical gradient by the ray's elevation
+    VT s = 0.5f * (dy + 1.0f);
+    VT r = U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s;
+    VT g = U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s;
+    VT b = U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s;
+    VT depth = VSEL((VT)(INFINITY), t, hit);
+    VT nx = (VT)(0.0f), ny = (VT)(0.0f), nz = (VT)(0.0f);
+    if (VANY(hit)) {
+        VT px = ex + dx * t, py = ey + dy * t, pz = ez + dz * t;
+        VT mnx, mny, mnz;
+        normal_at(px, py, pz, U, &mnx, &mny, &mnz);
+        VT cr, cg, cb, sp, sh;
+        scene_mat(px, py, pz, U, &cr, &cg, &cb, &sp, &sh);
+        VT lr = (VT)(U[U_AMBIENT]), lg = lr, lb = lr;
+        const int nl = (int)U[U_NLIGHTS];
+        for (int l = 0; l < nl; l++) {
+            constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
+            VT Lx, Ly, Lz, ldist;
+            if (L[0] == 0.0f) {  // directional: towards the light
+                Lx = (VT)(L[1]); Ly = (VT)(L[2]); Lz = (VT)(L[3]);
+                ldist = (VT)(tmax);
+            } else {             // point light
+                Lx = L[1] - px; Ly = L[2] - py; Lz = L[3] - pz;
+                ldist = vlen3(Lx, Ly, Lz);
+                VT inv = 1.0f / vmax(ldist, (VT)(1e-20f));
+                Lx *= inv; Ly *= inv; Lz *= inv;
+            }
+            VT lam = vmax(mnx * Lx + mny * Ly + mnz * Lz, (VT)(0.0f));
+            VI lit = hit & VM(lam > 0.0f);
+            VT vis = (VT)(1.0f);
+            if (U[U_SHADOWS] > 0.0f && VANY(lit)) {
+                // march towards the light from just above the surface
+                VT off = SHADOW_OFFSET_REL * eps * vmax(t, (VT)(1.0f)) + 1e-3f;
+                VT sx = px + mnx * off, sy = py + mny * off, sz = pz + mnz * off;
+                VT st = (VT)(0.0f);
+                VI sact = lit;
+                const float soft = U[U_SOFT];
+                const int hard = U[U_SHADOWS] < 1.5f;
+                for (int j = 0; j < SHADOW_STEPS && VANY(sact); j++) {
+                    VT d = scene_dist(sx + Lx * st, sy + Ly * st, sz + Lz * st, U);
+                    VI blocked = VM(d < eps * vmax(st, (VT)(1.0f))) & sact;
+                    vis = VSEL(vis, (VT)(0.0f), blocked);
+                    sact &= ~blocked;
+                    if (!hard) {
+                        VT pen = soft * d / vmax(st, (VT)(1e-3f));
+                        vis = VSEL(vis, vmin(vis, vclamp(pen, 0.0f, 1.0f)), sact);
+                    }
+                    st = VSEL(st, st + d, sact);
+                    sact &= VM(st < ldist);
+                }
+            }
+            VT e = lam * vis;
+            lr += e * L[4]; lg += e * L[5]; lb += e * L[6];
+        }
+        r = VSEL(r, cr * lr, hit);
+        g = VSEL(g, cg * lg, hit);
+        b = VSEL(b, cb * lb, hit);
+        nx = VSEL(nx, mnx, hit); ny = VSEL(ny, mny, hit); nz = VSEL(nz, mnz, hit);
+    }
+    VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
+    VT stp = VCONVF(steps);
+    const VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
+    float fr[16], fg[16], fb[16], fa[16], fd[16], fx[16], fy[16], fz[16], fs[16];
+    int in[16];
+    vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
+    vstore16(depth, 0, fd); vstore16(nx, 0, fx); vstore16(ny, 0, fy); vstore16(nz, 0, fz);
+    vstore16(stp, 0, fs); vstore16(inside, 0, in);
+    int lx0[16], ly0[16];
+    vstore16(lx, 0, lx0); vstore16(ly, 0, ly0);
+    for (int l = 0; l < 16; l++) {
+        if (!in[l]) continue;
+        const int pix = ly0[l] * W + lx0[l];
+        vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
+        aov[5 * pix + 0] = fd[l];
+        aov[5 * pix + 1] = fx[l];
+        aov[5 * pix + 2] = fy[l];
+        aov[5 * pix + 3] = fz[l];
+        aov[5 * pix + 4] = fs[l];
+    }
+}
+
+// the unit direction of the ray through pixel (lx, ly), LANGUAGE.md §8:
+// u = (2*(i+0.5)/W - 1) * (W/H) * tan(fov/2), v = (1 - 2*(j+0.5)/H) * tan(fov/2)
+FN void ray_dir(constant float *U, int W, int H, VI lx, VI ly, VT *dx, VT *dy, VT *dz) {
+    const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
+    VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
+    VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
+    VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
+    VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
+    VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
+    VT inv = 1.0f / vlen3(rx, ry, rz);
+    *dx = rx * inv; *dy = ry * inv; *dz = rz * inv;
+}
+
+// FOR_PACKETS(M): M(0) M(1) … for each packet, written out so that indices are constants
+#define FOR_PACKETS(M) M(0) PACKET_1(M(1)) PACKET_2(M(2)) PACKET_3(M(3))
+#if PACKETS > 1
+#define PACKET_1(x) x
+#else
+#define PACKET_1(x)
+#endif
+#if PACKETS > 2
+#define PACKET_2(x) x
+#else
+#define PACKET_2(x)
+#endif
+#if PACKETS > 3
+#define PACKET_3(x) x
+#else
+#define PACKET_3(x)
+#endif
+#if PACKETS > 4
+#error "PACKETS is 1 to 4"
+#endif
+
 // render one tile: pixels [ox, ox + tw) x [oy, oy + th) of a W x H image; writes RGBA (linear,
 // A = 1 on a hit) and AOVs (t, normal x y z, steps) at the pixels' places in the whole image
 SDF_KERNEL
@@ -73,128 +197,43 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                    int max_steps) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
-    const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
     const float eps = U[U_EPS], tmax = U[U_TMAX];
 
     VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
-    VI act[PACKETS], hit[PACKETS], steps[PACKETS], inside[PACKETS];
+    VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
-    #pragma unroll
-    for (int k = 0; k < PACKETS; k++) {
-        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
-        inside[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
-        // LANGUAGE.md §8: u = (2*(i+0.5)/W - 1) * (W/H) * tan(fov/2), v = (1 - 2*(j+0.5)/H) * tan(fov/2)
-        VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
-        VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
-        VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
-        VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
-        VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
-        VT inv = 1.0f / vlen3(rx, ry, rz);
-        dx[k] = rx * inv; dy[k] = ry * inv; dz[k] = rz * inv;
-        t[k] = (VT)(0.0f);
-        act[k] = inside[k];
-        hit[k] = (VI)(0);
-        steps[k] = (VI)(0);
+#define SETUP(k)                                                                           \
+    {                                                                                      \
+        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);                          \
+        act[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);                    \
+        ray_dir(U, W, H, lx, ly, &dx[k], &dy[k], &dz[k]);                                  \
+        t[k] = (VT)(0.0f);                                                                 \
+        hit[k] = (VI)(0);                                                                  \
+        steps[k] = (VI)(0);                                                                \
+    }
+    FOR_PACKETS(SETUP)
+#define PRIMARY_STEP(k)                                                                    \
+    if (VANY(act[k])) {                                                                    \
+        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], U);     \
+        steps[k] -= act[k];                                                                \
+        VI h = (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                                \
+        hit[k] |= h;                                                                       \
+        act[k] &= ~h;                                                                      \
+        t[k] = VSEL(t[k], t[k] + d, act[k]);                                               \
+        act[k] &= (t[k] < tmax);                                                           \
+        any_active |= act[k];                                                              \
     }
     for (int i = 0; i < max_steps; i++) {
         VI any_active = (VI)(0);
-        #pragma unroll
-        for (int k = 0; k < PACKETS; k++) {
-            if (VANY(act[k])) {
-                VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], U);
-                steps[k] -= act[k];
-                VI h = (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];
-                hit[k] |= h;
-                act[k] &= ~h;
-                t[k] = VSEL(t[k], t[k] + d, act[k]);
-                act[k] &= (t[k] < tmax);
-                any_active |= act[k];
-            }
-        }
+        FOR_PACKETS(PRIMARY_STEP)
         if (!VANY(any_active)) break;
     }
-
-    for (int k = 0; k < PACKETS; k++) {
-        const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
-        // background: a vertical gradient by the ray's elevation
-        VT s = 0.5f * (dy[k] + 1.0f);
-        VT r = U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s;
-        VT g = U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s;
-        VT b = U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s;
-        VT depth = VSEL((VT)(INFINITY), t[k], hit[k]);
-        VT nx = (VT)(0.0f), ny = (VT)(0.0f), nz = (VT)(0.0f);
-        if (VANY(hit[k])) {
-            VT px = ex + dx[k] * t[k], py = ey + dy[k] * t[k], pz = ez + dz[k] * t[k];
-            VT mnx, mny, mnz;
-            normal_at(px, py, pz, U, &mnx, &mny, &mnz);
-            VT cr, cg, cb, sp, sh;
-            scene_mat(px, py, pz, U, &cr, &cg, &cb, &sp, &sh);
-            VT lr = (VT)(U[U_AMBIENT]), lg = lr, lb = lr;
-            const int nl = (int)U[U_NLIGHTS];
-            for (int l = 0; l < nl; l++) {
-                constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
-                VT Lx, Ly, Lz, ldist;
-                if (L[0] == 0.0f) {  // directional: towards the light
-                    Lx = (VT)(L[1]); Ly = (VT)(L[2]); Lz = (VT)(L[3]);
-                    ldist = (VT)(tmax);
-                } else {             // point light
-                    Lx = L[1] - px; Ly = L[2] - py; Lz = L[3] - pz;
-                    ldist = vlen3(Lx, Ly, Lz);
-                    VT inv = 1.0f / vmax(ldist, (VT)(1e-20f));
-                    Lx *= inv; Ly *= inv; Lz *= inv;
-                }
-                VT lam = vmax(mnx * Lx + mny * Ly + mnz * Lz, (VT)(0.0f));
-                VI lit = hit[k] & VM(lam > 0.0f);
-                VT vis = (VT)(1.0f);
-                if (U[U_SHADOWS] > 0.0f && VANY(lit)) {
-                    // march towards the light from just above the surface
-                    VT off = SHADOW_OFFSET_REL * eps * vmax(t[k], (VT)(1.0f)) + 1e-3f;
-                    VT sx = px + mnx * off, sy = py + mny * off, sz = pz + mnz * off;
-                    VT st = (VT)(0.0f);
-                    VI sact = lit;
-                    const float soft = U[U_SOFT];
-                    const int hard = U[U_SHADOWS] < 1.5f;
-                    for (int j = 0; j < SHADOW_STEPS && VANY(sact); j++) {
-                        VT d = scene_dist(sx + Lx * st, sy + Ly * st, sz + Lz * st, U);
-                        VI blocked = VM(d < eps * vmax(st, (VT)(1.0f))) & sact;
-                        vis = VSEL(vis, (VT)(0.0f), blocked);
-                        sact &= ~blocked;
-                        if (!hard) {
-                            VT pen = soft * d / vmax(st, (VT)(1e-3f));
-                            vis = VSEL(vis, vmin(vis, vclamp(pen, 0.0f, 1.0f)), sact);
-                        }
-                        st = VSEL(st, st + d, sact);
-                        sact &= VM(st < ldist);
-                    }
-                }
-                VT e = lam * vis;
-                lr += e * L[4]; lg += e * L[5]; lb += e * L[6];
-            }
-            r = VSEL(r, cr * lr, hit[k]);
-            g = VSEL(g, cg * lg, hit[k]);
-            b = VSEL(b, cb * lb, hit[k]);
-            nx = VSEL(nx, mnx, hit[k]); ny = VSEL(ny, mny, hit[k]); nz = VSEL(nz, mnz, hit[k]);
-        }
-        VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit[k]);
-        VT stp = VCONVF(steps[k]);
-        float fr[16], fg[16], fb[16], fa[16], fd[16], fx[16], fy[16], fz[16], fs[16];
-        int in[16];
-        vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
-        vstore16(depth, 0, fd); vstore16(nx, 0, fx); vstore16(ny, 0, fy); vstore16(nz, 0, fz);
-        vstore16(stp, 0, fs); vstore16(inside[k], 0, in);
-        for (int l = 0; l < 16; l++) {
-            if (!in[l]) continue;
-            const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
-            vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
-            aov[5 * pix + 0] = fd[l];
-            aov[5 * pix + 1] = fx[l];
-            aov[5 * pix + 2] = fy[l];
-            aov[5 * pix + 3] = fz[l];
-            aov[5 * pix + 4] = fs[l];
-        }
-        (void)ly;
-    }
+#define SHADE(k) shade_packet(rgba, aov, U, W, H, ox, oy, tw, th, lx,                       \
+                              IOTA / TX + (oy + (gy * PACKETS + k) * TY),                  \
+                              dx[k], dy[k], dz[k], t[k], hit[k], steps[k]);
+    FOR_PACKETS(SHADE)
 }
+
 #endif
 
 #if defined(SCENE_2D) && LANES == 16

@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import click
 import numpy as np
 
 from . import __version__, diagnostics as dg
+from .atomic import write_atomic
 from .frontend import load
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
@@ -53,23 +53,6 @@ def parse_set(values) -> dict:
             raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3") from None
         out[name] = nums[0] if len(nums) == 1 else nums
     return out
-
-
-def write_atomic(path: Path, write) -> None:
-    """Write a file whole or not at all: `write(tmp_path)` fills a temporary file beside the
-    target, which is then renamed into place (a failure leaves an existing file as it was)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -129,11 +112,9 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device):
     if pts.ndim != 2 or pts.shape[1] != s.dim or not np.issubdtype(pts.dtype, np.number):
         raise click.UsageError(f"{points_path} must hold an N×{s.dim} array of numbers for this "
                                f"{s.dim}D scene, not {pts.dtype} {pts.shape}")
-    if device:
-        os.environ["SDFLANG_DEVICE"] = device
     try:
         fn = s.color if color else s.eval
-        result = fn(pts, params=params, backend=backend)
+        result = fn(pts, params=params, backend=backend, device=device)
     except dg.SdfError as e:
         raise _SceneFailed(e.diagnostics) from None
     except BackendUnavailable as e:

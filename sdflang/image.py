@@ -5,11 +5,11 @@ carry the AOV channels `Z`, `N.X N.Y N.Z`, `steps` (LANGUAGE.md §9).
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from .atomic import write_atomic
 
 FORMATS = {".png": "uint8", ".jpg": "uint8", ".jpeg": "uint8", ".tif": "uint16",
            ".tiff": "uint16", ".exr": "half"}
@@ -67,9 +67,7 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
         spec.attribute("oiio:ColorSpace", "sRGB")
     for k, v in (metadata or {}).items():
         spec.attribute(f"sdflang:{k}", str(v))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.resolve().parent)
-    os.close(fd)
-    try:
+    def save(tmp: str) -> None:
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise ImageError(f"cannot write {path}: {oiio.geterror() or 'OpenImageIO refused'}")
@@ -77,13 +75,8 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
         out.close()
         if not ok:
             raise ImageError(f"cannot write {path}: {oiio.geterror()}")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+
+    write_atomic(path, save)
 
 
 def read(path: Path) -> tuple[np.ndarray, tuple]:

@@ -90,8 +90,9 @@ class Scene:
         if self.root is None:
             raise dg.SdfError([dg.TypeErr(None, f"{self.source.name} has no shapes to evaluate")])
 
-    def eval(self, points, params: dict | None = None, backend: str = "python") -> np.ndarray:
-        """Signed distances at points (N, dim): float64 from python."""
+    def eval(self, points, params: dict | None = None, backend: str = "python",
+             device: str | None = None) -> np.ndarray:
+        """Signed distances at points (N, dim): float64 from python, float32 from opencl."""
         self._need_root()
         p = self._points(points)
         values = self.param_values(params)
@@ -101,10 +102,11 @@ class Scene:
             return run_deep(Field(values).distance, self.root, p)
         if backend == "opencl":
             from .opencl.runtime import evaluate
-            return evaluate(self, p, values)
+            return evaluate(self, p, values, device=device)
         _unavailable(backend)
 
-    def color(self, points, params: dict | None = None, backend: str = "python") -> np.ndarray:
+    def color(self, points, params: dict | None = None, backend: str = "python",
+              device: str | None = None) -> np.ndarray:
         """Linear RGB material colour (N, 3) at points, after the boolean rules."""
         self._need_root()
         p = self._points(points)
@@ -116,7 +118,7 @@ class Scene:
             return rgb
         if backend == "opencl":
             from .opencl.runtime import evaluate
-            return evaluate(self, p, values, color=True)
+            return evaluate(self, p, values, color=True, device=device)
         _unavailable(backend)
 
     def render(self, width=None, height=None, backend: str = "opencl", params=None, aa=None,

@@ -70,7 +70,7 @@ def test_grammar_is_lalr_without_conflicts():
 def test_readme_starts_with_the_two_commands():
     text = (ROOT / "README.md").read_text()
     first = re.search(r"```\n(.*?)```", text, re.S).group(1).strip().splitlines()
-    assert first == ["pip install . && sdflang check examples/showcase.sdf",
+    assert first == ["pip install . && sdflang render examples/showcase.sdf",
                      "pip install '.[test]' && pytest"]
 
 

@@ -267,6 +267,12 @@ def _regular(e, p, n, r):
     return f"sd_polygon({p[0]}, {p[1]}, {e.const_array(unit)}, {n}, {e.u(r)})"
 
 
+def _plane(e, p, n, o):
+    """dot(p, n) - offset, leaving out the axes where the normal is exactly 0."""
+    terms = [c if _one(x) else f"{e.u(x)} * {c}" for c, x in zip(p, n) if not _zero(x)]
+    return f"{' + '.join(terms)} - {e.u(o)}"
+
+
 def _pt(p):
     return ", ".join(p)
 
@@ -278,7 +284,7 @@ PRIMS = {
     "cylinder": lambda e, p, r, h: f"sd_cylinder({_pt(p)}, {e.u(r)}, {e.u(_half(h))})",
     "capsule": lambda e, p, a, b, r: f"sd_capsule({_pt(p)}, {_seg(e, a, b)}, {e.u(r)})",
     "cone": lambda e, p, r1, r2, h: f"sd_cone({_pt(p)}, {e.u(r1)}, {e.u(r2)}, {e.u(_half(h))})",
-    "plane": lambda e, p, n, o: f"sd_plane({_pt(p)}, {', '.join(e.u(x) for x in n)}, {e.u(o)})",
+    "plane": lambda e, p, n, o: _plane(e, p, n, o),
     "ellipsoid": lambda e, p, r: f"sd_ellipsoid({_pt(p)}, {', '.join(e.u(x) for x in r)})",
     "octahedron": lambda e, p, s: f"sd_octahedron({_pt(p)}, {e.u(s)})",
     "circle": lambda e, p, r: f"sd_circle({_pt(p)}, {e.u(r)})",
