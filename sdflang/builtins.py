@@ -7,6 +7,7 @@ defaults now, and recorded as a `RuntimeCheck` for values set later (`--set`).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -15,6 +16,9 @@ from . import spec
 from .ir import eval_sym
 from .syntax import ast
 from .values import BoolV, EnumV, Fault, ListV, Num, TextureV, describe
+
+
+MAX_POLYGON_POINTS = 4096
 
 
 class Bail(Exception):
@@ -40,6 +44,8 @@ class RuntimeCheck:
         memo: dict = {}
         concrete = {n: (None if v is None else tuple(float(eval_sym(x, params, memo)) for x in v.c))
                     for n, v in zip(self.names, self.values)}
+        if any(v is not None and not all(math.isfinite(x) for x in v) for v in concrete.values()):
+            return "is not a finite number"
         return _run_check(self.check, self.target, concrete)
 
 
@@ -141,6 +147,8 @@ def coerce(value, ptype: str, what: str):
         if isinstance(value, ListV) and all(isinstance(x, Num) and x.dim == 2 for x in value.items):
             if len(value.items) < 3:
                 raise Fault("InvalidValue", f"{what} needs at least 3 points, not {len(value.items)}")
+            if len(value.items) > MAX_POLYGON_POINTS:
+                raise Fault("InvalidValue", f"{what} takes at most {MAX_POLYGON_POINTS} points")
             for x in value.items:
                 if not x.const:
                     raise _not_constant(what, x)

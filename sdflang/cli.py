@@ -5,7 +5,6 @@ Exit status: 0 ok, 1 an error in the scene, 2 a usage error. No traceback reache
 from __future__ import annotations
 
 import hashlib
-import os
 import sys
 import time
 from pathlib import Path

@@ -148,6 +148,9 @@ def check_words(check) -> str:
         return f"between {lo} and {hi}"
     if name.startswith("count_at_least(") and name.endswith(")"):
         return f"whole number ≥ {name[len('count_at_least('):-1].strip()}"
+    if name.startswith("count_between(") and name.endswith(")"):
+        lo, hi = (s.strip() for s in name[len("count_between("):-1].split(","))
+        return f"whole number from {lo} to {hi}"
     return f"{UNDOCUMENTED} {name})"
 
 

@@ -92,11 +92,12 @@ class Elaborator:
         self.params: dict = {}
         self.param_defaults: dict = {}
         self.checks: list = []
-        self.calls: list = []  # names of the defs being expanded
+        self.calls: list = []  # (name, call span) of the defs being expanded
         self.settings = Settings()
         self.imports: dict = {}  # resolved path -> Scope
         self.importing: list = []
         self._reported: set = set()
+        self.steps = 0
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
@@ -513,9 +514,10 @@ class Elaborator:
     def call_def(self, d: _Def, args, e, scope, ctx):
         node = d.node
         if len(self.calls) >= MAX_DEPTH:
-            raise Bail(dg.RecursionLimit(e.span, f"the expansion of `{node.name}` is deeper than "
+            self.fatal(dg.RecursionLimit(e.span, f"the expansion of `{node.name}` is deeper than "
                                          f"{MAX_DEPTH} calls", help="does its recursion end at "
                                          "compile time?"))
+        self._count()
         names = [p.name for p in node.params]
         given: dict = {}
         for a, b in zip(args, args[1:]):
@@ -540,7 +542,7 @@ class Elaborator:
         # arguments are evaluated where the call is; defaults inside the function's scope
         inner = Scope(d.scope)
         values = {p: self.expr(a.value, scope, ctx) for p, a in given.items()}
-        self.calls.append(node.name)
+        self.calls.append((node.name, e.span))
         try:
             for p in node.params:
                 if p.name in values:
@@ -564,12 +566,16 @@ class Elaborator:
             self.calls.pop()
 
     def _count(self):
-        if len(self.nodes) > MAX_NODES:
-            self.fatal(dg.LimitError(None, f"the scene has more than {MAX_NODES} IR nodes"
-                                     f"{self._inside()}"))
+        """One step of expansion (an IR node made, shared or not, or a def called): the cap on
+        IR nodes counts these, so that work shared away by hash-consing is still bounded."""
+        self.steps += 1
+        if self.steps > MAX_NODES:
+            where = self.calls[0][1] if self.calls else None
+            self.fatal(dg.LimitError(where, f"the expansion makes more than {MAX_NODES} IR nodes "
+                                     f"and calls{self._inside()}"))
 
     def _inside(self) -> str:
-        return f" (while expanding `{self.calls[-1]}`)" if self.calls else ""
+        return f" (while expanding `{self.calls[-1][0]}`)" if self.calls else ""
 
 
 # ---------------------------------------------------------------------- helpers

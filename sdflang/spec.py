@@ -82,6 +82,14 @@ def in_range(lo, hi):
     return check
 
 
+def count_between(n, most):
+    def check(v):
+        ok = all(x == math.floor(x) and n <= x <= most for x in v)
+        return None if ok else f"must be a whole number from {n} to {most}"
+    check.__name__ = f"count_between({n}, {most})"
+    return check
+
+
 def count_at_least(n):
     def check(v):
         ok = all(x == math.floor(x) and x >= n for x in v)
@@ -165,7 +173,7 @@ ENTRIES: tuple[Entry, ...] = (
     Entry("polygon", "shape2", ((P("points", "points", REQUIRED, None, "the vertices, in order"),),),
           "a simple or self-intersecting polygon (even-odd inside test)", "exact",
           formula="Quilez's sdPolygon"),
-    Entry("regular_polygon", "shape2", ((P("n", "count", 6.0, count_at_least(3), "number of vertices"),
+    Entry("regular_polygon", "shape2", ((P("n", "count", 6.0, count_between(3, 4096), "number of vertices"),
                                            P("r", "num", 1.0, positive, "radius of the vertices")),),
           "a regular polygon with its first vertex at (0, r)", "exact",
           formula="sdPolygon of the n vertices r*(-sin(k*tau/n), cos(k*tau/n))"),

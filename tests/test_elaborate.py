@@ -173,3 +173,39 @@ def test_2d_scene_and_mixing():
     assert np.allclose(s.eval([[0, 0], [3, 0]]), [-1, -1])
     assert err("circle(1); sphere(1);").code == "E017"
     assert err("extrude(1) sphere;").code == "E017"
+
+
+def test_failing_recursion_stops_at_once():
+    import time
+    t = time.perf_counter()
+    d = err("def t(d) = d > 0 ? union { t(d - 1); t(d + 1); } : sphere; t(1);")
+    assert d.code == "E021" and "`t`" in d.message
+    assert time.perf_counter() - t < 5
+
+
+def test_shared_exponential_expansion_is_capped():
+    d = err("def f(n) = n < 1 ? sphere : union { f(n - 1); translate(1, 0, 0) f(n - 1); };\nf(21);")
+    assert d.code == "E003" and "`f`" in d.message and d.span.line == 2
+
+
+def test_polygon_sizes_are_capped():
+    assert err("regular_polygon(1e9);").code == "E014"
+    pts = ", ".join(f"({i}, {i % 2})" for i in range(4097))
+    assert err(f"polygon([{pts}]);").code == "E014"
+
+
+def test_byte_order_mark_in_text_is_ignored():
+    assert sdflang.load("\ufeffsphere(2);").eval([[0, 0, 0]])[0] == -2
+
+
+def test_param_values_making_an_argument_infinite_are_errors():
+    s = sdflang.load("param p = 2; sphere(1 / (p - 1));")
+    with pytest.raises(sdflang.SdfError) as e:
+        s.eval([[0, 0, 0]], params={"p": 1})
+    assert "finite" in e.value.diagnostics[0].message
+
+
+@pytest.mark.parametrize("src", ["f(;", "box(;"])
+def test_unexpected_semicolon_in_a_call_is_not_about_strings(src):
+    d = err(src)
+    assert d.code == "E001" and "string" not in d.message

@@ -222,6 +222,8 @@ _MESSAGES = {
 }
 
 _OPEN = {"(": ")", "[": "]", "{": "}"}
+# labels that describe the unexpected token itself: they apply only when it is the same kind
+_TOKEN_SPECIFIC = {"string_outside_import", "import_needs_string", "unmatched_close", "stray_block"}
 
 
 @functools.cache
@@ -384,7 +386,10 @@ def _label(exc: UnexpectedInput) -> str | None:
     if not found:
         return None
     same_token = [label for typ, label in found if typ == exc.token.type]
-    return same_token[0] if same_token else found[0][1]
+    if same_token:
+        return same_token[0]
+    general = [label for _, label in found if label not in _TOKEN_SPECIFIC]
+    return general[0] if general else None
 
 
 # --------------------------------------------------------------------------- entry points
@@ -404,6 +409,8 @@ def decode(data: bytes, name: str) -> Source:
 
 
 def check_text(source: Source) -> Source:
+    if source.text.startswith("\ufeff"):  # a byte-order mark is not part of the program
+        source = Source(source.name, source.text[1:])
     nul = source.text.find("\0")
     if nul >= 0:
         raise dg.SdfError([dg.InputError(dg.span_at(source, nul, nul + 1),
