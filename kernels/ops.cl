@@ -40,8 +40,9 @@ FN VT op_smooth_difference(VT a, VT b, float k) {
     return a + (-b - a) * w + k * w * (1.0f - w);
 }
 
-// one axis of infinite repetition with period c > 0: mod(x + c/2, c) - c/2
-FN VT p_repeat(VT x, float c) { return vmod(x + 0.5f * c, c) - 0.5f * c; }
+// one axis of infinite repetition with period c > 0: mod(x + c/2, c) - c/2, computed as the
+// equal x - c*floor(x/c + 1/2)
+FN VT p_repeat(VT x, float c) { return x - c * floor(x * (1.0f / c) + 0.5f); }
 
 // one axis of n copies with period c, centred: i = clamp(round(x/c + (n-1)/2), 0, n-1)
 FN VT p_repeat_limited(VT x, float c, float n) {

@@ -65,84 +65,38 @@ FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
     *nz = VSEL(gz * inv, (VT)(0.0f), zero);
 }
 
-// shade one packet and write its pixels: kept out of line so that the kernel's per-packet
-// arrays are indexed by constants only (and stay in registers), and the shading code, with its
-// several scene evaluations, is compiled once
+// the surface seen by a packet: hit point, unit normal and material colour (lanes that hit);
+// out of line, so that its scene evaluations are compiled once for all packets
 static __attribute__((noinline)) SDF_TARGET
-void shade_packet(global float *restrict rgba, global float *restrict aov, constant float *U,
-                  int W, int H, int ox, int oy, int tw, int th, VI lx, VI ly,
-                  VT dx, VT dy, VT dz, VT t, VI hit, VI steps) {
-    const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
-    const float eps = U[U_EPS], tmax = U[U_TMAX];
-    // background: a vertical gradient by the ray's elevation
+void surface(constant float *U, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *py, VT *pz,
+             VT *nx, VT *ny, VT *nz, VT *cr, VT *cg, VT *cb) {
+    *px = U[U_EYE] + dx * t; *py = U[U_EYE + 1] + dy * t; *pz = U[U_EYE + 2] + dz * t;
+    *nx = (VT)(0.0f); *ny = (VT)(0.0f); *nz = (VT)(0.0f);
+    *cr = (VT)(0.0f); *cg = (VT)(0.0f); *cb = (VT)(0.0f);
+    if (!VANY(hit)) return;
+    normal_at(*px, *py, *pz, U, nx, ny, nz);
+    VT sp, sh;
+    scene_mat(*px, *py, *pz, U, cr, cg, cb, &sp, &sh);
+}
+
+// write a packet's pixels: the lit colour where it hit, the background gradient elsewhere
+static __attribute__((noinline)) SDF_TARGET
+void write_packet(global float *restrict rgba, global float *restrict aov, constant float *U,
+                  int W, int H, int ox, int oy, int tw, int th, VI lx, VI ly, VT dy, VT t,
+                  VI hit, VI steps, VT nx, VT ny, VT nz, VT r, VT g, VT b) {
     VT s = 0.5f * (dy + 1.0f);
-    VT r = U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s;
-    VT g = U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s;
-    VT b = U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s;
+    r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, r, hit);
+    g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, g, hit);
+    b = VSEL(U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s, b, hit);
     VT depth = VSEL((VT)(INFINITY), t, hit);
-    VT nx = (VT)(0.0f), ny = (VT)(0.0f), nz = (VT)(0.0f);
-    if (VANY(hit)) {
-        VT px = ex + dx * t, py = ey + dy * t, pz = ez + dz * t;
-        VT mnx, mny, mnz;
-        normal_at(px, py, pz, U, &mnx, &mny, &mnz);
-        VT cr, cg, cb, sp, sh;
-        scene_mat(px, py, pz, U, &cr, &cg, &cb, &sp, &sh);
-        VT lr = (VT)(U[U_AMBIENT]), lg = lr, lb = lr;
-        const int nl = (int)U[U_NLIGHTS];
-        for (int l = 0; l < nl; l++) {
-            constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
-            VT Lx, Ly, Lz, ldist;
-            if (L[0] == 0.0f) {  // directional: towards the light
-                Lx = (VT)(L[1]); Ly = (VT)(L[2]); Lz = (VT)(L[3]);
-                ldist = (VT)(tmax);
-            } else {             // point light
-                Lx = L[1] - px; Ly = L[2] - py; Lz = L[3] - pz;
-                ldist = vlen3(Lx, Ly, Lz);
-                VT inv = 1.0f / vmax(ldist, (VT)(1e-20f));
-                Lx *= inv; Ly *= inv; Lz *= inv;
-            }
-            VT lam = vmax(mnx * Lx + mny * Ly + mnz * Lz, (VT)(0.0f));
-            VI lit = hit & VM(lam > 0.0f);
-            VT vis = (VT)(1.0f);
-            if (U[U_SHADOWS] > 0.0f && VANY(lit)) {
-                // march towards the light from just above the surface
-                VT off = SHADOW_OFFSET_REL * eps * vmax(t, (VT)(1.0f)) + 1e-3f;
-                VT sx = px + mnx * off, sy = py + mny * off, sz = pz + mnz * off;
-                VT st = (VT)(0.0f);
-                VI sact = lit;
-                const float soft = U[U_SOFT];
-                const int hard = U[U_SHADOWS] < 1.5f;
-                for (int j = 0; j < SHADOW_STEPS && VANY(sact); j++) {
-                    VT d = scene_dist(sx + Lx * st, sy + Ly * st, sz + Lz * st, U);
-                    VI blocked = VM(d < eps * vmax(st, (VT)(1.0f))) & sact;
-                    vis = VSEL(vis, (VT)(0.0f), blocked);
-                    sact &= ~blocked;
-                    if (!hard) {
-                        VT pen = soft * d / vmax(st, (VT)(1e-3f));
-                        vis = VSEL(vis, vmin(vis, vclamp(pen, 0.0f, 1.0f)), sact);
-                    }
-                    st = VSEL(st, st + d, sact);
-                    sact &= VM(st < ldist);
-                }
-            }
-            VT e = lam * vis;
-            lr += e * L[4]; lg += e * L[5]; lb += e * L[6];
-        }
-        r = VSEL(r, cr * lr, hit);
-        g = VSEL(g, cg * lg, hit);
-        b = VSEL(b, cb * lb, hit);
-        nx = VSEL(nx, mnx, hit); ny = VSEL(ny, mny, hit); nz = VSEL(nz, mnz, hit);
-    }
     VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
     VT stp = VCONVF(steps);
     const VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
     float fr[16], fg[16], fb[16], fa[16], fd[16], fx[16], fy[16], fz[16], fs[16];
-    int in[16];
+    int in[16], lx0[16], ly0[16];
     vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
     vstore16(depth, 0, fd); vstore16(nx, 0, fx); vstore16(ny, 0, fy); vstore16(nz, 0, fz);
-    vstore16(stp, 0, fs); vstore16(inside, 0, in);
-    int lx0[16], ly0[16];
-    vstore16(lx, 0, lx0); vstore16(ly, 0, ly0);
+    vstore16(stp, 0, fs); vstore16(inside, 0, in); vstore16(lx, 0, lx0); vstore16(ly, 0, ly0);
     for (int l = 0; l < 16; l++) {
         if (!in[l]) continue;
         const int pix = ly0[l] * W + lx0[l];
@@ -228,10 +182,77 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         FOR_PACKETS(PRIMARY_STEP)
         if (!VANY(any_active)) break;
     }
-#define SHADE(k) shade_packet(rgba, aov, U, W, H, ox, oy, tw, th, lx,                       \
-                              IOTA / TX + (oy + (gy * PACKETS + k) * TY),                  \
-                              dx[k], dy[k], dz[k], t[k], hit[k], steps[k]);
-    FOR_PACKETS(SHADE)
+
+    // the surfaces, then each light with its shadow rays marched packet by packet, interleaved
+    // like the primary rays
+    VT px[PACKETS], py[PACKETS], pz[PACKETS], nx[PACKETS], ny[PACKETS], nz[PACKETS];
+    VT cr[PACKETS], cg[PACKETS], cb[PACKETS], lr[PACKETS], lg[PACKETS], lb[PACKETS];
+#define SURFACE(k)                                                                         \
+    surface(U, dx[k], dy[k], dz[k], t[k], hit[k], &px[k], &py[k], &pz[k], &nx[k], &ny[k],   \
+            &nz[k], &cr[k], &cg[k], &cb[k]);                                               \
+    lr[k] = lg[k] = lb[k] = (VT)(U[U_AMBIENT]);
+    FOR_PACKETS(SURFACE)
+
+    const int nl = (int)U[U_NLIGHTS];
+    const int shadows = (int)U[U_SHADOWS];
+    const float soft = U[U_SOFT];
+    for (int l = 0; l < nl; l++) {
+        constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
+        const int point = L[0] != 0.0f;
+        VT Lx[PACKETS], Ly[PACKETS], Lz[PACKETS], ldist[PACKETS], lam[PACKETS];
+        VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS];
+        VI sact[PACKETS];
+#define LIGHT_SETUP(k)                                                                     \
+        if (point) {                                                                       \
+            VT qx = L[1] - px[k], qy = L[2] - py[k], qz = L[3] - pz[k];                    \
+            ldist[k] = vlen3(qx, qy, qz);                                                  \
+            VT inv = 1.0f / vmax(ldist[k], (VT)(1e-20f));                                  \
+            Lx[k] = qx * inv; Ly[k] = qy * inv; Lz[k] = qz * inv;                          \
+        } else {                                                                           \
+            Lx[k] = (VT)(L[1]); Ly[k] = (VT)(L[2]); Lz[k] = (VT)(L[3]);                    \
+            ldist[k] = (VT)(tmax);                                                         \
+        }                                                                                  \
+        lam[k] = vmax(nx[k] * Lx[k] + ny[k] * Ly[k] + nz[k] * Lz[k], (VT)(0.0f));          \
+        sact[k] = shadows ? hit[k] & VM(lam[k] > 0.0f) : (VI)(0);                          \
+        {                                                                                  \
+            VT off = SHADOW_OFFSET_REL * eps * vmax(t[k], (VT)(1.0f)) + 1e-3f;             \
+            sx[k] = px[k] + nx[k] * off; sy[k] = py[k] + ny[k] * off;                      \
+            sz[k] = pz[k] + nz[k] * off;                                                   \
+        }                                                                                  \
+        st[k] = (VT)(0.0f);                                                                \
+        vis[k] = (VT)(1.0f);
+        FOR_PACKETS(LIGHT_SETUP)
+#define SHADOW_STEP(k)                                                                     \
+        if (VANY(sact[k])) {                                                               \
+            VT d = scene_dist(sx[k] + Lx[k] * st[k], sy[k] + Ly[k] * st[k],                \
+                              sz[k] + Lz[k] * st[k], U);                                   \
+            VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
+            vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
+            sact[k] &= ~blocked;                                                           \
+            if (shadows == 2) {                                                            \
+                VT pen = vclamp(soft * d / vmax(st[k], (VT)(1e-3f)), 0.0f, 1.0f);          \
+                vis[k] = VSEL(vis[k], vmin(vis[k], pen), sact[k]);                         \
+            }                                                                              \
+            st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
+            sact[k] &= VM(st[k] < ldist[k]);                                               \
+            any_active |= sact[k];                                                         \
+        }
+        for (int j = 0; j < SHADOW_STEPS; j++) {
+            VI any_active = (VI)(0);
+            FOR_PACKETS(SHADOW_STEP)
+            if (!VANY(any_active)) break;
+        }
+#define ACCUMULATE(k)                                                                      \
+        lr[k] += lam[k] * vis[k] * L[4];                                                   \
+        lg[k] += lam[k] * vis[k] * L[5];                                                   \
+        lb[k] += lam[k] * vis[k] * L[6];
+        FOR_PACKETS(ACCUMULATE)
+    }
+#define WRITE(k)                                                                           \
+    write_packet(rgba, aov, U, W, H, ox, oy, tw, th, lx,                                   \
+                 IOTA / TX + (oy + (gy * PACKETS + k) * TY), dy[k], t[k], hit[k], steps[k], \
+                 nx[k], ny[k], nz[k], cr[k] * lr[k], cg[k] * lg[k], cb[k] * lb[k]);
+    FOR_PACKETS(WRITE)
 }
 
 #endif
