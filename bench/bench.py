@@ -10,7 +10,8 @@ For each scene, at 1280x720 (aa 1) unless told otherwise:
   build   clBuildProgram of the scene's program, PoCL's cache cold (a fresh cache directory)
   first   the first launch (PoCL generates the real code then), minus a warm render
   render  median of --reps warm renders; Mrays/s; primary steps per pixel; CPU-seconds
-  warm    compile-to-first-pixel in a second process (PoCL's disk cache warm)
+  cold    compile-to-first-pixel in this process: build + first frame, PoCL's cache cold
+  warm    the same in a second process (PoCL's disk cache warm); proc: that whole process
   rebuilds  programs built while params and the camera changed (must be 0)
 and, for the yardstick scenes, the yardstick's median render and the ratio sdflang / yardstick.
 """
@@ -45,8 +46,11 @@ import sdflang
 from sdflang.opencl import runtime
 s = sdflang.load(sys.argv[1])
 st = dict(s.settings.render)
+runtime.get_runtime()
+t1 = time.perf_counter()
 runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st)
-print(time.perf_counter() - t0)
+t2 = time.perf_counter()
+print(t2 - t1, t2 - t0)
 """
 
 
@@ -91,11 +95,13 @@ def measure(path: Path, width: int, height: int, reps: int) -> dict:
     runtime.render(scene, 64, 36, params, st)
     warm = subprocess.run([sys.executable, "-c", WARM_SNIPPET, str(path), str(width), str(height)],
                           capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    warm_first, warm_total = (float(x) for x in (warm.stdout.split() or ["nan", "nan"]))
     return {
         "scene": path.stem, "engine": "straight-line", "size": f"{width}x{height}",
         "build_s": round(build, 3), "first_launch_s": round(first - med, 3),
         "cold_first_pixel_s": round(build + first, 3),
-        "warm_process_first_pixel_s": float(warm.stdout.strip() or "nan"),
+        # a second process, PoCL's cache warm: build + first frame, and the whole process
+        "warm_first_pixel_s": round(warm_first, 3), "warm_process_s": round(warm_total, 3),
         "render_median_s": round(med, 4), "mrays_s": round(width * height / med / 1e6, 2),
         "steps_px": round(float(frame.aov[..., 4].mean()), 2),
         "cpu_s": round(statistics.median(cpus), 4), "rebuilds": rt.builds - builds,
@@ -127,7 +133,7 @@ def main(argv=None) -> int:
     print(f"# device: {rt.describe()}; PoCL cache cold in {runtime.cache_dir()}")
     rows = []
     head = (f"{'scene':<12} {'build':>6} {'first':>6} {'render':>8} {'Mray/s':>7} {'steps':>6} "
-            f"{'cpu':>7} {'warm':>6} {'rebuild':>7} {'yard':>8} {'ratio':>6}")
+            f"{'cpu':>7} {'cold':>6} {'warm':>6} {'proc':>6} {'rebuild':>7} {'yard':>8} {'ratio':>6}")
     print(head)
     for path in scene_paths(args.scenes):
         row = measure(path, args.width, args.height, args.reps)
@@ -141,7 +147,8 @@ def main(argv=None) -> int:
         ratio = f"{row['ratio']:6.2f}" if "ratio" in row else f"{'-':>6}"
         print(f"{row['scene']:<12} {row['build_s']:6.2f} {row['first_launch_s']:6.2f} "
               f"{row['render_median_s'] * 1000:6.1f}ms {row['mrays_s']:7.2f} {row['steps_px']:6.1f} "
-              f"{row['cpu_s']:7.3f} {row['warm_process_first_pixel_s']:6.2f} {row['rebuilds']:>7} "
+              f"{row['cpu_s']:7.3f} {row['cold_first_pixel_s']:6.2f} {row['warm_first_pixel_s']:6.2f} "
+              f"{row['warm_process_s']:6.2f} {row['rebuilds']:>7} "
               f"{yard} {ratio}", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps({"device": rt.describe(), "rows": rows}, indent=1) + "\n")

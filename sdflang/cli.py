@@ -284,8 +284,8 @@ def main(argv=None) -> int:
     except click.ClickException as e:
         e.show()
         return 2
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
+    except click.exceptions.Abort:  # click's form of Ctrl-C
+        click.echo("interrupted", err=True)
         return 1
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)

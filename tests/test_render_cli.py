@@ -126,3 +126,30 @@ def test_showcase_renders_from_the_readme_command(tmp_path, capsys, monkeypatch)
                      "--height", "54", "--aa", "1")
     assert rc == 0, err
     assert (tmp_path / "showcase.png").exists()
+
+
+def test_interrupted_render_writes_nothing(work, capsys, monkeypatch):
+    from sdflang.opencl import runtime
+
+    (work / "scene.png").write_bytes(b"old")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runtime, "render", interrupted)
+    rc, _, err = run(capsys, "render", "scene.sdf")
+    assert rc == 1 and "interrupted" in err
+    assert (work / "scene.png").read_bytes() == b"old"
+    assert [p.name for p in work.iterdir() if p.name.startswith(".")] == []
+
+
+def test_progress_is_reported_per_launch(work):
+    import sdflang
+    from sdflang.opencl import runtime
+
+    scene = sdflang.load(work / "scene.sdf")
+    calls = []
+    runtime.render(scene, 1000, 1200, scene.param_values(), scene.settings.render,
+                   progress=lambda done, total: calls.append((done, total)))
+    total = calls[-1][1]
+    assert total >= 2 and calls == [(i, total) for i in range(1, total + 1)]

@@ -24,7 +24,10 @@ from .program import PACKET, full_source, uniforms
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_CACHE = "SDFLANG_CACHE_DIR"
 LOCAL_SIZE = (1, 1)
-TILE = (256, 48)  # pixels per launch: a multiple of the packet (8 x 2*3)
+# a launch covers whole rows, about this many pixels: few enough launches that the cores do not
+# wait at each one's end, enough that progress shows and Ctrl-C stops soon
+TILE_PIXELS = 500_000
+IN_FLIGHT = 2  # launches queued ahead of the one being waited for
 
 
 class DeviceError(Exception):
@@ -204,21 +207,29 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     rbuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, rgba.nbytes)
     abuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, aov.nbytes)
     tx, ty, packets = PACKET
-    tiles = [(x, y, min(TILE[0], width - x), min(TILE[1], height - y))
-             for y in range(0, height, TILE[1]) for x in range(0, width, TILE[0])]
+    rows_step = ty * packets
+    rows = max(rows_step, -(-max(1, TILE_PIXELS // width) // rows_step) * rows_step)
+    tiles = [(0, y, width, min(rows, height - y)) for y in range(0, height, rows)]
+    gsize = (-(-width // tx), rows // rows_step)
     t0 = time.perf_counter()
-    events = []
-    for ox, oy, tw, th in tiles:
+    pending: list = []
+
+    def launch(tile):
+        ox, oy, tw, th = tile
         k.set_args(rbuf, abuf, ubuf, np.int32(width), np.int32(height), np.int32(ox),
                    np.int32(oy), np.int32(tw), np.int32(th),
                    np.int32(render_settings["max_steps"]))
-        gsize = (-(-TILE[0] // tx), -(-TILE[1] // (ty * packets)))
-        events.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
+        pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
+
     try:
-        for i, ev in enumerate(events):
-            ev.wait()
+        for tile in tiles[:IN_FLIGHT]:
+            launch(tile)
+        for i in range(len(tiles)):
+            pending.pop(0).wait()
+            if i + IN_FLIGHT < len(tiles):
+                launch(tiles[i + IN_FLIGHT])
             if progress is not None:
-                progress(i + 1, len(events))
+                progress(i + 1, len(tiles))
     finally:
         rt.queue.finish()
     cl.enqueue_copy(rt.queue, rgba, rbuf)
