@@ -13,7 +13,9 @@ For each scene, at 1280x720 (aa 1) unless told otherwise:
   cold    compile-to-first-pixel in this process: build + first frame, PoCL's cache cold
   warm    the same in a second process (PoCL's disk cache warm); proc: that whole process
   rebuilds  programs built while params and the camera changed (must be 0)
-and, for the yardstick scenes, the yardstick's median render and the ratio sdflang / yardstick.
+and, for the yardstick scenes, the yardstick's median render and the ratio sdflang / yardstick
+(the two are run alternately, twice, and all their renders pooled, since this machine's speed
+drifts from minute to minute).
 """
 from __future__ import annotations
 
@@ -69,7 +71,17 @@ def scene_paths(names: str) -> list[Path]:
     return out
 
 
-def measure(path: Path, width: int, height: int, reps: int) -> dict:
+def timed_renders(scene, width, height, params, st, reps):
+    times, cpus, frame = [], [], None
+    for _ in range(reps):
+        c0 = time.process_time()
+        frame = runtime.render(scene, width, height, params, st, aov=False)
+        times.append(frame.seconds)
+        cpus.append(time.process_time() - c0)
+    return times, cpus, frame
+
+
+def measure(path: Path, width: int, height: int, reps: int, ref: bool) -> dict:
     scene = sdflang.load(path)
     rt = runtime.get_runtime()
     st = merged_settings(scene, width=width, height=height, aa=1)
@@ -78,14 +90,19 @@ def measure(path: Path, width: int, height: int, reps: int) -> dict:
     rt.program(scene)
     build = time.perf_counter() - t0
     first = runtime.render(scene, width, height, params, st).seconds
-    times, cpus = [], []
-    frame = None
-    for _ in range(reps):
-        c0 = time.process_time()
-        frame = runtime.render(scene, width, height, params, st)
-        times.append(frame.seconds)
-        cpus.append(time.process_time() - c0)
+    times, cpus, frame = timed_renders(scene, width, height, params, st, reps)
+    yard = []
+    if ref:
+        # the machine's speed drifts: alternate yardstick and sdflang runs, compare medians
+        for _ in range(2):
+            r = yardstick(path.stem, reps)
+            if r:
+                yard += r["render_all_s"]
+            t, c, frame = timed_renders(scene, width, height, params, st, reps)
+            times += t
+            cpus += c
     med = statistics.median(times)
+    frame = runtime.render(scene, width, height, params, st)  # once more, for the step counts
     # params and the camera change: no rebuild
     builds = rt.builds
     for name, info in scene.params.items():
@@ -105,6 +122,8 @@ def measure(path: Path, width: int, height: int, reps: int) -> dict:
         "render_median_s": round(med, 4), "mrays_s": round(width * height / med / 1e6, 2),
         "steps_px": round(float(frame.aov[..., 4].mean()), 2),
         "cpu_s": round(statistics.median(cpus), 4), "rebuilds": rt.builds - builds,
+        **({"yardstick_render_s": round(statistics.median(yard), 5),
+            "ratio": round(med / statistics.median(yard), 2)} if yard else {}),
     }
 
 
@@ -136,12 +155,8 @@ def main(argv=None) -> int:
             f"{'cpu':>7} {'cold':>6} {'warm':>6} {'proc':>6} {'rebuild':>7} {'yard':>8} {'ratio':>6}")
     print(head)
     for path in scene_paths(args.scenes):
-        row = measure(path, args.width, args.height, args.reps)
-        if not args.no_ref and path.parent == SHARED / "scenes":
-            ref = yardstick(path.stem, args.reps)
-            if ref:
-                row["yardstick_render_s"] = ref["render_median_s"]
-                row["ratio"] = round(row["render_median_s"] / ref["render_median_s"], 2)
+        with_ref = not args.no_ref and path.parent == SHARED / "scenes"
+        row = measure(path, args.width, args.height, args.reps, with_ref)
         rows.append(row)
         yard = f"{row['yardstick_render_s'] * 1000:7.1f}ms" if "yardstick_render_s" in row else f"{'-':>8}"
         ratio = f"{row['ratio']:6.2f}" if "ratio" in row else f"{'-':>6}"

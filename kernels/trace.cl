@@ -83,7 +83,7 @@ void surface(constant float *U, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *p
 static __attribute__((noinline)) SDF_TARGET
 void write_packet(global float *restrict rgba, global float *restrict aov, constant float *U,
                   int W, int H, int ox, int oy, int tw, int th, VI lx, VI ly, VT dy, VT t,
-                  VI hit, VI steps, VT nx, VT ny, VT nz, VT r, VT g, VT b) {
+                  VI hit, VI steps, VT nx, VT ny, VT nz, VT r, VT g, VT b, int want_aov) {
     VT s = 0.5f * (dy + 1.0f);
     r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, r, hit);
     g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, g, hit);
@@ -101,11 +101,13 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
         if (!in[l]) continue;
         const int pix = ly0[l] * W + lx0[l];
         vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
-        aov[5 * pix + 0] = fd[l];
-        aov[5 * pix + 1] = fx[l];
-        aov[5 * pix + 2] = fy[l];
-        aov[5 * pix + 3] = fz[l];
-        aov[5 * pix + 4] = fs[l];
+        if (want_aov) {
+            aov[5 * pix + 0] = fd[l];
+            aov[5 * pix + 1] = fx[l];
+            aov[5 * pix + 2] = fy[l];
+            aov[5 * pix + 3] = fz[l];
+            aov[5 * pix + 4] = fs[l];
+        }
     }
 }
 
@@ -144,11 +146,12 @@ FN void ray_dir(constant float *U, int W, int H, VI lx, VI ly, VT *dx, VT *dy, V
 #endif
 
 // render one tile: pixels [ox, ox + tw) x [oy, oy + th) of a W x H image; writes RGBA (linear,
-// A = 1 on a hit) and AOVs (t, normal x y z, steps) at the pixels' places in the whole image
+// A = 1 on a hit) and, when want_aov, the AOVs (t, normal x y z, steps) at the pixels' places
+// in the whole image
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
                    constant float *U, int W, int H, int ox, int oy, int tw, int th,
-                   int max_steps) {
+                   int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
     const float eps = U[U_EPS], tmax = U[U_TMAX];
@@ -251,7 +254,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #define WRITE(k)                                                                           \
     write_packet(rgba, aov, U, W, H, ox, oy, tw, th, lx,                                   \
                  IOTA / TX + (oy + (gy * PACKETS + k) * TY), dy[k], t[k], hit[k], steps[k], \
-                 nx[k], ny[k], nz[k], cr[k] * lr[k], cg[k] * lg[k], cb[k] * lb[k]);
+                 nx[k], ny[k], nz[k], cr[k] * lr[k], cg[k] * lg[k], cb[k] * lb[k], want_aov);
     FOR_PACKETS(WRITE)
 }
 
@@ -265,7 +268,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
                    constant float *U, int W, int H, int ox, int oy, int tw, int th,
-                   int max_steps) {
+                   int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
     const VI lx = IOTA % TX + (ox + gx * TX);
@@ -302,6 +305,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             if (!in[l]) continue;
             const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
             vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
+            if (!want_aov) continue;
             aov[5 * pix + 0] = fd[l];
             aov[5 * pix + 1] = 0.0f;
             aov[5 * pix + 2] = 0.0f;

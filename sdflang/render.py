@@ -53,7 +53,8 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     elif backend == "opencl":
         from .opencl import runtime
 
-        frame = runtime.render(scene, w * n, h * n, values, st, device, progress)
+        frame = runtime.render(scene, w * n, h * n, values, st, device, progress,
+                               aov=aov and n == 1)
         rgba, aovs = frame.rgba, frame.aov
         if n > 1 and aov:
             aovs = runtime.render(scene, w, h, values, st, device).aov

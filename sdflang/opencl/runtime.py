@@ -109,6 +109,16 @@ class Runtime:
     queue: object
     programs: dict = field(default_factory=dict)
     builds: int = 0
+    buffers: dict = field(default_factory=dict)
+
+    def buffer(self, role: str, nbytes: int):
+        """A device buffer kept for the next frame of the same size (a fresh one each frame
+        costs its page faults again)."""
+        buf = self.buffers.get(role)
+        if buf is None or buf.size != nbytes:
+            buf = _cl().Buffer(self.ctx, _cl().mem_flags.READ_WRITE, nbytes)
+            self.buffers[role] = buf
+        return buf
 
     @property
     def is_pocl_x86(self) -> bool:
@@ -192,9 +202,10 @@ class Frame:
 
 
 def render(scene, width: int, height: int, params: dict, render_settings: dict,
-           device: str | None = None, progress=None) -> Frame:
+           device: str | None = None, progress=None, aov: bool = True) -> Frame:
     """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
-    after each tile. Ctrl-C stops between tiles (KeyboardInterrupt propagates)."""
+    after each tile. Ctrl-C stops between tiles (KeyboardInterrupt propagates). Without `aov`
+    the AOVs are not written (Frame.aov is None)."""
     cl = _cl()
     rt = get_runtime(device)
     _, kernels = rt.program(scene, 16)
@@ -203,9 +214,9 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     u = uniforms(scene, params, render_settings)
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
     rgba = np.empty((height, width, 4), dtype=np.float32)
-    aov = np.empty((height, width, 5), dtype=np.float32)
-    rbuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, rgba.nbytes)
-    abuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, aov.nbytes)
+    aovs = np.empty((height, width, 5) if aov else (1, 1, 5), dtype=np.float32)
+    rbuf = rt.buffer("rgba", rgba.nbytes)
+    abuf = rt.buffer("aov", aovs.nbytes)
     tx, ty, packets = PACKET
     rows_step = ty * packets
     rows = max(rows_step, -(-max(1, TILE_PIXELS // width) // rows_step) * rows_step)
@@ -218,7 +229,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
         ox, oy, tw, th = tile
         k.set_args(rbuf, abuf, ubuf, np.int32(width), np.int32(height), np.int32(ox),
                    np.int32(oy), np.int32(tw), np.int32(th),
-                   np.int32(render_settings["max_steps"]))
+                   np.int32(render_settings["max_steps"]), np.int32(aov))
         pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
 
     try:
@@ -233,6 +244,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     finally:
         rt.queue.finish()
     cl.enqueue_copy(rt.queue, rgba, rbuf)
-    cl.enqueue_copy(rt.queue, aov, abuf)
+    if aov:
+        cl.enqueue_copy(rt.queue, aovs, abuf)
     rt.queue.finish()
-    return Frame(rgba, aov, time.perf_counter() - t0)
+    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0)
