@@ -317,55 +317,46 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #endif
 
 // ---------------------------------------------------------------- evaluation at points
+// Points come as planes x[], y[], z[] (z ignored in 2D), padded by the host to a multiple of
+// LANES; each work-item takes LANES of them.
 
-// distances at n points given as planes x[], y[], z[] (z ignored in 2D)
+#if LANES == 1
+#define VLOAD(p, i) ((p)[i])
+#define VSTORE(v, p, i) ((p)[i] = (v))
+#else
+#define VLOAD(p, i) vload16(0, (p) + (i))
+#define VSTORE(v, p, i) vstore16((v), 0, (p) + (i))
+#endif
+#ifdef SCENE_3D
+#define AT_POINT x, y, z
+#else
+#define AT_POINT x, y
+#endif
+
+// distances at n points
 SDF_KERNEL
 kernel void eval_dist(global const float *restrict px, global const float *restrict py,
                       global const float *restrict pz, global float *restrict out,
                       constant float *U, int n) {
     const int i = get_global_id(0) * LANES;
     if (i >= n) return;
-#if LANES == 1
-    VT x = px[i], y = py[i], z = pz[i];
-#else
-    // the host pads the arrays to a multiple of LANES
-    VT x = vload16(0, px + i), y = vload16(0, py + i), z = vload16(0, pz + i);
-#endif
-#ifdef SCENE_3D
-    VT d = scene_dist(x, y, z, U);
-#else
-    VT d = scene_dist(x, y, U);
+    VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
     (void)z;
-#endif
-#if LANES == 1
-    out[i] = d;
-#else
-    vstore16(d, 0, out + i);
-#endif
+    VSTORE(scene_dist(AT_POINT, U), out, i);
 }
 
-// material colours (r, g, b planes) at n points
+// material colours at n points, as planes r[0:n], g[n:2n], b[2n:3n] of out
 SDF_KERNEL
 kernel void eval_color(global const float *restrict px, global const float *restrict py,
                        global const float *restrict pz, global float *restrict out,
                        constant float *U, int n) {
     const int i = get_global_id(0) * LANES;
     if (i >= n) return;
-#if LANES == 1
-    VT x = px[i], y = py[i], z = pz[i];
-#else
-    VT x = vload16(0, px + i), y = vload16(0, py + i), z = vload16(0, pz + i);
-#endif
-    VT r, g, b, sp, sh;
-#ifdef SCENE_3D
-    scene_mat(x, y, z, U, &r, &g, &b, &sp, &sh);
-#else
-    scene_mat(x, y, U, &r, &g, &b, &sp, &sh);
+    VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
     (void)z;
-#endif
-#if LANES == 1
-    out[i] = r; out[n + i] = g; out[2 * n + i] = b;
-#else
-    vstore16(r, 0, out + i); vstore16(g, 0, out + n + i); vstore16(b, 0, out + 2 * n + i);
-#endif
+    VT r, g, b, sp, sh;
+    scene_mat(AT_POINT, U, &r, &g, &b, &sp, &sh);
+    VSTORE(r, out, i);
+    VSTORE(g, out + n, i);
+    VSTORE(b, out + 2 * n, i);
 }

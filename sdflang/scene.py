@@ -93,32 +93,28 @@ class Scene:
     def eval(self, points, params: dict | None = None, backend: str = "python",
              device: str | None = None) -> np.ndarray:
         """Signed distances at points (N, dim): float64 from python, float32 from opencl."""
-        self._need_root()
-        p = self._points(points)
-        values = self.param_values(params)
-        if backend == "python":
-            from .deep import run_deep
-            from .oracle.field import Field
-            return run_deep(Field(values).distance, self.root, p)
-        if backend == "opencl":
-            from .opencl.runtime import evaluate
-            return evaluate(self, p, values, device=device)
-        _unavailable(backend)
+        return self._evaluate(points, params, backend, device, color=False)
 
     def color(self, points, params: dict | None = None, backend: str = "python",
               device: str | None = None) -> np.ndarray:
         """Linear RGB material colour (N, 3) at points, after the boolean rules."""
+        return self._evaluate(points, params, backend, device, color=True)
+
+    def _evaluate(self, points, params, backend, device, color: bool) -> np.ndarray:
         self._need_root()
         p = self._points(points)
         values = self.param_values(params)
         if backend == "python":
             from .deep import run_deep
             from .oracle.field import Field, default_material
-            _, (rgb, _, _) = run_deep(Field(values).material, self.root, p, default_material(len(p)))
+            field = Field(values)
+            if not color:
+                return run_deep(field.distance, self.root, p)
+            _, (rgb, _, _) = run_deep(field.material, self.root, p, default_material(len(p)))
             return rgb
         if backend == "opencl":
             from .opencl.runtime import evaluate
-            return evaluate(self, p, values, color=True, device=device)
+            return evaluate(self, p, values, color=color, device=device)
         _unavailable(backend)
 
     def render(self, width=None, height=None, backend: str = "opencl", params=None, aa=None,
