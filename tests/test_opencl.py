@@ -206,3 +206,15 @@ def test_oracle_trace_is_vectorised_and_matches_kernel_camera():
     d = np.array([-1.5, 0.5, -1.0])
     np.testing.assert_allclose(dirs[0], d / np.linalg.norm(d))
     np.testing.assert_allclose(eye, [0, 0, 5])
+
+
+@pytest.mark.parametrize("shadows", ["hard", "soft"])
+def test_lit_plane_shows_no_shadow_acne(shadows, device):
+    # one plane, one unoccluded light: every plane pixel gets exactly ambient + lambert
+    scene = sdflang.load(f"camera(eye = (0, 3, 6)); light((-0.3, -1, -0.2)); "
+                         f"render(shadows = {shadows}); color(1, 1, 1) plane((0, 1, 0), -1);")
+    img = render(scene, width=160, height=90, backend="opencl").rgba
+    hit = img[..., 3] > 0.5
+    lam = np.dot([0, 1, 0], -np.array([-0.3, -1, -0.2]) / np.linalg.norm([-0.3, -1, -0.2]))
+    np.testing.assert_allclose(img[hit][:, :3], 0.15 + lam, atol=1e-5)
+    assert hit.mean() > 0.3
