@@ -23,6 +23,8 @@
 #define U_BG_TOP 18
 #define U_BG_BOTTOM 21
 #define U_NLIGHTS 24
+#define U_AO 25
+#define U_FOG 26
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
 
@@ -41,6 +43,9 @@
 #endif
 #ifndef SHADOW_OFFSET_REL
 #define SHADOW_OFFSET_REL 4.0f
+#endif
+#ifndef AO_TAPS
+#define AO_TAPS 5
 #endif
 
 #if defined(SCENE_3D) && LANES == 16
@@ -69,14 +74,26 @@ FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
 // out of line, so that its scene evaluations are compiled once for all packets
 static __attribute__((noinline)) SDF_TARGET
 void surface(constant float *U, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *py, VT *pz,
-             VT *nx, VT *ny, VT *nz, VT *cr, VT *cg, VT *cb) {
+             VT *nx, VT *ny, VT *nz, VT *cr, VT *cg, VT *cb, VT *sp, VT *sh, VT *ao) {
     *px = U[U_EYE] + dx * t; *py = U[U_EYE + 1] + dy * t; *pz = U[U_EYE + 2] + dz * t;
     *nx = (VT)(0.0f); *ny = (VT)(0.0f); *nz = (VT)(0.0f);
     *cr = (VT)(0.0f); *cg = (VT)(0.0f); *cb = (VT)(0.0f);
+    *sp = (VT)(0.0f); *sh = (VT)(1.0f); *ao = (VT)(1.0f);
     if (!VANY(hit)) return;
     normal_at(*px, *py, *pz, U, nx, ny, nz);
-    VT sp, sh;
-    scene_mat(*px, *py, *pz, U, cr, cg, cb, &sp, &sh);
+    scene_mat(*px, *py, *pz, U, cr, cg, cb, sp, sh);
+    if (U[U_AO] > 0.0f) {
+        // Quilez's multi-tap occlusion: how far the field falls short of h along the normal
+        VT occ = (VT)(0.0f);
+        float w = 1.0f;
+        for (int i = 0; i < AO_TAPS; i++) {
+            float h = 0.01f + 0.12f * (float)i / 4.0f;
+            VT d = scene_dist(*px + *nx * h, *py + *ny * h, *pz + *nz * h, U);
+            occ += (h - d) * w;
+            w *= 0.95f;
+        }
+        *ao = vclamp(1.0f - 3.0f * occ, 0.0f, 1.0f);
+    }
 }
 
 // write a packet's pixels: the lit colour where it hit, the background gradient elsewhere
@@ -85,9 +102,16 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
                   int W, int H, int ox, int oy, int tw, int th, VI lx, VI ly, VT dy, VT t,
                   VI hit, VI steps, VT nx, VT ny, VT nz, VT r, VT g, VT b, int want_aov) {
     VT s = 0.5f * (dy + 1.0f);
-    r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, r, hit);
-    g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, g, hit);
-    b = VSEL(U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s, b, hit);
+    VT bgr = U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s;
+    VT bgg = U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s;
+    VT bgb = U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s;
+    if (U[U_FOG] > 0.0f) {  // exponential fog towards the background
+        VT f = 1.0f - exp(-U[U_FOG] * t);
+        r += (bgr - r) * f; g += (bgg - g) * f; b += (bgb - b) * f;
+    }
+    r = VSEL(bgr, r, hit);
+    g = VSEL(bgg, g, hit);
+    b = VSEL(bgb, b, hit);
     VT depth = VSEL((VT)(INFINITY), t, hit);
     VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
     VT stp = VCONVF(steps);
@@ -190,10 +214,12 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     // like the primary rays
     VT px[PACKETS], py[PACKETS], pz[PACKETS], nx[PACKETS], ny[PACKETS], nz[PACKETS];
     VT cr[PACKETS], cg[PACKETS], cb[PACKETS], lr[PACKETS], lg[PACKETS], lb[PACKETS];
+    VT sp[PACKETS], sh[PACKETS], ao[PACKETS], hr[PACKETS], hg[PACKETS], hb[PACKETS];
 #define SURFACE(k)                                                                         \
     surface(U, dx[k], dy[k], dz[k], t[k], hit[k], &px[k], &py[k], &pz[k], &nx[k], &ny[k],   \
-            &nz[k], &cr[k], &cg[k], &cb[k]);                                               \
-    lr[k] = lg[k] = lb[k] = (VT)(U[U_AMBIENT]);
+            &nz[k], &cr[k], &cg[k], &cb[k], &sp[k], &sh[k], &ao[k]);                       \
+    lr[k] = lg[k] = lb[k] = U[U_AMBIENT] * ao[k];                                          \
+    hr[k] = hg[k] = hb[k] = (VT)(0.0f);
     FOR_PACKETS(SURFACE)
 
     const int nl = (int)U[U_NLIGHTS];
@@ -246,15 +272,24 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             if (!VANY(any_active)) break;
         }
 #define ACCUMULATE(k)                                                                      \
-        lr[k] += lam[k] * vis[k] * L[4];                                                   \
-        lg[k] += lam[k] * vis[k] * L[5];                                                   \
-        lb[k] += lam[k] * vis[k] * L[6];
+        {                                                                                  \
+            VT e = lam[k] * vis[k];                                                        \
+            lr[k] += e * L[4]; lg[k] += e * L[5]; lb[k] += e * L[6];                       \
+            /* Blinn-Phong: the half vector of L and the view direction -d */              \
+            VT hx = Lx[k] - dx[k], hy = Ly[k] - dy[k], hz = Lz[k] - dz[k];                 \
+            VT hl = vlen3(hx, hy, hz);                                                     \
+            VT nh = vmax((nx[k] * hx + ny[k] * hy + nz[k] * hz) / vmax(hl, (VT)(1e-20f)),  \
+                         (VT)(0.0f));                                                      \
+            VT spec = VSEL((VT)(0.0f), sp[k] * pow(nh, sh[k]) * vis[k], VM(lam[k] > 0.0f)); \
+            hr[k] += spec * L[4]; hg[k] += spec * L[5]; hb[k] += spec * L[6];              \
+        }
         FOR_PACKETS(ACCUMULATE)
     }
 #define WRITE(k)                                                                           \
     write_packet(rgba, aov, U, W, H, ox, oy, tw, th, lx,                                   \
                  IOTA / TX + (oy + (gy * PACKETS + k) * TY), dy[k], t[k], hit[k], steps[k], \
-                 nx[k], ny[k], nz[k], cr[k] * lr[k], cg[k] * lg[k], cb[k] * lb[k], want_aov);
+                 nx[k], ny[k], nz[k], cr[k] * lr[k] + hr[k], cg[k] * lg[k] + hg[k],         \
+                 cb[k] * lb[k] + hb[k], want_aov);
     FOR_PACKETS(WRITE)
 }
 

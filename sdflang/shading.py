@@ -1,9 +1,12 @@
 """The shading model shared by both back ends: camera basis, lights, constants.
 
-colour = albedo * (AMBIENT + sum over lights of max(dot(n, L), 0) * visibility * colour *
-intensity); visibility is 1 (shadows = none), 0 or 1 from a shadow ray (hard), or Quilez's
-penumbra min(SHADOW_SOFTNESS * d / s) along it (soft). A miss shows the background gradient
-bottom + (top - bottom) * (dir.y + 1)/2.
+colour = albedo * (AMBIENT * ao + sum over lights of max(dot(n, L), 0) * visibility * light)
+       + sum over lights of specular * max(dot(n, H), 0)^shininess * visibility * light
+(light = colour * intensity, H the unit half vector of L and the view direction, the specular
+term only where dot(n, L) > 0); visibility is 1 (shadows = none), 0 or 1 from a shadow ray
+(hard), or Quilez's penumbra min(SHADOW_SOFTNESS * d / s) along it (soft); ao is Quilez's
+multi-tap occlusion (1 with ao = false). Fog mixes a hit towards the background by
+1 - exp(-fog * t). A miss shows the background gradient bottom + (top - bottom) * (dir.y + 1)/2.
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ SHADOW_SOFTNESS = 8.0
 SHADOW_STEPS = 64
 SHADOW_OFFSET_REL = 4.0  # the shadow ray starts 4*epsilon*max(1, t) + 1e-3 above the surface
 SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
+AO_TAPS = 5  # Quilez's occlusion: h_i = 0.01 + 0.12*i/4, weights 0.95^i, ao = clamp(1 - 3*occ)
 MAX_LIGHTS = 8
 
 

@@ -212,9 +212,43 @@ def test_oracle_trace_is_vectorised_and_matches_kernel_camera():
 def test_lit_plane_shows_no_shadow_acne(shadows, device):
     # one plane, one unoccluded light: every plane pixel gets exactly ambient + lambert
     scene = sdflang.load(f"camera(eye = (0, 3, 6)); light((-0.3, -1, -0.2)); "
-                         f"render(shadows = {shadows}); color(1, 1, 1) plane((0, 1, 0), -1);")
+                         f"render(shadows = {shadows}); material((1, 1, 1), specular = 0) plane((0, 1, 0), -1);")
     img = render(scene, width=160, height=90, backend="opencl").rgba
     hit = img[..., 3] > 0.5
     lam = np.dot([0, 1, 0], -np.array([-0.3, -1, -0.2]) / np.linalg.norm([-0.3, -1, -0.2]))
     np.testing.assert_allclose(img[hit][:, :3], 0.15 + lam, atol=1e-5)
     assert hit.mean() > 0.3
+
+
+FEATURES = ("camera(eye = (0, 1.5, 4)); light((-0.4, -1, -0.5)); light(position = (2, 2, 2), "
+            "color = (1, 0.8, 0.6)); render(shadows = soft, ao = {ao}, fog = {fog});"
+            "material((0.8, 0.3, 0.2), specular = {spec}, shininess = 40) sphere(0.7);"
+            "plane((0, 1, 0), -0.7);")
+
+
+def test_specular_ao_and_fog_agree_with_the_oracle(device):
+    _compare_renders(sdflang.load(FEATURES.format(ao="true", fog=0.05, spec=0.8)))
+
+
+def _img(ao="false", fog=0, spec=0):
+    return render(sdflang.load(FEATURES.format(ao=ao, fog=fog, spec=spec)), width=96, height=54,
+                  backend="opencl").rgba
+
+
+def test_each_lighting_feature_changes_the_image(device):
+    base = _img()
+    # occlusion darkens where the sphere meets the floor, and nothing gets brighter
+    ao = _img(ao="true")
+    assert (base - ao)[..., :3].max() > 0.02 and (ao - base)[..., :3].max() < 1e-6
+    # a highlight brightens part of the sphere only
+    spec = _img(spec=1)
+    assert (spec - base)[..., :3].max() > 0.2 and (base - spec)[..., :3].max() < 1e-6
+    # fog pulls far pixels towards the background more than near ones
+    flat = ("background((0.2, 0.4, 0.9)); light((0, -1, 0)); render(ao = false, fog = {});"
+            "material((0.9, 0.9, 0.9), specular = 0) plane((0, 1, 0), -1);")
+    clear = render(sdflang.load(flat.format(0)), width=64, height=36, backend="opencl")
+    foggy = render(sdflang.load(flat.format(0.2)), width=64, height=36, backend="opencl")
+    change = np.abs(foggy.rgba - clear.rgba)[:, 32, :3].sum(axis=1)
+    floor = clear.rgba[:, 32, 3] == 1
+    assert floor.sum() > 10 and np.all(change[floor] > 0)
+    assert np.all(np.diff(change[floor]) < 0)  # lower rows are nearer: less fog

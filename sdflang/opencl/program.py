@@ -52,6 +52,8 @@ def uniforms(scene, params: dict, render: dict) -> np.ndarray:
     u[21:24] = vec(bottom, params, memo)
     ls = lights(st, params) if scene.dim == 3 else []
     u[24] = len(ls)
+    u[25] = 1.0 if render["ao"] else 0.0
+    u[26] = render["fog"]
     for i, (kind, v, rgb) in enumerate(ls):
         base = LIGHT_BASE + i * LIGHT_STRIDE
         u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..shading import (AMBIENT, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_SOFTNESS, SHADOW_STEPS,
-                       camera_basis, lights, vec)
+from ..shading import (AMBIENT, AO_TAPS, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_SOFTNESS,
+                       SHADOW_STEPS, camera_basis, lights, vec)
 from .field import Field, default_material
 
 
@@ -59,6 +59,17 @@ def normals(field: Field, root, p):
     return out
 
 
+def occlusion(field: Field, root, p, n):
+    """Quilez's multi-tap ambient occlusion: 1 open, 0 fully occluded."""
+    occ = np.zeros(len(p))
+    w = 1.0
+    for i in range(AO_TAPS):
+        h = 0.01 + 0.12 * i / 4.0
+        occ += (h - field.distance(root, p + n * h)) * w
+        w *= 0.95
+    return np.clip(1.0 - 3.0 * occ, 0.0, 1.0)
+
+
 def visibility(field, root, p, n, t, L, ldist, mode, eps):
     """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows."""
     vis = np.ones(len(p))
@@ -103,8 +114,10 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     if len(idx):
         p = eye + dirs[idx] * t[idx, None]
         n = normals(field, root, p)
-        _, (albedo, _, _) = field.material(root, p, default_material(len(p)))
-        light = np.full((len(p), 3), AMBIENT)
+        _, (albedo, spec, shin) = field.material(root, p, default_material(len(p)))
+        ao = occlusion(field, root, p, n) if render["ao"] else np.ones(len(p))
+        light = np.repeat((AMBIENT * ao)[:, None], 3, axis=1)
+        highlight = np.zeros((len(p), 3))
         mode = SHADOW_MODES[render["shadows"]]
         for kind, v, color in lights(st, params):
             if kind == 0:
@@ -121,7 +134,19 @@ def render(scene, width: int, height: int, params: dict, render: dict):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
                                       ldist[lit], mode, eps)
             light += (lam * vis)[:, None] * color[None, :]
-        rgb[idx] = albedo * light
+            # Blinn-Phong: the half vector of L and the view direction -d
+            h = L - dirs[idx]
+            hl = np.linalg.norm(h, axis=1)
+            nh = np.maximum(np.sum(n * h, axis=1) / np.maximum(hl, 1e-20), 0.0)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                s = np.where(lam > 0, spec * np.power(nh, shin) * vis, 0.0)
+            highlight += s[:, None] * color[None, :]
+        col = albedo * light + highlight
+        fog = float(render["fog"])
+        if fog > 0:
+            f = 1.0 - np.exp(-fog * t[idx])
+            col = col + (rgb[idx] - col) * f[:, None]
+        rgb[idx] = col
         nrm[idx] = n
     rgba = np.concatenate([rgb, hit[:, None].astype(np.float64)], axis=1).reshape(height, width, 4)
     depth = np.where(hit, t, np.inf)
