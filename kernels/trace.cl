@@ -251,10 +251,10 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         st[k] = (VT)(0.0f);                                                                \
         vis[k] = (VT)(1.0f);
         FOR_PACKETS(LIGHT_SETUP)
-#define SHADOW_STEP(k)                                                                     \
+// one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD
+#define SHADOW_BODY(k, LX, LY, LZ, LD)                                                     \
         if (VANY(sact[k])) {                                                               \
-            VT d = scene_dist(sx[k] + Lx[k] * st[k], sy[k] + Ly[k] * st[k],                \
-                              sz[k] + Lz[k] * st[k], U);                                   \
+            VT d = scene_dist(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], U); \
             VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
@@ -263,25 +263,37 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                 vis[k] = VSEL(vis[k], vmin(vis[k], pen), sact[k]);                         \
             }                                                                              \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
-            sact[k] &= VM(st[k] < ldist[k]);                                               \
+            sact[k] &= VM(st[k] < LD);                                                     \
             any_active |= sact[k];                                                         \
         }
-        for (int j = 0; j < SHADOW_STEPS; j++) {
-            VI any_active = (VI)(0);
-            FOR_PACKETS(SHADOW_STEP)
-            if (!VANY(any_active)) break;
+// a directional light's direction is uniform: scalars keep the loop's registers for the rays
+#define SHADOW_STEP_DIR(k) SHADOW_BODY(k, L[1], L[2], L[3], tmax)
+#define SHADOW_STEP_POINT(k) SHADOW_BODY(k, Lx[k], Ly[k], Lz[k], ldist[k])
+#define SHADOW_MARCH(STEP)                                                                 \
+        for (int j = 0; j < SHADOW_STEPS; j++) {                                           \
+            VI any_active = (VI)(0);                                                       \
+            FOR_PACKETS(STEP)                                                              \
+            if (!VANY(any_active)) break;                                                  \
+        }
+        if (point) {
+            SHADOW_MARCH(SHADOW_STEP_POINT)
+        } else {
+            SHADOW_MARCH(SHADOW_STEP_DIR)
         }
 #define ACCUMULATE(k)                                                                      \
         {                                                                                  \
             VT e = lam[k] * vis[k];                                                        \
             lr[k] += e * L[4]; lg[k] += e * L[5]; lb[k] += e * L[6];                       \
             /* Blinn-Phong: the half vector of L and the view direction -d */              \
-            VT hx = Lx[k] - dx[k], hy = Ly[k] - dy[k], hz = Lz[k] - dz[k];                 \
-            VT hl = vlen3(hx, hy, hz);                                                     \
-            VT nh = vmax((nx[k] * hx + ny[k] * hy + nz[k] * hz) / vmax(hl, (VT)(1e-20f)),  \
-                         (VT)(0.0f));                                                      \
-            VT spec = VSEL((VT)(0.0f), sp[k] * pow(nh, sh[k]) * vis[k], VM(lam[k] > 0.0f)); \
-            hr[k] += spec * L[4]; hg[k] += spec * L[5]; hb[k] += spec * L[6];              \
+            VI shiny = VM(lam[k] > 0.0f) & VM(sp[k] > 0.0f);                               \
+            if (VANY(shiny)) {                                                             \
+                VT hx = Lx[k] - dx[k], hy = Ly[k] - dy[k], hz = Lz[k] - dz[k];             \
+                VT hl = vlen3(hx, hy, hz);                                                 \
+                VT nh = vmax((nx[k] * hx + ny[k] * hy + nz[k] * hz) / vmax(hl, (VT)(1e-20f)), \
+                             (VT)(0.0f));                                                  \
+                VT spec = VSEL((VT)(0.0f), sp[k] * pow(nh, sh[k]) * vis[k], shiny);        \
+                hr[k] += spec * L[4]; hg[k] += spec * L[5]; hb[k] += spec * L[6];          \
+            }                                                                              \
         }
         FOR_PACKETS(ACCUMULATE)
     }
