@@ -252,3 +252,13 @@ def test_each_lighting_feature_changes_the_image(device):
     floor = clear.rgba[:, 32, 3] == 1
     assert floor.sum() > 10 and np.all(change[floor] > 0)
     assert np.all(np.diff(change[floor]) < 0)  # lower rows are nearer: less fog
+
+
+def test_noise_lattice_values_are_bit_identical(device):
+    # at lattice points the noise is the lattice value itself, k / 2^24: exact in float32
+    scene = sdflang.load("color(noise(1, (0, 0, 0), (1, 1, 1))) box(100000);")
+    pts = np.random.default_rng(11).integers(-40000, 40000, (100_000, 3)).astype(np.float64)
+    c_cl = scene.color(pts, backend="opencl")[:, 0].astype(np.float64)
+    c_py = scene.color(pts)[:, 0]
+    assert np.array_equal(c_cl, c_py)
+    assert len(np.unique(c_py)) > 90_000  # the hash spreads the lattice
