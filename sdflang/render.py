@@ -62,4 +62,8 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     else:
         raise ValueError(f"unknown back end `{backend}`")
     rgba = _downsample(rgba, n)
+    from .shading import tone
+
+    rgba = np.concatenate([tone(rgba[..., :3], float(st["exposure"]), st["tonemap"]),
+                           rgba[..., 3:]], axis=-1).astype(rgba.dtype)
     return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st)

@@ -4,7 +4,7 @@ colour = albedo * (AMBIENT * ao + sum over lights of max(dot(n, L), 0) * visibil
        + sum over lights of specular * max(dot(n, H), 0)^shininess * visibility * light
 (light = colour * intensity, H the unit half vector of L and the view direction, the specular
 term only where dot(n, L) > 0); visibility is 1 (shadows = none), 0 or 1 from a shadow ray
-(hard), or Quilez's penumbra min(SHADOW_SOFTNESS * d / s) along it (soft); ao is Quilez's
+(hard), or Quilez's penumbra min(shadow_softness * d / s) along it (soft); ao is Quilez's
 multi-tap occlusion (1 with ao = false). Fog mixes a hit towards the background by
 1 - exp(-fog * t). A miss shows the background gradient bottom + (top - bottom) * (dir.y + 1)/2.
 """
@@ -17,12 +17,21 @@ import numpy as np
 from .ir import eval_sym
 
 AMBIENT = 0.15
-SHADOW_SOFTNESS = 8.0
 SHADOW_STEPS = 64
 SHADOW_OFFSET_REL = 4.0  # the shadow ray starts 4*epsilon*max(1, t) + 1e-3 above the surface
 SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
 AO_TAPS = 5  # Quilez's occlusion: h_i = 0.01 + 0.12*i/4, weights 0.95^i, ao = clamp(1 - 3*occ)
 MAX_LIGHTS = 8
+
+
+def tone(rgb: np.ndarray, exposure: float, tonemap: str) -> np.ndarray:
+    """The last step of both back ends, on the host: exposure, then the optional filmic curve
+    (Narkowicz's ACES fit x(2.51x + 0.03) / (x(2.43x + 0.59) + 0.14), clipped to [0, 1])."""
+    x = rgb * exposure
+    if tonemap == "filmic":
+        x = np.maximum(x, 0.0)
+        x = np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
+    return x
 
 
 def vec(v, params: dict, memo: dict | None = None) -> np.ndarray:

@@ -271,7 +271,12 @@ ENTRIES: tuple[Entry, ...] = (
                                  P("epsilon", "num", 1e-4, positive, "hit when d < epsilon*max(1, t)"),
                                  P("shadows", "enum:none|hard|soft", "soft"),
                                  P("ao", "bool", True, None, "ambient occlusion"),
-                                 P("fog", "num", 0.0, nonneg, "fog density")),),
+                                 P("fog", "num", 0.0, nonneg, "fog density"),
+                                 P("shadow_softness", "num", 8.0, positive,
+                                   "penumbra sharpness of soft shadows (larger is harder)"),
+                                 P("exposure", "num", 1.0, positive, "multiplies the linear image"),
+                                 P("tonemap", "enum:none|filmic", "none",
+                                   None, "filmic: an ACES-like curve before output")),),
           "image size and tracer settings (the command line overrides them)"),
 )
 

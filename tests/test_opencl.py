@@ -262,3 +262,22 @@ def test_noise_lattice_values_are_bit_identical(device):
     c_py = scene.color(pts)[:, 0]
     assert np.array_equal(c_cl, c_py)
     assert len(np.unique(c_py)) > 90_000  # the hash spreads the lattice
+
+
+def test_shadow_softness_exposure_and_tonemap(device):
+    src = ("light((-0.5, -1, -0.3)); render(shadows = soft, ao = false, shadow_softness = {s},"
+           " exposure = {e}, tonemap = {m}); translate(0, 0.3, 0) sphere(0.7); plane((0, 1, 0), -1);")
+    base = sdflang.load(src.format(s=8, e=1, m="none"))
+    _compare_renders(sdflang.load(src.format(s=2.5, e=1, m="none")))
+    a = render(base, width=96, height=54, backend="opencl").rgba
+    soft = render(sdflang.load(src.format(s=2, e=1, m="none")), width=96, height=54,
+                  backend="opencl").rgba
+    assert np.abs(soft - a)[..., :3].max() > 0.02  # a wider penumbra
+    bright = render(sdflang.load(src.format(s=8, e=2, m="none")), width=96, height=54,
+                    backend="opencl").rgba
+    np.testing.assert_allclose(bright[..., :3], 2 * a[..., :3], rtol=1e-6, atol=1e-7)
+    film = render(sdflang.load(src.format(s=8, e=4, m="filmic")), width=96, height=54,
+                  backend="opencl").rgba
+    assert film[..., :3].max() <= 1.0 and film[..., :3].min() >= 0.0
+    order = np.argsort(a[..., 0].ravel())
+    assert np.all(np.diff(film[..., 0].ravel()[order]) >= -1e-6)  # monotone in the input

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..ir import eval_sym
 from ..resources import read_text
-from ..shading import AMBIENT, SHADOW_MODES, SHADOW_SOFTNESS, camera_basis, lights, vec
+from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, vec
 from .codegen import SCENE_BASE, Emitted, emit_scene
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
@@ -44,7 +44,7 @@ def uniforms(scene, params: dict, render: dict) -> np.ndarray:
     u[13] = render["epsilon"]
     u[14] = render["max_distance"]
     u[15] = SHADOW_MODES[render["shadows"]]
-    u[16] = SHADOW_SOFTNESS
+    u[16] = render["shadow_softness"]
     u[17] = AMBIENT
     memo: dict = {}
     top, bottom = st.background

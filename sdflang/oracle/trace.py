@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..shading import (AMBIENT, AO_TAPS, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_SOFTNESS,
-                       SHADOW_STEPS, camera_basis, lights, vec)
+from ..shading import (AMBIENT, AO_TAPS, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
+                       camera_basis, lights, vec)
 from .field import Field, default_material
 
 
@@ -70,7 +70,7 @@ def occlusion(field: Field, root, p, n):
     return np.clip(1.0 - 3.0 * occ, 0.0, 1.0)
 
 
-def visibility(field, root, p, n, t, L, ldist, mode, eps):
+def visibility(field, root, p, n, t, L, ldist, mode, eps, softness):
     """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows."""
     vis = np.ones(len(p))
     if mode == 0:
@@ -88,7 +88,7 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps):
         vis[idx[blocked]] = 0.0
         go, dg = idx[~blocked], d[~blocked]
         if mode == 2:
-            pen = np.clip(SHADOW_SOFTNESS * dg / np.maximum(st[go], 1e-3), 0.0, 1.0)
+            pen = np.clip(softness * dg / np.maximum(st[go], 1e-3), 0.0, 1.0)
             vis[go] = np.minimum(vis[go], pen)
         st[go] += dg
         act[idx[blocked]] = False
@@ -132,7 +132,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             lit = lam > 0
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
-                                      ldist[lit], mode, eps)
+                                      ldist[lit], mode, eps, float(render["shadow_softness"]))
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
             h = L - dirs[idx]
