@@ -140,7 +140,9 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device):
 @click.option("--backend", type=click.Choice(["opencl", "python"]), default="opencl",
               show_default=True)
 @click.option("--device", help="OpenCL device: P:D or part of its name")
-def render(scene, output, width, height, aa, sets, aov_list, backend, device):
+@click.option("--view", type=click.Choice(["beauty", "normals", "depth", "steps", "material"]),
+              default="beauty", show_default=True, help="a debug view instead of the picture")
+def render(scene, output, width, height, aa, sets, aov_list, backend, device, view):
     """Render SCENE to an image."""
     from . import image
     from .render import render as do_render
@@ -163,7 +165,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device):
     progress = _Progress()
     try:
         r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
-                      aov=bool(aovs), device=device, progress=progress)
+                      aov=bool(aovs), device=device, progress=progress, view=view)
     except dg.SdfError as e:
         raise _SceneFailed(e.diagnostics) from None
     except DeviceError as e:
@@ -176,7 +178,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device):
             "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
                                 for k, v in s.param_values(params).items())}
     try:
-        image.write(out, r.rgba, r.aov, aovs, meta)
+        image.write(out, r.rgba, r.aov, aovs, {**meta, "view": view}, display=r.display)
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
     h, w = r.rgba.shape[:2]

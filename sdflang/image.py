@@ -40,8 +40,9 @@ def check_target(path: Path, aovs: tuple = ()) -> str:
 
 
 def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tuple = (),
-          metadata: dict | None = None) -> None:
-    """Write an image: rgba (H, W, 4) linear; aov (H, W, 5) = t, normal, steps."""
+          metadata: dict | None = None, display: bool = False) -> None:
+    """Write an image: rgba (H, W, 4) linear (or, with `display`, values meant for the screen
+    as they are, such as the debug views); aov (H, W, 5) = t, normal, steps."""
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -60,7 +61,7 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
         spec.channelformats = tuple(oiio.TypeDesc("half") if n in "RGBA" else oiio.TypeDesc("float")
                                     for n in names)
     else:
-        rgb = linear_to_srgb(rgba[..., :3])
+        rgb = np.clip(rgba[..., :3], 0.0, 1.0) if display else linear_to_srgb(rgba[..., :3])
         top = 255 if kind == "uint8" else 65535
         pixels = np.round(rgb * top).astype(np.uint8 if kind == "uint8" else np.uint16)
         spec = oiio.ImageSpec(w, h, 3, kind)

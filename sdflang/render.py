@@ -18,6 +18,7 @@ class Rendered:
     seconds: float
     device: str
     settings: dict
+    display: bool = False  # a debug view: display values, not linear light
 
 
 def merged_settings(scene, **overrides) -> dict:
@@ -35,9 +36,55 @@ def _downsample(img: np.ndarray, n: int) -> np.ndarray:
     return img.reshape(h // n, n, w // n, n, c).mean(axis=(1, 3))
 
 
+VIEWS = ("beauty", "normals", "depth", "steps", "material")
+
+
+def view_image(view: str, scene, rgba, aov, st, params, backend, device) -> np.ndarray:
+    """A debug view (H, W, 4) made from the pixel-centre AOVs, the same for both back ends, in
+    display values (written without sRGB encoding): normals as 0.5 + 0.5*n, depth as
+    1 - log(1 + t)/log(1 + t_far) (t_far the farthest hit), steps as a blue-to-red heat map of
+    steps/max_steps, material as the unlit material colour."""
+    hit = aov[..., 0] < np.inf
+    out = np.zeros(rgba.shape, dtype=np.float64)
+    out[..., 3] = hit
+    if view == "normals":
+        out[..., :3] = np.where(hit[..., None], 0.5 + 0.5 * aov[..., 1:4], 0.0)
+    elif view == "depth":
+        t = np.where(hit, aov[..., 0], 0.0)
+        far = t.max() if hit.any() else 1.0
+        out[..., :3] = np.where(hit, 1.0 - np.log1p(t) / max(np.log1p(far), 1e-30), 0.0)[..., None]
+    elif view == "steps":
+        s = np.clip(aov[..., 4] / float(st["max_steps"]), 0.0, 1.0)
+        out[..., 0] = np.clip(2 * s, 0, 1)
+        out[..., 1] = np.clip(2 - np.abs(4 * s - 2), 0, 1) * 0.8
+        out[..., 2] = np.clip(1 - 2 * s, 0, 1)
+        out[..., 3] = 1.0
+    elif view == "material":
+        idx = np.nonzero(hit.ravel())[0]
+        if len(idx) and scene.dim == 3:
+            from .oracle.trace import primary_rays
+
+            h, w = hit.shape
+            eye, dirs = primary_rays(scene.settings, params, w, h)
+            p = eye + dirs[idx] * aov[..., 0].ravel()[idx, None]
+            flat = out[..., :3].reshape(-1, 3)
+            flat[idx] = scene.color(p, params=params, backend=backend, device=device)
+        elif len(idx):
+            out[..., :3] = np.where(hit[..., None], rgba[..., :3], 0.0)
+    else:
+        raise ValueError(f"unknown view `{view}` (one of {', '.join(VIEWS)})")
+    return out.astype(rgba.dtype)
+
+
 def render(scene, *, width=None, height=None, aa=None, params=None, backend="opencl",
-           aov=False, device=None, progress=None, **settings) -> Rendered:
-    """Render `scene`; returns linear RGBA (and the AOVs when `aov`)."""
+           aov=False, device=None, progress=None, view="beauty", **settings) -> Rendered:
+    """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`."""
+    if view != "beauty":
+        r = render(scene, width=width, height=height, aa=1, params=params, backend=backend,
+                   aov=True, device=device, progress=progress, **settings)
+        values = scene.param_values(params)
+        img = view_image(view, scene, r.rgba, r.aov, r.settings, values, backend, device)
+        return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True)
     st = merged_settings(scene, width=width, height=height, aa=aa, **settings)
     w, h, n = int(st["width"]), int(st["height"]), int(st["aa"])
     values = scene.param_values(params)

@@ -153,3 +153,21 @@ def test_progress_is_reported_per_launch(work):
                    progress=lambda done, total: calls.append((done, total)))
     total = calls[-1][1]
     assert total >= 2 and calls == [(i, total) for i in range(1, total + 1)]
+
+
+@pytest.mark.parametrize("view", ["normals", "depth", "steps", "material"])
+def test_debug_views(work, capsys, view):
+    from sdflang.render import render as do_render
+    import sdflang
+
+    rc, _, err = run(capsys, "render", "scene.sdf", "-o", f"{view}.png", "--view", view)
+    assert rc == 0, err
+    px, _ = image.read(work / f"{view}.png")
+    assert np.all(np.isfinite(px)) and px.std() > 0.01
+    scene = sdflang.load(work / "scene.sdf")
+    a = do_render(scene, backend="opencl", view=view).rgba
+    b = do_render(scene, backend="python", view=view).rgba
+    assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    hit = (a[..., 3] == 1) & (b[..., 3] == 1)
+    tol = 0.02 if view == "steps" else 1e-3
+    assert np.mean(np.abs(a - b)[hit][:, :3] > tol) < 0.02
