@@ -35,7 +35,6 @@ SHARED = ROOT.parent / "shared" / "bench"
 os.environ["SDFLANG_CACHE_DIR"] = tempfile.mkdtemp(prefix="sdflang-bench-")  # cold PoCL cache
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
 
 import sdflang  # noqa: E402
 from sdflang.opencl import runtime  # noqa: E402

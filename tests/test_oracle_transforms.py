@@ -241,8 +241,8 @@ TEXTURES = [
     (f"color({STY}) sphere;", (1.5, 0.5, 0), RED),              # only y matters
     (f"color({STY}) sphere;", (0.5, 1.5, 0), BLUE),
     (f"color({STY}) sphere;", (0, -1.5, 7), RED),               # floor(-1.5) = -2
-    (f"color(stripes(z, 2, (1,0,0), (0,0,1))) sphere;", (0, 0, -1), BLUE),
-    (f"rotate(z = 90) color(stripes(x, 1, (1,0,0), (0,0,1))) sphere;", (0.5, 1.5, 0), BLUE),
+    ("color(stripes(z, 2, (1,0,0), (0,0,1))) sphere;", (0, 0, -1), BLUE),
+    ("rotate(z = 90) color(stripes(x, 1, (1,0,0), (0,0,1))) sphere;", (0.5, 1.5, 0), BLUE),
 ]
 
 

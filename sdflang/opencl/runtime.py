@@ -140,8 +140,12 @@ class Runtime:
 
     def program(self, scene, lanes: int = 16):
         """The built program of a scene (one per distinct source and lane count)."""
-        source = full_source(scene)
-        key = (hashlib.sha256(source.encode()).hexdigest(), lanes)
+        cached = getattr(scene, "_cl_source", None)  # read and hashed once per scene
+        if cached is None:
+            text = full_source(scene)
+            cached = scene._cl_source = (text, hashlib.sha256(text.encode()).hexdigest())
+        source, digest = cached
+        key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
             cl = _cl()
