@@ -299,7 +299,6 @@ CONSTANTS: dict[str, float] = {"pi": math.pi, "tau": 2 * math.pi, "deg": math.pi
 
 BY_NAME: dict[str, Entry] = {e.name: e for e in ENTRIES}
 SHAPES = {e.name for e in ENTRIES if e.kind in ("shape2", "shape3")}
-KINDS_WITH_DISTANCE = ("shape3", "shape2", "operator", "modifier")
 
 
 def enum_words(ptype: str) -> tuple[str, ...]:
