@@ -281,3 +281,20 @@ def test_shadow_softness_exposure_and_tonemap(device):
     assert film[..., :3].max() <= 1.0 and film[..., :3].min() >= 0.0
     order = np.argsort(a[..., 0].ravel())
     assert np.all(np.diff(film[..., 0].ravel()[order]) >= -1e-6)  # monotone in the input
+
+
+@pytest.mark.parametrize("backend", ["opencl", "python"])
+def test_shadow_of_a_sphere_has_the_analytic_area(backend, device):
+    # light at 45 degrees: a sphere of radius r casts an ellipse of area sqrt(2)*pi*r^2 on the
+    # floor; the camera looks straight down on it, where each pixel covers the same floor area
+    r, n = 0.5, 320
+    scene = sdflang.load(
+        "camera(eye = (3, 10, 0), target = (3, 0, 0), up = (0, 0, -1), fov = 2 * atan(0.2) / deg);"
+        "light((1, -1, 0)); render(shadows = hard, ao = false);"
+        f"material((1, 1, 1), specular = 0) plane((0, 1, 0), 0); translate(0, 3, 0) sphere({r});")
+    img = render(scene, width=n, height=n, backend=backend).rgba
+    lit = 0.15 + np.sqrt(0.5)
+    shadowed = img[..., 0] < (0.15 + lit) / 2
+    pixel = (4.0 / n) ** 2
+    area = shadowed.sum() * pixel
+    assert area == pytest.approx(np.sqrt(2) * np.pi * r * r, rel=0.03)
