@@ -36,6 +36,7 @@ CASES = [
     case("syntax_missing_semicolon_eol", (S, 2, 10), msg="expected `;`"),
     case("syntax_missing_semicolon_eof", (S, 3, 7), msg="expected `;`"),
     case("syntax_missing_semicolon_import", (S, 2, 17), msg="expected `;`"),
+    case("syntax_let_block_without_semicolon", (S, 2, 29), msg="expected `;` after this statement, found `let`"),
     case("syntax_unclosed_brace", (S, 2, 7), msg="`{` is never closed"),
     case("syntax_unclosed_paren", (S, 2, 4), msg="`(` is never closed"),
     case("syntax_unclosed_paren_mid", (S, 2, 9), msg="expected `)`"),

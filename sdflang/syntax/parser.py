@@ -19,6 +19,7 @@ from . import ast
 
 MAX_ERRORS = 20
 KEYWORDS = ("let", "param", "def", "for", "in", "import", "true", "false")
+_STATEMENT_KEYWORDS = {"LET", "PARAM", "DEF", "FOR", "IMPORT"}
 
 
 @functools.cache
@@ -325,6 +326,9 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
     if tok.type in ("NAME", "NUMBER"):
         found = f"`{tok}`"
     label = _label(exc)
+    if (label is None and tok.type in _STATEMENT_KEYWORDS
+            and "SEMICOLON" in getattr(exc, "expected", ())):
+        label = "missing_semicolon"  # `let a = union { … }` then the next statement
     if tok.type in {k.upper() for k in KEYWORDS} and label in (None, "missing_name"):
         return dg.SyntaxErr(span, f"`{tok}` is a keyword and cannot be used as a name")
     if label == "missing_semicolon":
