@@ -58,25 +58,30 @@ def test_distances_agree_with_the_oracle(path, device):
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_colours_agree_with_the_oracle(path, device):
     scene = sdflang.load(path)
-    pts = sample_points(scene, 10_000, seed=1)
+    # the oracle gets the points as the kernel does, rounded to float32
+    pts = sample_points(scene, 10_000, seed=1).astype(np.float32).astype(np.float64)
     c_cl = scene.color(pts, backend="opencl")
     c_py = scene.color(pts)
     assert np.all(np.isfinite(c_cl))
+    # 1e-5 in the scene's region; beyond |p| = 10 (the far samples, out to |p| ~ 200) float32
+    # resolves a fine texture's lattice coordinate p/scale only to |p|/scale * 6e-8, so the
+    # bound grows with |p| there, as the distance bound does everywhere
+    tol = 1e-5 * np.maximum(1, np.linalg.norm(pts, axis=1, keepdims=True) / 10)
+    direct = np.all(np.abs(c_cl - c_py) <= tol, axis=1)
+    assert direct.mean() > 0.95
     # where the colour jumps within the distance tolerance (two children tie, as an object
     # resting on the floor does; a texture cell border), float32 may fall either side: those
     # points are compared with the oracle's colours all around them
     delta = 1e-5 * (1 + np.linalg.norm(pts, axis=1, keepdims=True))
     around = [scene.color(pts + sgn * delta * e) for e in np.eye(scene.dim) for sgn in (-1, 1)]
-    near = np.stack([c_py, *around])
-    ok = np.any(np.all(np.abs(near - c_cl[None]) <= 1e-5, axis=2), axis=0)
-    stable = np.all(np.abs(near - c_py[None]) <= 1e-5, axis=(0, 2))
-    assert stable.mean() > 0.95
+    near = np.stack(around)
+    ok = direct | np.any(np.all(np.abs(near - c_cl[None]) <= tol[None], axis=2), axis=0)
     assert ok.all(), f"{(~ok).sum()} points differ, e.g. {pts[~ok][:3]}"
 
 
-def _compare_renders(scene, w=160, h=90, **kw):
-    a = render(scene, width=w, height=h, aa=1, backend="opencl", aov=True, **kw)
-    b = render(scene, width=w, height=h, aa=1, backend="python", aov=True, **kw)
+def _compare_renders(scene, w=160, h=90, aa=1, **kw):
+    a = render(scene, width=w, height=h, aa=aa, backend="opencl", aov=True, **kw)
+    b = render(scene, width=w, height=h, aa=aa, backend="python", aov=True, **kw)
     for img in (a.rgba, a.aov[..., 1:]):
         assert np.all(np.isfinite(img))
     hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
@@ -228,6 +233,11 @@ FEATURES = ("camera(eye = (0, 1.5, 4)); light((-0.4, -1, -0.5)); light(position 
 
 def test_specular_ao_and_fog_agree_with_the_oracle(device):
     _compare_renders(sdflang.load(FEATURES.format(ao="true", fog=0.05, spec=0.8)))
+
+
+def test_beauty_with_everything_on_and_supersampling_agrees(device):
+    # AO, soft shadows from two lights, highlights, fog and 2 x 2 supersampling: PSNR >= 40 dB
+    _compare_renders(sdflang.load(FEATURES.format(ao="true", fog=0.05, spec=0.8)), aa=2)
 
 
 def _img(ao="false", fog=0, spec=0):
