@@ -13,8 +13,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import bvh, lower, spec
 from . import diagnostics as dg
-from . import lower, spec
 from .builtins import Bail, bind_call
 from .ir import Interner, Sym
 from .scene import ParamInfo, Scene
@@ -112,7 +112,7 @@ class Elaborator:
             try:
                 union = OperatorV(spec.BY_NAME["union"], {}, prog.span)
                 s = lower.apply_operator(self.nodes, union, shapes, spans)
-                root, dim = s.node, s.dim
+                root, dim = bvh.group(s.node, self.nodes), s.dim
             except Bail as b:
                 raise dg.SdfError([b.diag]) from None
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
@@ -275,62 +275,68 @@ class Elaborator:
     # ------------------------------------------------------------------ expressions
     def expr(self, e, scope: Scope, ctx: FileCtx):
         try:
-            return self._expr(e, scope, ctx)
+            return _EXPR_HANDLERS[type(e)](self, e, scope, ctx)
         except Fault as f:
             raise Bail(getattr(dg, f.kind)(e.span, f.message, f.help)) from None
 
-    def _expr(self, e, scope, ctx):
-        match e:
-            case ast.Number(value=v):
-                if not math.isfinite(v):
-                    raise Fault("ArithmeticErr", "this number is too large")
-                return Num((v,))
-            case ast.Bool(value=v):
-                return BoolV(v)
-            case ast.Name(id=name):
-                return self.call(name, (), e, scope, ctx)
-            case ast.Call(func=ast.Name(id=name), args=args):
-                return self.call(name, args, e, scope, ctx)
-            case ast.Call():
-                raise Fault("TypeErr", "only a name can be called")
-            case ast.Vector(items=items):
-                if len(items) > 3:
-                    raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
-                comps = []
-                for it in items:
-                    v = self.expr(it, scope, ctx)
-                    if not isinstance(v, Num) or v.dim != 1:
-                        raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
-                                              f"not {describe(v)}"))
-                    comps.append(v.c[0])
-                return Num(tuple(comps))
-            case ast.ListLit(items=items):
-                return ListV(tuple(self.expr(it, scope, ctx) for it in items))
-            case ast.Unary(op=op, operand=x):
-                v = self.expr(x, scope, ctx)
-                if op == "-":
-                    if not isinstance(v, Num):
-                        raise Fault("TypeErr", f"cannot negate {describe(v)}")
-                    return elementwise("neg", v)
-                return BoolV(_bool_op("not", self._as_bool(v, x)))
-            case ast.Binary(op=op):
-                return self.binary(e, scope, ctx)
-            case ast.Cond():
-                return self.cond(e, scope, ctx)
-            case ast.Member(obj=obj, name=name):
-                v = self.expr(obj, scope, ctx)
-                return _swizzle(v, name)
-            case ast.Application(items=items):
-                values = []
-                for it, nxt in zip(items[:-1], items[1:]):
-                    v = self.applied(it, scope, ctx)
-                    if not isinstance(v, APPLICABLE):
-                        raise Bail(_not_applicable(v, it, nxt))
-                    values.append(v)
-                return self.apply_all(items, values + [self.expr(items[-1], scope, ctx)])
-            case ast.BlockApp(items=items, body=body):
-                return self.block_app(e, items, body, scope, ctx)
-        raise AssertionError(e)
+    # one method per expression class, found by _EXPR_HANDLERS (a dict: no chain of tests)
+    def _number(self, e, scope, ctx):
+        v = e.value
+        if not math.isfinite(v):
+            raise Fault("ArithmeticErr", "this number is too large")
+        return Num((v,))
+
+    def _bool(self, e, scope, ctx):
+        return BoolV(e.value)
+
+    def _name(self, e, scope, ctx):
+        return self.call(e.id, (), e, scope, ctx)
+
+    def _call(self, e, scope, ctx):
+        if not isinstance(e.func, ast.Name):
+            raise Fault("TypeErr", "only a name can be called")
+        return self.call(e.func.id, e.args, e, scope, ctx)
+
+    def _vector(self, e, scope, ctx):
+        items = e.items
+        if len(items) > 3:
+            raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
+        comps = []
+        for it in items:
+            v = self.expr(it, scope, ctx)
+            if not isinstance(v, Num) or v.dim != 1:
+                raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
+                                      f"not {describe(v)}"))
+            comps.append(v.c[0])
+        return Num(tuple(comps))
+
+    def _list(self, e, scope, ctx):
+        return ListV(tuple(self.expr(it, scope, ctx) for it in e.items))
+
+    def _unary(self, e, scope, ctx):
+        x = e.operand
+        v = self.expr(x, scope, ctx)
+        if e.op == "-":
+            if not isinstance(v, Num):
+                raise Fault("TypeErr", f"cannot negate {describe(v)}")
+            return elementwise("neg", v)
+        return BoolV(_bool_op("not", self._as_bool(v, x)))
+
+    def _member(self, e, scope, ctx):
+        return _swizzle(self.expr(e.obj, scope, ctx), e.name)
+
+    def _application(self, e, scope, ctx):
+        items = e.items
+        values = []
+        for it, nxt in zip(items[:-1], items[1:]):
+            v = self.applied(it, scope, ctx)
+            if not isinstance(v, APPLICABLE):
+                raise Bail(_not_applicable(v, it, nxt))
+            values.append(v)
+        return self.apply_all(items, values + [self.expr(items[-1], scope, ctx)])
+
+    def _block_app(self, e, scope, ctx):
+        return self.block_app(e, e.items, e.body, scope, ctx)
 
     def apply_all(self, items, values):
         acc = values[-1]
@@ -380,6 +386,13 @@ class Elaborator:
             b = self._as_bool(self.expr(e.right, scope, ctx), e.right)
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
+        fast = _FAST_ARITH.get(op)
+        if fast is not None and type(a) is Num and type(b) is Num and len(a.c) == 1 == len(b.c):
+            x, y = a.c[0], b.c[0]
+            if type(x) is float and type(y) is float and (y != 0.0 or op in "+-*"):
+                r = fast(x, y)
+                if math.isfinite(r):
+                    return Num((r,))
         if not isinstance(a, Num) or not isinstance(b, Num):
             bad = e.left if not isinstance(a, Num) else e.right
             raise Bail(dg.TypeErr(bad.span, f"`{op}` works on numbers and vectors, not on "
@@ -657,3 +670,15 @@ def _check_camera(b):
         raise Bail(dg.InvalidValue(b.spans["up"], "the camera's up is parallel to its view "
                                    "direction"))
 
+
+_EXPR_HANDLERS = {
+    ast.Number: Elaborator._number, ast.Bool: Elaborator._bool, ast.Name: Elaborator._name,
+    ast.Call: Elaborator._call, ast.Vector: Elaborator._vector, ast.ListLit: Elaborator._list,
+    ast.Unary: Elaborator._unary, ast.Binary: Elaborator.binary, ast.Cond: Elaborator.cond,
+    ast.Member: Elaborator._member, ast.Application: Elaborator._application,
+    ast.BlockApp: Elaborator._block_app,
+}
+
+# + - * / of two plain numbers, the commonest expression of a loop body (anything unusual —
+# a Sym, a vector, a zero divisor, an overflow — takes the general path and its diagnostics)
+_FAST_ARITH = {"+": float.__add__, "-": float.__sub__, "*": float.__mul__, "/": float.__truediv__}

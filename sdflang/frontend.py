@@ -1,6 +1,7 @@
 """The front end as one call: text or file -> parsed, elaborated Scene (or SdfError)."""
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
@@ -33,11 +34,18 @@ def load(src: str | os.PathLike, name: str | None = None) -> Scene:
     """Parse and elaborate a scene: `src` is a path (a Path, or a str naming an existing .sdf
     file) or the source text itself. Raises SdfError with every diagnostic found."""
     source, path = _source_of(src, name)
+    # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
+    # collector's passes over them cost a fifth of a big scene's time
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         return run_deep(_front, source, path)
     except TooDeep:
         raise dg.SdfError([dg.LimitError(dg.span_at(source, 0, 0),
                                          "the scene is nested too deeply to compile")]) from None
+    finally:
+        if collecting:
+            gc.enable()
 
 
 def check(src: str | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:

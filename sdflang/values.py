@@ -130,7 +130,10 @@ def describe(v) -> str:
 # --------------------------------------------------------------------------- scalar arithmetic
 def sop(op: str, *args):
     """Apply a scalar op to floats or Syms: folded when every argument is a float."""
-    if not any(isinstance(a, Sym) for a in args):
+    for a in args:
+        if isinstance(a, Sym):
+            break
+    else:
         try:
             r = SCALAR_OPS[op][0](*args)
         except ZeroDivisionError:
@@ -175,6 +178,10 @@ def _broadcast(a: Num, b: Num, what: str) -> tuple[tuple, tuple]:
 
 def elementwise(op: str, *nums: Num, what: str | None = None) -> Num:
     """Apply a scalar op component-wise with scalar broadcast."""
+    if len(nums) == 2 and len(nums[0].c) == 1 and len(nums[1].c) == 1:  # the common case
+        return Num((sop(op, nums[0].c[0], nums[1].c[0]),))
+    if len(nums) == 1 and len(nums[0].c) == 1:
+        return Num((sop(op, nums[0].c[0]),))
     what = what or f"`{op}`"
     n = max(x.dim for x in nums)
     comps = []
