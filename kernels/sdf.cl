@@ -87,22 +87,29 @@ FN VT sd_segment(VT x, VT y, float ax, float ay, float bax, float bay, float inv
     return vlen2(px - bax * h, py - bay * h);
 }
 
-// polygon of n vertices v (even-odd inside test; Quilez's sdPolygon), scaled by s; exact
-FN VT sd_polygon(VT x, VT y, constant float2 *v, int n, float s) {
-    x = x / s; y = y / s;
-    VT d = (x - v[0].x) * (x - v[0].x) + (y - v[0].y) * (y - v[0].y);
-    VT sign = (VT)(1.0f);
-    for (int i = 0, j = n - 1; i < n; j = i, i++) {
-        float ex = v[j].x - v[i].x, ey = v[j].y - v[i].y;
-        float ee = ex * ex + ey * ey;
-        float inv = ee > 0.0f ? 1.0f / ee : 0.0f;
-        VT wx = x - v[i].x, wy = y - v[i].y;
-        VT h = vclamp((wx * ex + wy * ey) * inv, 0.0f, 1.0f);
-        VT bx = wx - ex * h, by = wy - ey * h;
-        d = vmin(d, bx * bx + by * by);
-        VI c1 = VM(y >= v[i].y), c2 = VM(y < v[j].y), c3 = VM(ex * wy > ey * wx);
-        VI flip = (c1 & c2 & c3) | (~c1 & ~c2 & ~c3);
-        sign = VSEL(sign, -sign, flip);
+// polygon of n vertices v (even-odd inside test; Quilez's sdPolygon), scaled by s; exact.
+// Written once for both address spaces: sd_polygon reads the generated code's constant
+// arrays, sd_polygon_g the tape's global buffer (x0 y0 x1 y1 ...).
+#define SD_POLYGON(NAME, SPACE, VX, VY)                                                      \
+    FN VT NAME(VT x, VT y, SPACE const float *v, int n, float s) {                           \
+        x = x / s; y = y / s;                                                                \
+        VT d = (x - VX(0)) * (x - VX(0)) + (y - VY(0)) * (y - VY(0));                        \
+        VT sign = (VT)(1.0f);                                                                \
+        for (int i = 0, j = n - 1; i < n; j = i, i++) {                                      \
+            float ex = VX(j) - VX(i), ey = VY(j) - VY(i);                                    \
+            float ee = ex * ex + ey * ey;                                                    \
+            float inv = ee > 0.0f ? 1.0f / ee : 0.0f;                                        \
+            VT wx = x - VX(i), wy = y - VY(i);                                               \
+            VT h = vclamp((wx * ex + wy * ey) * inv, 0.0f, 1.0f);                            \
+            VT bx = wx - ex * h, by = wy - ey * h;                                           \
+            d = vmin(d, bx * bx + by * by);                                                  \
+            VI c1 = VM(y >= VY(i)), c2 = VM(y < VY(j)), c3 = VM(ex * wy > ey * wx);          \
+            VI flip = (c1 & c2 & c3) | (~c1 & ~c2 & ~c3);                                    \
+            sign = VSEL(sign, -sign, flip);                                                  \
+        }                                                                                    \
+        return sign * sqrt(d) * s;                                                           \
     }
-    return sign * sqrt(d) * s;
-}
+#define POLY_X(i) v[2 * (i)]
+#define POLY_Y(i) v[2 * (i) + 1]
+SD_POLYGON(sd_polygon, constant, POLY_X, POLY_Y)
+SD_POLYGON(sd_polygon_g, global, POLY_X, POLY_Y)

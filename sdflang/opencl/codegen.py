@@ -49,6 +49,8 @@ class _Emitter:
         self.consts: list[str] = []
         self.const_of: dict = {}
         self.memo: dict = {}
+        self.journals: list[list] = []  # keys memoised inside the open `if` blocks
+        self.blocks = 0
 
     # ---------------------------------------------------------------- values
     def u(self, x) -> str:
@@ -70,30 +72,107 @@ class _Emitter:
         key = tuple(points)
         if key not in self.const_of:
             name = f"poly{len(self.consts)}"
-            body = ", ".join(f"(float2)({lit(x)}, {lit(y)})" for x, y in points)
-            self.consts.append(f"constant float2 {name}[{len(points)}] = {{{body}}};")
+            body = ", ".join(f"{lit(x)}, {lit(y)}" for x, y in points)
+            self.consts.append(f"constant float {name}[{2 * len(points)}] = {{{body}}};")
             self.const_of[key] = name
         return self.const_of[key]
 
-    # ---------------------------------------------------------------- distance
-    def dist(self, node: Node, p: tuple) -> str:
-        key = (id(node), p)
+    def remember(self, key, value):
+        self.memo[key] = value
+        if self.journals:
+            self.journals[-1].append(key)
+        return value
+
+    def open_block(self, cond: str):
+        """`if (cond) {`: what is emitted inside is not visible after the block."""
+        self.lines.append(f"    if ({cond}) {{")
+        self.journals.append([])
+        self.blocks += 1
+
+    def close_block(self):
+        for key in self.journals.pop():
+            del self.memo[key]
+        self.lines.append("    }")
+
+    def has_bound(self, node: Node) -> bool:
+        """Whether a group is reachable from `node` through distance-preserving operations."""
+        key = ("has_bound", id(node))
         if key not in self.memo:
-            self.memo[key] = self._dist(node, p)
+            self.memo[key] = node.op == "bound" or (
+                node.op in ("union", *SAME_DISTANCE) and any(map(self.has_bound, node.children)))
         return self.memo[key]
 
-    def _dist(self, node: Node, p: tuple) -> str:
+    def box_dist(self, node: Node, p: tuple) -> str:
+        """The signed distance to a `bound` node's box, by the library's box."""
+        lo, hi = node.args
+        q = [self.tmp(f"{c} - {lit((a + b) / 2)}") for c, a, b in zip(p, lo, hi)]
+        half = ", ".join(lit((b - a) / 2) for a, b in zip(lo, hi))
+        fn = "sd_box" if len(p) == 3 else "sd_rect"
+        return self.tmp(f"{fn}({', '.join(q)}, {half}, 0.0f)")
+
+    # ---------------------------------------------------------------- distance
+    def dist(self, node: Node, p: tuple, tau: str | None = None) -> str:
+        """The distance of `node` at p; `tau`, when given, is a distance the caller already has
+        and will take the minimum with: groups farther than it may be skipped."""
+        key = (id(node), p, tau)
+        if key not in self.memo:
+            self.remember(key, self._dist(node, p, tau))
+        return self.memo[key]
+
+    def _dist(self, node: Node, p: tuple, tau) -> str:
         op, a = node.op, node.args
         if op in PRIMS:
             return self.tmp(PRIMS[op](self, p, *a))
+        if op == "bound":
+            bd = self.box_dist(node, p)
+            return self.tmp(f"vmax({self.dist(node.children[0], p, tau)}, {bd})")
+        if op == "union":
+            return self.union_fold(node, p, tau, None)[0]
         if op in COMBINE:
             d = self.dist(node.children[0], p)
             for child in node.children[1:]:
                 d, _ = self.combine(op, a, d, self.dist(child, p))
             return d
         q, post = self.point_op(node, p)
-        d = self.dist(node.children[0], q)
+        d = self.dist(node.children[0], q, tau if op in SAME_DISTANCE else None)
         return self.tmp(post(d)) if post else d
+
+    def union_fold(self, node: Node, p: tuple, tau, m):
+        """min over the children (with materials when `m` is the inherited material); a
+        `bound` child is evaluated only if its box is nearer than the best distance so far
+        (this fold's, or the caller's `tau`) in some lane — else it counts as its box distance,
+        which cannot change the result (bvh.py)."""
+        d = ma = None
+        for child in node.children:
+            # the best distance so far: a child with groups may skip what cannot be nearer
+            thr = None
+            if self.has_bound(child) and (d is not None or tau is not None):
+                thr = tau if d is None else (d if tau is None else self.tmp(f"vmin({tau}, {d})"))
+            if child.op == "bound" and thr is not None:
+                bd = self.box_dist(child, p)
+                e = self.tmp(bd)
+                mb = m and tuple(self.tmp(x) for x in m)
+                self.open_block(f"VANY({bd} < {thr})")
+                if m is None:
+                    c = self.dist(child.children[0], p, thr)
+                else:
+                    c, mc = self.mat(child.children[0], p, m, thr)
+                    self.lines.extend(f"    {x} = {y};" for x, y in zip(mb, mc) if x != y)
+                self.lines.append(f"    {e} = vmax({c}, {bd});")
+                self.close_block()
+            elif m is None:
+                e, mb = self.dist(child, p, thr), None
+            else:
+                e, mb = self.mat(child, p, m, thr)
+            if d is None:
+                d, ma = e, mb
+                continue
+            if m is not None:
+                mask = self.tmp(f"VM({d} <= {e})", "VI")
+                ma = tuple(x if x == y else self.tmp(f"VSEL({y}, {x}, {mask})")
+                           for x, y in zip(ma, mb))
+            d = self.tmp(f"op_union({d}, {e})")
+        return d, ma
 
     def combine(self, op, args, d, e):
         """One step of the left fold: (distance, h or None); h weighs d's material."""
@@ -168,19 +247,23 @@ class _Emitter:
         return self.tmp(f"({self.u(per)} > 0.0f) ? {expr} : {c}")
 
     # ---------------------------------------------------------------- materials
-    def mat(self, node: Node, p: tuple, m: tuple):
+    def mat(self, node: Node, p: tuple, m: tuple, tau: str | None = None):
         """(distance, material) where material is 5 names (r, g, b, specular, shininess)."""
-        key = (id(node), p, m)
+        key = (id(node), p, m, tau)
         if key in self.memo:
             return self.memo[key]
-        out = self._mat(node, p, m)
-        self.memo[key] = out
-        return out
+        return self.remember(key, self._mat(node, p, m, tau))
 
-    def _mat(self, node, p, m):
+    def _mat(self, node, p, m, tau):
         op, a = node.op, node.args
         if op in PRIMS:
             return self.dist(node, p), m
+        if op == "bound":
+            bd = self.box_dist(node, p)
+            d, mm = self.mat(node.children[0], p, m, tau)
+            return self.tmp(f"vmax({d}, {bd})"), mm
+        if op == "union":
+            return self.union_fold(node, p, tau, m)
         if op in COMBINE:
             d, ma = self.mat(node.children[0], p, m)
             for child in node.children[1:]:
@@ -199,17 +282,21 @@ class _Emitter:
                     d, _ = self.combine(op, a, d, e)
             return d, ma
         q, post = self.point_op(node, p)
+        tau = tau if op in SAME_DISTANCE else None
         if op == "material":
             color, spec, shin = a
             rgb = self.color(color, q)
             m = (*rgb, self.tmp(f"(VT)({self.u(spec)})"), self.tmp(f"(VT)({self.u(shin)})"))
-        d, mm = self.mat(node.children[0], q, m)
+        d, mm = self.mat(node.children[0], q, m, tau)
         return (self.tmp(post(d)) if post else d), mm
 
     def color(self, node: Node, p: tuple) -> tuple:
         key = ("color", id(node), p)
         if key in self.memo:
             return self.memo[key]
+        return self.remember(key, self._color(node, p))
+
+    def _color(self, node: Node, p: tuple) -> tuple:
         op, a = node.op, node.args
         if op == "rgb":
             out = tuple(self.tmp(f"(VT)({self.u(c)})") for c in a)
@@ -228,7 +315,6 @@ class _Emitter:
                     coord = p[axis] if axis < len(p) else "(VT)(0.0f)"
                     mask = self.tmp(f"tx_stripes({coord}, {self.u(width)})", "VI")
                 out = tuple(self.tmp(f"VSEL({y}, {x}, {mask})") for x, y in zip(ca, cb))
-        self.memo[key] = out
         return out
 
 
@@ -294,6 +380,10 @@ PRIMS = {
     "regular_polygon": _regular,
 }
 
+# point operations whose distance is their child's, unchanged: a threshold passes through
+SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_polar", "revolve",
+                 "material")
+
 COMBINE = ("union", "intersection", "difference", "smooth_union", "smooth_intersection",
            "smooth_difference")
 
@@ -310,11 +400,14 @@ def emit_scene(root: Node, dim: int) -> Emitted:
     dm, m = e.mat(root, p, default)
     mat_body = e.lines
     outs = ("r", "g", "b", "sp", "sh")
+    # a scene with groups has branches: compiled once, out of line (inlined at each of the
+    # tracer's call sites, LLVM's time grows far faster than the code)
+    fn = ("static __attribute__((noinline)) SDF_TARGET" if e.blocks else "FN")
     text = [f"// generated by sdflang from the scene's IR: {dim}D",
-            f"#define SCENE_{dim}D 1", *e.consts, "",
-            f"FN VT scene_dist({params}, constant float *U) {{", *dist_body,
+            f"#define SCENE_{dim}D 1", f"#define SCENE_FN {fn}", *e.consts, "",
+            f"SCENE_FN VT scene_dist({params}, SCENE_PARAMS) {{", *dist_body,
             f"    return {d};", "}", "",
-            f"FN VT scene_mat({params}, constant float *U, "
+            f"SCENE_FN VT scene_mat({params}, SCENE_PARAMS, "
             + ", ".join(f"VT *{o}" for o in outs) + ") {", *mat_body,
             *(f"    *{o} = {v};" for o, v in zip(outs, m)), f"    return {dm};", "}", ""]
     return Emitted("\n".join(text), tuple(e.slots), dim)

@@ -325,6 +325,8 @@ class Field:
         op = node.op
         if op in DISTANCE:
             return DISTANCE[op](self.env, p, *node.args)
+        if op == "bound":
+            return np.maximum(self.distance(node.children[0], p), box_distance(p, *node.args))
         if op in POINT_OPS:
             q, post = POINT_OPS[op](self.env, p, *node.args)
             d = self.distance(node.children[0], q)
@@ -340,6 +342,9 @@ class Field:
         op = node.op
         if op in DISTANCE:
             return DISTANCE[op](self.env, p, *node.args), inherited
+        if op == "bound":
+            d, m = self.material(node.children[0], p, inherited)
+            return np.maximum(d, box_distance(p, *node.args)), m
         if op in POINT_OPS:
             q, post = POINT_OPS[op](self.env, p, *node.args)
             if op == "material":
@@ -356,6 +361,13 @@ class Field:
             d, h = fn(self.env, d, db, *node.args)
             m = tuple(_mix(b, a, h[:, None] if a.ndim == 2 else h) for a, b in zip(m, mb))
         return d, m
+
+
+def box_distance(p, lo, hi):
+    """The exact signed distance to the axis-aligned box [lo, hi] (a `bound` node's box)."""
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    q = np.abs(p - (lo + hi) / 2) - (hi - lo) / 2
+    return _len(np.maximum(q, 0.0)) + np.minimum(q.max(axis=1), 0.0)
 
 
 def _mix(b, a, h):

@@ -1,0 +1,211 @@
+"""Bounds of IR nodes: a conservative axis-aligned box around each node's solid, whether its
+distance is exact, and a Lipschitz factor.
+
+`info(node)` is memoised per node. A box is `(lo, hi)` tuples of floats (2 or 3 components)
+containing every point where the node's distance is negative; `None` means unbounded (a plane,
+infinite repetition) or unknown at compile time (a size that depends on a param). Every
+distance sdflang makes is 1-Lipschitz (exact distances and the bounds of the contract alike):
+`lipschitz` is 1.0 for every node today and is carried so that a future non-distance field can
+say otherwise (sphere tracing steps by d / lipschitz).
+
+Where a child's distance is only a bound, growing operations (`round`, `onion`, the smooth
+union's blend) cannot promise a box from the child's box (a bound may be small far from the
+solid), so they give None.
+"""
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import spec
+from .ir import Node, Sym
+
+
+@dataclass(frozen=True)
+class Info:
+    box: tuple | None  # (lo, hi) or None
+    exact: bool
+    lipschitz: float = 1.0
+
+
+_MEMO: "weakref.WeakKeyDictionary[Node, Info]" = weakref.WeakKeyDictionary()
+
+
+def _const(*xs) -> bool:
+    for x in xs:
+        if isinstance(x, Sym):
+            return False
+        if isinstance(x, tuple) and not _const(*x):
+            return False
+    return True
+
+
+def _sym(half) -> tuple:
+    return tuple(-h for h in half), tuple(half)
+
+
+# primitive -> half extents (or (lo, hi)) around the origin, from its IR args
+def _capsule(a, b, r):
+    return (tuple(min(x, y) - r for x, y in zip(a, b)), tuple(max(x, y) + r for x, y in zip(a, b)))
+
+
+def _segment(a, b):
+    return (tuple(min(x, y) for x, y in zip(a, b)), tuple(max(x, y) for x, y in zip(a, b)))
+
+
+def _points(points):
+    pts = np.asarray(points, dtype=np.float64)
+    return tuple(map(float, pts.min(axis=0))), tuple(map(float, pts.max(axis=0)))
+
+
+PRIM_BOX = {
+    "sphere": lambda r: _sym((r, r, r)),
+    "box": lambda size, rnd: _sym(tuple(s / 2 for s in size)),
+    "torus": lambda major, minor: _sym((major + minor, minor, major + minor)),
+    "cylinder": lambda r, h: _sym((r, h / 2, r)),
+    "capsule": _capsule,
+    "cone": lambda r1, r2, h: _sym((max(r1, r2), h / 2, max(r1, r2))),
+    "plane": lambda normal, offset: None,
+    "ellipsoid": lambda radii: _sym(tuple(radii)),
+    "octahedron": lambda s: _sym((s, s, s)),
+    "circle": lambda r: _sym((r, r)),
+    "rect": lambda size, rnd: _sym(tuple(s / 2 for s in size)),
+    "segment": _segment,
+    "polygon": _points,
+    "regular_polygon": lambda n, r: _sym((r, r)),
+}
+
+
+def _grow(box, r):
+    lo, hi = box
+    return tuple(x - r for x in lo), tuple(x + r for x in hi)
+
+
+def _union(boxes):
+    if any(b is None for b in boxes):
+        return None
+    lo = tuple(map(min, zip(*(b[0] for b in boxes))))
+    hi = tuple(map(max, zip(*(b[1] for b in boxes))))
+    return lo, hi
+
+
+def _intersect(boxes):
+    known = [b for b in boxes if b is not None]
+    if not known:
+        return None
+    lo = tuple(map(max, zip(*(b[0] for b in known))))
+    hi = tuple(map(min, zip(*(b[1] for b in known))))
+    # an empty intersection: keep a degenerate box at the overlap's corner (still conservative)
+    return lo, tuple(max(a, b) for a, b in zip(lo, hi))
+
+
+def _corners(box):
+    lo, hi = box
+    return np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(len(lo), -1).T
+
+
+def _rotate(box, m):
+    n = len(box[0])
+    R = np.asarray(m, dtype=np.float64).reshape(n, n)
+    world = _corners(box) @ R.T  # the child sees transpose(R) p: its points are R q
+    return tuple(map(float, world.min(axis=0))), tuple(map(float, world.max(axis=0)))
+
+
+def _radius_xz(box) -> float:
+    lo, hi = box
+    return math.hypot(max(abs(lo[0]), abs(hi[0])), max(abs(lo[2]), abs(hi[2])))
+
+
+def _point_box(op, args, box, child_exact):
+    """The box of a point operation's result, from its child's box (not None)."""
+    if op == "translate":
+        (v,) = args
+        return tuple(x + d for x, d in zip(box[0], v)), tuple(x + d for x, d in zip(box[1], v))
+    if op == "rotate":
+        return _rotate(box, args[0])
+    if op == "scale":
+        (s,) = args
+        return tuple(x * s for x in box[0]), tuple(x * s for x in box[1])
+    if op == "scale_axes":
+        (s,) = args
+        return tuple(x * k for x, k in zip(box[0], s)), tuple(x * k for x, k in zip(box[1], s))
+    if op == "repeat":
+        return box if all(c == 0 for c in args[0]) else None
+    if op == "repeat_limited":
+        period, counts = args
+        ext = tuple(c * (n - 1) / 2 for c, n in zip(period, counts))
+        return tuple(x - e for x, e in zip(box[0], ext)), tuple(x + e for x, e in zip(box[1], ext))
+    if op == "repeat_polar":
+        if len(box[0]) == 2:
+            r = math.hypot(max(abs(box[0][0]), abs(box[1][0])), max(abs(box[0][1]), abs(box[1][1])))
+            return (-r, -r), (r, r)
+        r = _radius_xz(box)
+        return (-r, box[0][1], -r), (r, box[1][1], r)
+    if op in ("round", "onion"):
+        return _grow(box, args[0]) if child_exact else None
+    if op == "extrude":
+        h = args[0] / 2
+        return (box[0][0], box[0][1], -h), (box[1][0], box[1][1], h)
+    if op == "revolve":
+        off = args[0]
+        r = max(abs(box[0][0] + off), abs(box[1][0] + off))
+        return (-r, box[0][1], -r), (r, box[1][1], r)
+    if op == "material":
+        return box
+    raise KeyError(op)
+
+
+def _exact(op: str) -> bool:
+    e = spec.BY_NAME.get(op)
+    if op == "scale_axes":
+        return False
+    if op in ("repeat_limited",):
+        return True
+    return e is not None and e.exact == "exact"
+
+
+def info(node: Node) -> Info:
+    """The node's Info, computed bottom-up once per node (iteratively: scenes nest deeply)."""
+    found = _MEMO.get(node)
+    if found is not None:
+        return found
+    stack = [(node, False)]
+    while stack:
+        n, ready = stack.pop()
+        if n in _MEMO:
+            continue
+        if not ready:
+            stack.append((n, True))
+            stack.extend((c, False) for c in n.children if c not in _MEMO)
+            continue
+        _MEMO[n] = _compute(n, [_MEMO[c] for c in n.children])
+    return _MEMO[node]
+
+
+def _compute(node: Node, kids: list) -> Info:
+    op, args = node.op, node.args
+    if op in PRIM_BOX:
+        box = PRIM_BOX[op](*args) if _const(*args) else None
+        return Info(box, _exact(op))
+    if op == "bound":
+        lo, hi = args
+        return Info((lo, hi), False)
+    exact = _exact(op) and all(k.exact for k in kids)
+    boxes = [k.box for k in kids]
+    if op in ("union", "smooth_union"):
+        box = _union(boxes)
+        if op == "smooth_union" and box is not None:
+            k = args[0]
+            box = _grow(box, k / 4) if _const(k) and all(c.exact for c in kids) else None
+        return Info(box, exact)
+    if op in ("intersection", "smooth_intersection"):
+        return Info(_intersect(boxes), False)
+    if op in ("difference", "smooth_difference"):
+        return Info(boxes[0], False)
+    child = kids[0]
+    if child.box is None or (op != "material" and not _const(*args)):
+        return Info(None, exact)
+    return Info(_point_box(op, args, child.box, child.exact), exact)

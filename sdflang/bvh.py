@@ -1,0 +1,102 @@
+"""Big unions grouped into a bounding-volume hierarchy, as IR.
+
+`group(root, nodes)` rewrites every `union` with at least GROUP_MIN children that have boxes
+(`bounds.info`): the unbounded children stay first, the bounded ones become a binary tree of
+`bound(lo, hi) { union { … } }` nodes, split at the median of the children's box centres along
+the widest axis, with at most LEAF children per innermost group. In a smaller union, a child
+of at least COSTLY IR nodes gets a box of its own.
+
+The meaning of `bound(lo, hi) S` is `max(S, box(p))`, box the exact signed distance to the box
+(lo, hi). It is a valid distance bound wherever S is (the box contains S's solid, so box <= S's
+true distance outside it and box <= S inside S), and it is the same as S for an exact S. Both
+back ends evaluate exactly that; the OpenCL back end also skips a group when its box is farther
+than the distance the enclosing union already has — a skipped group's value (its box distance)
+is then no smaller than that distance, so the union's result is the same (docs/rendering.md,
+"Bounding volumes").
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .bounds import info
+from .ir import Interner, Node
+
+GROUP_MIN = 8  # a union with fewer bounded children is left alone
+LEAF = 4  # children per innermost group
+COSTLY = 12  # IR nodes below a child that earn it a box of its own in a small union
+
+
+def group(root: Node | None, nodes: Interner) -> Node | None:
+    """`root` with its big unions grouped (iteratively: scenes nest deeply)."""
+    if root is None:
+        return None
+    done: dict[int, Node] = {}
+    cost: dict[int, int] = {}  # IR nodes in each subtree (shared ones counted each time)
+    stack = [(root, False)]
+    while stack:
+        n, ready = stack.pop()
+        if id(n) in done:
+            continue
+        if not ready:
+            stack.append((n, True))
+            stack.extend((c, False) for c in n.children if id(c) not in done)
+            continue
+        kids = tuple(done[id(c)] for c in n.children)
+        cost[id(n)] = 1 + sum(cost[id(c)] for c in n.children)
+        for k, c in zip(kids, n.children):
+            cost[id(k)] = cost[id(c)]
+        if n.op == "union":
+            out = _group_union(kids, nodes, cost)
+        elif kids != n.children:
+            out = nodes.node(n.op, n.args, kids)
+        else:
+            out = n
+        done[id(n)] = out
+    return done[id(root)]
+
+
+def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:
+    free = [k for k in kids if info(k).box is None]
+    boxed = [k for k in kids if info(k).box is not None]
+    if len(boxed) >= GROUP_MIN:
+        tree = _build(boxed, nodes, cost)
+    elif len(kids) >= 2:
+        tree = tuple(_alone(k, nodes, cost) for k in boxed)
+    else:
+        return nodes.node("union", (), kids)
+    return nodes.node("union", (), tuple(free) + tree)
+
+
+def _alone(k: Node, nodes: Interner, cost: dict) -> Node:
+    """An expensive child behind its own box."""
+    if k.op == "bound" or cost[id(k)] < COSTLY:
+        return k
+    lo, hi = info(k).box
+    return nodes.node("bound", (lo, hi), (k,))
+
+
+def _build(items: list, nodes: Interner, cost: dict) -> tuple:
+    """The children for a union of `items`: up to LEAF items (the costly ones behind their
+    own boxes), else two groups."""
+    boxes = np.array([info(k).box for k in items], dtype=np.float64)  # (n, 2, dim)
+    return _split(items, boxes, nodes, cost)
+
+
+def _split(items: list, boxes: np.ndarray, nodes: Interner, cost: dict) -> tuple:
+    if len(items) <= LEAF:
+        return tuple(_alone(k, nodes, cost) for k in items)
+    centres = boxes[:, 0] + boxes[:, 1]
+    axis = int(np.argmax(centres.max(axis=0) - centres.min(axis=0)))
+    order = np.argsort(centres[:, axis], kind="stable")
+    mid = len(items) // 2
+    return tuple(_wrap([items[i] for i in part], boxes[part], nodes, cost)
+                 for part in (order[:mid], order[mid:]))
+
+
+def _wrap(items: list, boxes: np.ndarray, nodes: Interner, cost: dict) -> Node:
+    if len(items) == 1:
+        return _alone(items[0], nodes, cost)
+    kids = _split(items, boxes, nodes, cost)
+    lo = tuple(map(float, boxes[:, 0].min(axis=0)))
+    hi = tuple(map(float, boxes[:, 1].max(axis=0)))
+    return nodes.node("bound", (lo, hi), (nodes.node("union", (), kids),))

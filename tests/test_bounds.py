@@ -1,0 +1,98 @@
+"""Bounding boxes of IR nodes contain their solids; grouping big unions (bvh.py) keeps the
+solid and, for exact children, the distance itself."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import sdflang
+from sdflang import bounds, bvh
+from sdflang.oracle.field import Field
+
+from test_opencl import SCENES, sample_points, shapes
+
+
+def nodes_of(root):
+    seen, out, stack = set(), [], [root]
+    while stack:
+        n = stack.pop()
+        if id(n) not in seen:
+            seen.add(id(n))
+            out.append(n)
+            stack.extend(n.children)
+    return out
+
+
+def assert_boxes_hold(scene, pts):
+    field = Field(scene.param_values())
+    checked = 0
+    for node in nodes_of(scene.root):
+        box = bounds.info(node).box
+        if box is None or node.op in ("rgb", "checker", "stripes", "noise"):
+            continue
+        lo, hi = np.array(box[0]), np.array(box[1])
+        q = pts[:, :len(lo)]  # a 2D node (under extrude or revolve) is evaluated in the plane
+        d = field.distance(node, q)
+        inside = d < 0
+        tol = 1e-9 * (1 + np.abs(q))
+        ok = np.all((q >= lo - tol) & (q <= hi + tol), axis=1)
+        assert np.all(ok[inside]), f"{node.op}: a point inside the solid lies outside its box {box}"
+        checked += 1
+    return checked
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_every_box_contains_its_solid(path):
+    scene = sdflang.load(path)
+    assert assert_boxes_hold(scene, sample_points(scene, 4000, seed=7)) > 0
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(body=shapes())
+def test_boxes_of_generated_scenes(body):
+    scene = sdflang.load(body)
+    assert_boxes_hold(scene, sample_points(scene, 3000, seed=2))
+
+
+_SCATTER = st.lists(st.tuples(st.integers(-6, 6), st.integers(-2, 2), st.integers(-6, 6),
+                              st.sampled_from(["sphere(0.4)", "box(0.6)", "torus(0.4, 0.1)",
+                                               "rotate(x = 30) cylinder(0.2, 0.7)",
+                                               "scale((1, 2, 1)) sphere(0.3)",
+                                               "round(0.05) box(0.4)",
+                                               "smooth_union(0.2) { sphere(0.3); box(0.4); }"])),
+                    min_size=bvh.GROUP_MIN, max_size=40)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(items=_SCATTER)
+def test_grouping_keeps_the_solid_and_exact_distances(items):
+    body = " ".join(f"translate({x}, {y}, {z}) {s};" for x, y, z, s in items)
+    grouped = sdflang.load(f"plane((0, 1, 0), -3); {body}")
+    saved = bvh.GROUP_MIN, bvh.COSTLY
+    bvh.GROUP_MIN, bvh.COSTLY = 10 ** 9, 10 ** 9
+    try:
+        plain = sdflang.load(f"plane((0, 1, 0), -3); {body}")
+    finally:
+        bvh.GROUP_MIN, bvh.COSTLY = saved
+    assert "bound" in {n.op for n in nodes_of(grouped.root)}
+    assert "bound" not in {n.op for n in nodes_of(plain.root)}
+    pts = np.random.default_rng(len(items)).uniform(-9, 9, (5000, 3))
+    a, b = grouped.eval(pts), plain.eval(pts)
+    assert np.all(np.sign(a) == np.sign(b)) and np.all(a >= b - 1e-12)
+    if bounds.info(plain.root).exact:
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    # the colour rules see the same nearest child
+    np.testing.assert_allclose(grouped.color(pts)[np.abs(b) > 1e-6],
+                               plain.color(pts)[np.abs(b) > 1e-6], atol=1e-12)
+
+
+def test_a_group_is_skipped_where_it_cannot_matter_and_the_union_is_unchanged():
+    # 64 balls far away behind one box: the kernel's skip gives the box distance for the
+    # group, never below the near ball's distance, so the union is exactly the near ball's
+    far = " ".join(f"translate({40 + i % 8}, 0, {i // 8}) sphere(0.3);" for i in range(64))
+    scene = sdflang.load(f"sphere(1); {far}")
+    pts = np.random.default_rng(0).uniform(-2, 2, (2000, 3))
+    d_cl = scene.eval(pts, backend="opencl")
+    np.testing.assert_allclose(d_cl, np.linalg.norm(pts, axis=1) - 1, atol=2e-6)
