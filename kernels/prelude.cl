@@ -71,3 +71,8 @@ FN VT vlen3(VT x, VT y, VT z) { return sqrt(x * x + y * y + z * z); }
 FN VT vmod(VT x, float c) { return x - c * floor(x * (1.0f / c)); }
 // the contract's mix: b + (a - b)*h written out (OpenCL's mix() may be off by 1e-3)
 FN VT vmix(VT a, VT b, VT t) { return a + (b - a) * t; }
+
+// what every scene function takes: the uniform buffer and the tape (kernels/tape.cl; the
+// generated straight-line code does not read T)
+#define SCENE_PARAMS constant float *U, global const float *restrict T
+#define SCENE_ARGS U, T

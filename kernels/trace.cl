@@ -1,8 +1,8 @@
 // sdflang tracer: camera, sphere tracing in 16-lane packets, normals, shading, and the
 // evaluation kernels. Concatenated after prelude.cl, sdf.cl, ops.cl and the generated scene,
 // which defines
-//     FN VT scene_dist(VT x, VT y, VT z, constant float *U)
-//     FN VT scene_mat(VT x, VT y, VT z, constant float *U, VT *r, VT *g, VT *b, VT *sp, VT *sh)
+//     VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS)
+//     VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh)
 // (2D scenes take (x, y) and have no tracer).
 //
 // Everything that may change between frames lives in the uniform buffer U (layout below, kept
@@ -55,12 +55,12 @@
 FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
 
 // unit normal by the tetrahedral stencil; (0, 1, 0) where the gradient vanishes
-FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
+FN void normal_at(VT x, VT y, VT z, SCENE_PARAMS, VT *nx, VT *ny, VT *nz) {
     VT h = normal_step(x, y, z);
-    VT a = scene_dist(x + h, y - h, z - h, U);
-    VT b = scene_dist(x - h, y - h, z + h, U);
-    VT c = scene_dist(x - h, y + h, z - h, U);
-    VT d = scene_dist(x + h, y + h, z + h, U);
+    VT a = scene_dist(x + h, y - h, z - h, SCENE_ARGS);
+    VT b = scene_dist(x - h, y - h, z + h, SCENE_ARGS);
+    VT c = scene_dist(x - h, y + h, z - h, SCENE_ARGS);
+    VT d = scene_dist(x + h, y + h, z + h, SCENE_ARGS);
     VT gx = a - b - c + d, gy = c + d - a - b, gz = b + d - a - c;
     VT len = vlen3(gx, gy, gz);
     VI zero = VM(len == 0.0f);
@@ -73,22 +73,22 @@ FN void normal_at(VT x, VT y, VT z, constant float *U, VT *nx, VT *ny, VT *nz) {
 // the surface seen by a packet: hit point, unit normal and material colour (lanes that hit);
 // out of line, so that its scene evaluations are compiled once for all packets
 static __attribute__((noinline)) SDF_TARGET
-void surface(constant float *U, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *py, VT *pz,
+void surface(SCENE_PARAMS, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *py, VT *pz,
              VT *nx, VT *ny, VT *nz, VT *cr, VT *cg, VT *cb, VT *sp, VT *sh, VT *ao) {
     *px = U[U_EYE] + dx * t; *py = U[U_EYE + 1] + dy * t; *pz = U[U_EYE + 2] + dz * t;
     *nx = (VT)(0.0f); *ny = (VT)(0.0f); *nz = (VT)(0.0f);
     *cr = (VT)(0.0f); *cg = (VT)(0.0f); *cb = (VT)(0.0f);
     *sp = (VT)(0.0f); *sh = (VT)(1.0f); *ao = (VT)(1.0f);
     if (!VANY(hit)) return;
-    normal_at(*px, *py, *pz, U, nx, ny, nz);
-    scene_mat(*px, *py, *pz, U, cr, cg, cb, sp, sh);
+    normal_at(*px, *py, *pz, SCENE_ARGS, nx, ny, nz);
+    scene_mat(*px, *py, *pz, SCENE_ARGS, cr, cg, cb, sp, sh);
     if (U[U_AO] > 0.0f) {
         // Quilez's multi-tap occlusion: how far the field falls short of h along the normal
         VT occ = (VT)(0.0f);
         float w = 1.0f;
         for (int i = 0; i < AO_TAPS; i++) {
             float h = 0.01f + 0.12f * (float)i / 4.0f;
-            VT d = scene_dist(*px + *nx * h, *py + *ny * h, *pz + *nz * h, U);
+            VT d = scene_dist(*px + *nx * h, *py + *ny * h, *pz + *nz * h, SCENE_ARGS);
             occ += (h - d) * w;
             w *= 0.95f;
         }
@@ -174,8 +174,8 @@ FN void ray_dir(constant float *U, int W, int H, VI lx, VI ly, VT *dx, VT *dy, V
 // in the whole image
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
-                   constant float *U, int W, int H, int ox, int oy, int tw, int th,
-                   int max_steps, int want_aov) {
+                   constant float *U, global const float *restrict T, int W, int H, int ox,
+                   int oy, int tw, int th, int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float ex = U[U_EYE], ey = U[U_EYE + 1], ez = U[U_EYE + 2];
     const float eps = U[U_EPS], tmax = U[U_TMAX];
@@ -195,7 +195,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     FOR_PACKETS(SETUP)
 #define PRIMARY_STEP(k)                                                                    \
     if (VANY(act[k])) {                                                                    \
-        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], U);     \
+        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], SCENE_ARGS);     \
         steps[k] -= act[k];                                                                \
         VI h = (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                                \
         hit[k] |= h;                                                                       \
@@ -216,7 +216,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     VT cr[PACKETS], cg[PACKETS], cb[PACKETS], lr[PACKETS], lg[PACKETS], lb[PACKETS];
     VT sp[PACKETS], sh[PACKETS], ao[PACKETS], hr[PACKETS], hg[PACKETS], hb[PACKETS];
 #define SURFACE(k)                                                                         \
-    surface(U, dx[k], dy[k], dz[k], t[k], hit[k], &px[k], &py[k], &pz[k], &nx[k], &ny[k],   \
+    surface(SCENE_ARGS, dx[k], dy[k], dz[k], t[k], hit[k], &px[k], &py[k], &pz[k], &nx[k], &ny[k],   \
             &nz[k], &cr[k], &cg[k], &cb[k], &sp[k], &sh[k], &ao[k]);                       \
     lr[k] = lg[k] = lb[k] = U[U_AMBIENT] * ao[k];                                          \
     hr[k] = hg[k] = hb[k] = (VT)(0.0f);
@@ -254,7 +254,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD
 #define SHADOW_BODY(k, LX, LY, LZ, LD)                                                     \
         if (VANY(sact[k])) {                                                               \
-            VT d = scene_dist(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], U); \
+            VT d = scene_dist(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], SCENE_ARGS); \
             VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
@@ -314,8 +314,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // its material colour (unlit); elsewhere the background. Same arguments as the 3D render.
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
-                   constant float *U, int W, int H, int ox, int oy, int tw, int th,
-                   int max_steps, int want_aov) {
+                   constant float *U, global const float *restrict T, int W, int H, int ox,
+                   int oy, int tw, int th, int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
     const VI lx = IOTA % TX + (ox + gx * TX);
@@ -335,7 +335,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         t = VSEL((VT)(0.0f), t, front);
         VT px = U[U_EYE] + rx * t, py = U[U_EYE + 1] + ry * t;
         VT cr, cg, cb, sp, sh;
-        VT d = scene_mat(px, py, U, &cr, &cg, &cb, &sp, &sh);
+        VT d = scene_mat(px, py, SCENE_ARGS, &cr, &cg, &cb, &sp, &sh);
         VI hit = front & VM(d < 0.0f);
         VT s = 0.5f * (ry + 1.0f);
         VT r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, cr, hit);
@@ -384,25 +384,25 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 SDF_KERNEL
 kernel void eval_dist(global const float *restrict px, global const float *restrict py,
                       global const float *restrict pz, global float *restrict out,
-                      constant float *U, int n) {
+                      constant float *U, global const float *restrict T, int n) {
     const int i = get_global_id(0) * LANES;
     if (i >= n) return;
     VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
     (void)z;
-    VSTORE(scene_dist(AT_POINT, U), out, i);
+    VSTORE(scene_dist(AT_POINT, SCENE_ARGS), out, i);
 }
 
 // material colours at n points, as planes r[0:n], g[n:2n], b[2n:3n] of out
 SDF_KERNEL
 kernel void eval_color(global const float *restrict px, global const float *restrict py,
                        global const float *restrict pz, global float *restrict out,
-                       constant float *U, int n) {
+                       constant float *U, global const float *restrict T, int n) {
     const int i = get_global_id(0) * LANES;
     if (i >= n) return;
     VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
     (void)z;
     VT r, g, b, sp, sh;
-    scene_mat(AT_POINT, U, &r, &g, &b, &sp, &sh);
+    scene_mat(AT_POINT, SCENE_ARGS, &r, &g, &b, &sp, &sh);
     VSTORE(r, out, i);
     VSTORE(g, out + n, i);
     VSTORE(b, out + 2 * n, i);

@@ -15,6 +15,7 @@ import numpy as np
 from . import __version__, diagnostics as dg
 from .atomic import write_atomic
 from .frontend import load
+from .opencl.program import EngineError
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
 
@@ -94,7 +95,10 @@ def check(scenes):
 @click.option("--color", is_flag=True, help="the material colour (N×3 linear RGB) instead")
 @click.option("--device", help="OpenCL device: P:D or part of its name (default $SDFLANG_DEVICE "
               "or the first CPU)")
-def eval_cmd(scene, points_path, output, backend, sets, color, device):
+@click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
+              show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
+              "interpreter, or by the scene's size")
+def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     """Evaluate SCENE's distance (or colour) at the points of a .npy file."""
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
@@ -113,12 +117,10 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device):
                                f"{s.dim}D scene, not {pts.dtype} {pts.shape}")
     try:
         fn = s.color if color else s.eval
-        result = fn(pts, params=params, backend=backend, device=device)
+        result = fn(pts, params=params, backend=backend, device=device, engine=engine)
     except dg.SdfError as e:
         raise _SceneFailed(e.diagnostics) from None
-    except BackendUnavailable as e:
-        raise click.UsageError(str(e)) from None
-    except DeviceError as e:
+    except (BackendUnavailable, DeviceError, EngineError) as e:
         raise click.UsageError(str(e)) from None
     if output:
         write_atomic(Path(output), lambda tmp: _save_npy(tmp, result))
@@ -142,7 +144,10 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device):
 @click.option("--device", help="OpenCL device: P:D or part of its name")
 @click.option("--view", type=click.Choice(["beauty", "normals", "depth", "steps", "material"]),
               default="beauty", show_default=True, help="a debug view instead of the picture")
-def render(scene, output, width, height, aa, sets, aov_list, backend, device, view):
+@click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
+              show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
+              "interpreter, or by the scene's size")
+def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine):
     """Render SCENE to an image."""
     from . import image
     from .render import render as do_render
@@ -165,15 +170,16 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     progress = _Progress()
     try:
         r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
-                      aov=bool(aovs), device=device, progress=progress, view=view)
+                      aov=bool(aovs), device=device, progress=progress, view=view,
+                      engine=engine)
     except dg.SdfError as e:
         raise _SceneFailed(e.diagnostics) from None
-    except DeviceError as e:
+    except (DeviceError, EngineError) as e:
         raise click.UsageError(str(e)) from None
     finally:
         progress.close()
     meta = {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
-            "device": r.device, "render_seconds": f"{r.seconds:.3f}",
+            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
             "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
             "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
                                 for k, v in s.param_values(params).items())}
@@ -182,7 +188,8 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
     h, w = r.rgba.shape[:2]
-    click.echo(f"{out}: {w}x{h}, {r.seconds:.2f} s on {r.device}", err=True)
+    on = f"{r.device}, {r.engine} engine" if r.engine else r.device
+    click.echo(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}", err=True)
     return 0
 
 

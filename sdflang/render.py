@@ -19,6 +19,7 @@ class Rendered:
     device: str
     settings: dict
     display: bool = False  # a debug view: display values, not linear light
+    engine: str = ""  # OpenCL: "compiled" or "tape"
 
 
 def merged_settings(scene, **overrides) -> dict:
@@ -39,7 +40,8 @@ def _downsample(img: np.ndarray, n: int) -> np.ndarray:
 VIEWS = ("beauty", "normals", "depth", "steps", "material")
 
 
-def view_image(view: str, scene, rgba, aov, st, params, backend, device) -> np.ndarray:
+def view_image(view: str, scene, rgba, aov, st, params, backend, device,
+               engine=None) -> np.ndarray:
     """A debug view (H, W, 4) made from the pixel-centre AOVs, the same for both back ends, in
     display values (written without sRGB encoding): normals as 0.5 + 0.5*n, depth as
     1 - log(1 + t)/log(1 + t_far) (t_far the farthest hit), steps as a blue-to-red heat map of
@@ -68,7 +70,8 @@ def view_image(view: str, scene, rgba, aov, st, params, backend, device) -> np.n
             eye, dirs = primary_rays(scene.settings, params, w, h)
             p = eye + dirs[idx] * aov[..., 0].ravel()[idx, None]
             flat = out[..., :3].reshape(-1, 3)
-            flat[idx] = scene.color(p, params=params, backend=backend, device=device)
+            flat[idx] = scene.color(p, params=params, backend=backend, device=device,
+                                    engine=engine)
         elif len(idx):
             out[..., :3] = np.where(hit[..., None], rgba[..., :3], 0.0)
     else:
@@ -77,14 +80,17 @@ def view_image(view: str, scene, rgba, aov, st, params, backend, device) -> np.n
 
 
 def render(scene, *, width=None, height=None, aa=None, params=None, backend="opencl",
-           aov=False, device=None, progress=None, view="beauty", **settings) -> Rendered:
-    """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`."""
+           aov=False, device=None, progress=None, view="beauty", engine=None,
+           **settings) -> Rendered:
+    """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`.
+    `engine` (OpenCL only): auto, compiled or tape."""
     if view != "beauty":
         r = render(scene, width=width, height=height, aa=1, params=params, backend=backend,
-                   aov=True, device=device, progress=progress, **settings)
+                   aov=True, device=device, progress=progress, engine=engine, **settings)
         values = scene.param_values(params)
-        img = view_image(view, scene, r.rgba, r.aov, r.settings, values, backend, device)
-        return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True)
+        img = view_image(view, scene, r.rgba, r.aov, r.settings, values, backend, device, engine)
+        return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True,
+                        r.engine)
     st = merged_settings(scene, width=width, height=height, aa=aa, **settings)
     w, h, n = int(st["width"]), int(st["height"]), int(st["aa"])
     values = scene.param_values(params)
@@ -99,12 +105,14 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
         dev = "python (numpy float64 oracle)"
     elif backend == "opencl":
         from .opencl import runtime
+        from .opencl.program import engine_for
 
+        engine = engine_for(scene, engine)
         frame = runtime.render(scene, w * n, h * n, values, st, device, progress,
-                               aov=aov and n == 1)
+                               aov=aov and n == 1, engine=engine)
         rgba, aovs = frame.rgba, frame.aov
         if n > 1 and aov:
-            aovs = runtime.render(scene, w, h, values, st, device).aov
+            aovs = runtime.render(scene, w, h, values, st, device, engine=engine).aov
         dev = runtime.get_runtime(device).describe()
     else:
         raise ValueError(f"unknown back end `{backend}`")
@@ -113,4 +121,5 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
 
     rgba = np.concatenate([tone(rgba[..., :3], float(st["exposure"]), st["tonemap"]),
                            rgba[..., 3:]], axis=-1).astype(rgba.dtype)
-    return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st)
+    return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st,
+                    engine=engine if backend == "opencl" else "")

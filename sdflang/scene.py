@@ -91,16 +91,17 @@ class Scene:
             raise dg.SdfError([dg.TypeErr(None, f"{self.source.name} has no shapes to evaluate")])
 
     def eval(self, points, params: dict | None = None, backend: str = "python",
-             device: str | None = None) -> np.ndarray:
-        """Signed distances at points (N, dim): float64 from python, float32 from opencl."""
-        return self._evaluate(points, params, backend, device, color=False)
+             device: str | None = None, engine: str | None = None) -> np.ndarray:
+        """Signed distances at points (N, dim): float64 from python, float32 from opencl
+        (`engine`: auto, compiled or tape)."""
+        return self._evaluate(points, params, backend, device, color=False, engine=engine)
 
     def color(self, points, params: dict | None = None, backend: str = "python",
-              device: str | None = None) -> np.ndarray:
+              device: str | None = None, engine: str | None = None) -> np.ndarray:
         """Linear RGB material colour (N, 3) at points, after the boolean rules."""
-        return self._evaluate(points, params, backend, device, color=True)
+        return self._evaluate(points, params, backend, device, color=True, engine=engine)
 
-    def _evaluate(self, points, params, backend, device, color: bool) -> np.ndarray:
+    def _evaluate(self, points, params, backend, device, color: bool, engine=None) -> np.ndarray:
         self._need_root()
         p = self._points(points)
         values = self.param_values(params)
@@ -114,7 +115,7 @@ class Scene:
             return rgb
         if backend == "opencl":
             from .opencl.runtime import evaluate
-            return evaluate(self, p, values, color=color, device=device)
+            return evaluate(self, p, values, color=color, device=device, engine=engine)
         _unavailable(backend)
 
     def render(self, width=None, height=None, backend: str = "opencl", params=None, aa=None,

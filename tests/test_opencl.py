@@ -189,9 +189,10 @@ def test_standalone_compile_output_runs_on_a_plain_host(device, tmp_path):
     bufs = [cl.Buffer(device.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
             for c in pts]
     ub = cl.Buffer(device.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    tb = cl.Buffer(device.ctx, mf.READ_ONLY, 4)  # the tape buffer: this program never reads it
     out = np.empty(n, np.float32)
     ob = cl.Buffer(device.ctx, mf.WRITE_ONLY, out.nbytes)
-    prg.eval_dist(device.queue, (n // 16,), None, *bufs, ob, ub, np.int32(n))
+    prg.eval_dist(device.queue, (n // 16,), None, *bufs, ob, ub, tb, np.int32(n))
     cl.enqueue_copy(device.queue, out, ob)
     np.testing.assert_allclose(out, scene.eval(pts.T), atol=1e-5 * 5)
 

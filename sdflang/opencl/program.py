@@ -8,11 +8,62 @@ from ..ir import eval_sym
 from ..resources import read_text
 from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, vec
 from .codegen import SCENE_BASE, Emitted, emit_scene
+from .tape import DEPTH, Tape, TooDeep, defines, encode
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
+INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
 PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
+
+ENGINES = ("auto", "compiled", "tape")
+# `auto` takes the tape when the straight-line code would be this big (IR nodes reached, a
+# shared sub-scene counted once): PoCL's compile time grows with the code, the tape's is paid
+# once per machine (bench/README.md, "Engines")
+TAPE_FROM_NODES = 400
+
+
+class EngineError(Exception):
+    """The asked-for engine cannot run this scene."""
+
+
+def ir_size(scene) -> int:
+    """The size of the scene's straight-line code, roughly: IR nodes reached (a shared one
+    once), a polygon counting its vertices too (its loop is unrolled)."""
+    cached = getattr(scene, "_ir_size", None)
+    if cached is None:
+        seen, stack, size = set(), [scene.root], 0
+        while stack:
+            n = stack.pop()
+            if id(n) not in seen:
+                seen.add(id(n))
+                size += 1 + (len(n.args[0]) if n.op == "polygon" else
+                             int(n.args[0]) if n.op == "regular_polygon" else 0)
+                stack.extend(n.children)
+        cached = scene._ir_size = size
+    return cached
+
+
+def engine_for(scene, requested: str | None = None) -> str:
+    """`compiled` or `tape`: the request, else (auto) by the scene's size."""
+    requested = requested or "auto"
+    if requested not in ENGINES:
+        raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
+    if requested == "auto":
+        if ir_size(scene) < TAPE_FROM_NODES:
+            return "compiled"
+        try:
+            scene_tape(scene)
+        except TooDeep:
+            return "compiled"
+        return "tape"
+    if requested == "tape":
+        try:
+            scene_tape(scene)
+        except TooDeep as e:
+            raise EngineError(f"the scene nests deeper than the tape interpreter's stacks "
+                              f"({DEPTH}, {e}): use --engine compiled") from None
+    return requested
 
 
 def scene_code(scene) -> Emitted:
@@ -23,21 +74,48 @@ def scene_code(scene) -> Emitted:
     return cached
 
 
-def full_source(scene, header: str = "") -> str:
-    """One self-contained OpenCL C text: library, scene, tracer and kernels."""
+def scene_tape(scene) -> Tape:
+    cached = getattr(scene, "_tape", None)
+    if cached is None:
+        cached = scene._tape = encode(scene.root, scene.dim)
+    return cached
+
+
+def _library(header: str) -> list[str]:
     parts = [header] if header else []
     for name in LIBRARY:
         parts.append(f"// ---- kernels/{name}\n" + read_text("kernels", name))
+    return parts
+
+
+def full_source(scene, header: str = "") -> str:
+    """One self-contained OpenCL C text: library, scene, tracer and kernels."""
+    parts = _library(header)
     parts.append("// ---- the scene\n" + scene_code(scene).source)
     parts.append(f"// ---- kernels/{TRACER}\n" + read_text("kernels", TRACER))
     return "\n".join(parts)
 
 
-def uniforms(scene, params: dict, render: dict) -> np.ndarray:
-    """The uniform buffer U (float32): the tracer's header (kernels/trace.cl) then the scene's
-    param-dependent slots."""
-    code = scene_code(scene)
-    u = np.zeros(SCENE_BASE + len(code.slots), dtype=np.float64)
+def tape_source(dim: int) -> str:
+    """The tape engine's program for every scene of dimension `dim`: library, interpreter,
+    tracer and kernels."""
+    parts = _library("")
+    parts.append(f"// ---- the tape interpreter's opcodes (sdflang/opencl/tape.py)\n"
+                 f"#define SCENE_{dim}D 1\n#define TAPE_DEPTH {DEPTH}\n{defines()}")
+    parts.append(f"// ---- kernels/{INTERPRETER}\n" + read_text("kernels", INTERPRETER))
+    parts.append(f"// ---- kernels/{TRACER}\n" + read_text("kernels", TRACER))
+    return "\n".join(parts)
+
+
+def tape_values(scene, params: dict) -> np.ndarray:
+    return scene_tape(scene).values(params)
+
+
+def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.ndarray:
+    """The uniform buffer U (float32): the tracer's header (kernels/trace.cl) then, for the
+    compiled engine, the scene's param-dependent slots (the tape carries its own)."""
+    slots = scene_code(scene).slots if engine == "compiled" else ()
+    u = np.zeros(SCENE_BASE + len(slots), dtype=np.float64)
     st = scene.settings
     eye, fwd, right, up, tan_half = camera_basis(st, params)
     u[0:3], u[3:6], u[6:9], u[9:12], u[12] = eye, fwd, right, up, tan_half
@@ -57,7 +135,7 @@ def uniforms(scene, params: dict, render: dict) -> np.ndarray:
     for i, (kind, v, rgb) in enumerate(ls):
         base = LIGHT_BASE + i * LIGHT_STRIDE
         u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb
-    for i, x in enumerate(code.slots):
+    for i, x in enumerate(slots):
         u[SCENE_BASE + i] = float(eval_sym(x, params, memo))
     return u.astype(np.float32)
 
@@ -71,10 +149,13 @@ def standalone_source(scene) -> str:
     header = f"""// Generated by sdflang from {name}: a self-contained OpenCL C 1.2 program.
 //
 // Kernels (global sizes: render (ceil(tile_w/TX), ceil(tile_h/(TY*PACKETS))), eval_* (n/LANES)):
-//   render(float *rgba, float *aov, constant float *U, int W, int H, int ox, int oy, int tw,
-//          int th, int max_steps)  -> RGBA (4 floats/pixel) and t, normal xyz, steps (5/pixel)
-//   eval_dist(float *x, float *y, float *z, float *out, constant float *U, int n)  (n a multiple of LANES)
-//   eval_color(float *x, float *y, float *z, float *rgb_planes, constant float *U, int n)
+//   render(float *rgba, float *aov, constant float *U, float *T, int W, int H, int ox, int oy,
+//          int tw, int th, int max_steps, int want_aov)
+//          -> RGBA (4 floats/pixel) and t, normal xyz, steps (5/pixel)
+//   eval_dist(float *x, float *y, float *z, float *out, constant float *U, float *T, int n)
+//          (n a multiple of LANES)
+//   eval_color(float *x, float *y, float *z, float *rgb_planes, constant float *U, float *T, int n)
+// T is not read by this (straight-line) program: pass any buffer of one float.
 // Build options (all optional): -DLANES=16|1 -DTX=8 -DTY=2 -DPACKETS=3, and -DSDF_TARGET_FIX
 // on x86-64 PoCL (restores inlining of builtins there).
 // The uniform buffer U (floats): [0:3] eye, [3:6] forward, [6:9] right, [9:12] up,

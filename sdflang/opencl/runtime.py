@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import shading
-from .program import PACKET, full_source, uniforms
+from .program import PACKET, engine_for, full_source, tape_source, tape_values, uniforms
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_CACHE = "SDFLANG_CACHE_DIR"
@@ -138,12 +138,19 @@ class Runtime:
             opts.append("-DSDF_TARGET_FIX")
         return opts
 
-    def program(self, scene, lanes: int = 16):
-        """The built program of a scene (one per distinct source and lane count)."""
-        cached = getattr(scene, "_cl_source", None)  # read and hashed once per scene
-        if cached is None:
-            text = full_source(scene)
-            cached = scene._cl_source = (text, hashlib.sha256(text.encode()).hexdigest())
+    def program(self, scene, lanes: int = 16, engine: str = "compiled"):
+        """The built program of a scene (one per distinct source and lane count): its own
+        straight-line code, or the tape interpreter shared by every scene of its dimension."""
+        if engine == "tape":
+            cached = _TAPE_SOURCES.get(scene.dim)
+            if cached is None:
+                text = tape_source(scene.dim)
+                cached = _TAPE_SOURCES[scene.dim] = (text, hashlib.sha256(text.encode()).hexdigest())
+        else:
+            cached = getattr(scene, "_cl_source", None)  # read and hashed once per scene
+            if cached is None:
+                text = full_source(scene)
+                cached = scene._cl_source = (text, hashlib.sha256(text.encode()).hexdigest())
         source, digest = cached
         key = (digest, lanes)
         prog = self.programs.get(key)
@@ -157,6 +164,14 @@ class Runtime:
 
 
 _RUNTIMES: dict = {}
+_TAPE_SOURCES: dict = {}  # dim -> (text, sha256)
+
+
+def tape_buffer(rt: "Runtime", scene, params: dict, engine: str):
+    """The buffer T: the scene's tape for the tape engine, one unused float otherwise."""
+    cl = _cl()
+    data = tape_values(scene, params) if engine == "tape" else np.zeros(1, dtype=np.float32)
+    return cl.Buffer(rt.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=data)
 
 
 def get_runtime(spec: str | None = None) -> Runtime:
@@ -172,11 +187,12 @@ def get_runtime(spec: str | None = None) -> Runtime:
 
 # ------------------------------------------------------------------ evaluation
 def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
-             device: str | None = None, lanes: int = 16) -> np.ndarray:
+             device: str | None = None, lanes: int = 16, engine: str | None = None) -> np.ndarray:
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
     cl = _cl()
     rt = get_runtime(device)
-    _, kernels = rt.program(scene, lanes)
+    engine = engine_for(scene, engine)
+    _, kernels = rt.program(scene, lanes, engine)
     n = len(points)
     npad = max(lanes, -(-n // lanes) * lanes)
     planes = np.zeros((3, npad), dtype=np.float32)
@@ -184,12 +200,13 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     mf = cl.mem_flags
     bufs = [cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
             for c in planes]
-    u = uniforms(scene, params, scene.settings.render)
+    u = uniforms(scene, params, scene.settings.render, engine)
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    tbuf = tape_buffer(rt, scene, params, engine)
     out = np.empty((3 if color else 1) * npad, dtype=np.float32)
     obuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, out.nbytes)
     k = kernels["eval_color" if color else "eval_dist"]
-    k.set_args(*bufs, obuf, ubuf, np.int32(npad))
+    k.set_args(*bufs, obuf, ubuf, tbuf, np.int32(npad))
     cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), None)
     cl.enqueue_copy(rt.queue, out, obuf)
     rt.queue.finish()
@@ -207,17 +224,20 @@ class Frame:
 
 
 def render(scene, width: int, height: int, params: dict, render_settings: dict,
-           device: str | None = None, progress=None, aov: bool = True) -> Frame:
+           device: str | None = None, progress=None, aov: bool = True,
+           engine: str | None = None) -> Frame:
     """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
     after each tile. Ctrl-C stops between tiles (KeyboardInterrupt propagates). Without `aov`
     the AOVs are not written (Frame.aov is None)."""
     cl = _cl()
     rt = get_runtime(device)
-    _, kernels = rt.program(scene, 16)
+    engine = engine_for(scene, engine)
+    _, kernels = rt.program(scene, 16, engine)
     k = kernels["render"]
     mf = cl.mem_flags
-    u = uniforms(scene, params, render_settings)
+    u = uniforms(scene, params, render_settings, engine)
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
+    tbuf = tape_buffer(rt, scene, params, engine)
     rgba = np.empty((height, width, 4), dtype=np.float32)
     aovs = np.empty((height, width, 5) if aov else (1, 1, 5), dtype=np.float32)
     rbuf = rt.buffer("rgba", rgba.nbytes)
@@ -232,7 +252,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
 
     def launch(tile):
         ox, oy, tw, th = tile
-        k.set_args(rbuf, abuf, ubuf, np.int32(width), np.int32(height), np.int32(ox),
+        k.set_args(rbuf, abuf, ubuf, tbuf, np.int32(width), np.int32(height), np.int32(ox),
                    np.int32(oy), np.int32(tw), np.int32(th),
                    np.int32(render_settings["max_steps"]), np.int32(aov))
         pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))

@@ -1,0 +1,258 @@
+// sdflang tape interpreter: scene_dist and scene_mat for every scene, reading the scene as
+// instructions from the global buffer T (sdflang/opencl/tape.py writes it and documents the
+// instruction set; its OP_* numbers are #defined before this file). The same text serves
+// every scene of a dimension, so it is compiled once. Concatenated after prelude.cl, sdf.cl
+// and ops.cl, in place of the generated scene code, with SCENE_3D or SCENE_2D defined.
+
+#ifndef TAPE_DEPTH
+#define TAPE_DEPTH 32
+#endif
+#define TS (TAPE_DEPTH + 1)
+
+// one scene evaluation at a packet of points: the distance, and with `mat` the material
+static __attribute__((noinline)) SDF_TARGET
+VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, VT *r, VT *g, VT *b,
+            VT *sp, VT *sh) {
+    VT PX[TS], PY[TS], PZ[TS];  // the point stack
+    VT D[TS];                   // the distance stack
+    VT BS[TS];                  // saved BEST values
+    VT ER[TS], EG[TS], EB[TS], ES[TS], EH[TS];  // material of each distance (mat only)
+    VT MR[TS], MG[TS], MB[TS], MS[TS], MH[TS];  // inherited materials (mat only)
+    VT CR[TS], CG[TS], CB[TS];                  // texture colours (mat only)
+    int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0;
+    VT best = (VT)(INFINITY);
+    PX[0] = x; PY[0] = y; PZ[0] = z;
+    MR[0] = (VT)(0.8f); MG[0] = (VT)(0.8f); MB[0] = (VT)(0.8f);
+    MS[0] = (VT)(0.2f); MH[0] = (VT)(32.0f);
+    int pc = (int)T[mat ? 1 : 0];
+#define PT PX[pp], PY[pp], PZ[pp]
+#define PUSHD(v)                                                                           \
+    {                                                                                      \
+        D[sd] = (v);                                                                       \
+        if (mat) {                                                                         \
+            ER[sd] = MR[sm]; EG[sd] = MG[sm]; EB[sd] = MB[sm];                             \
+            ES[sd] = MS[sm]; EH[sd] = MH[sm];                                              \
+        }                                                                                  \
+        sd++;                                                                              \
+    }
+// the material of entry sd-2 where m, else that of sd-1, into sd-2
+#define PICK(m)                                                                            \
+    if (mat) {                                                                             \
+        ER[sd - 2] = VSEL(ER[sd - 1], ER[sd - 2], m); EG[sd - 2] = VSEL(EG[sd - 1], EG[sd - 2], m); \
+        EB[sd - 2] = VSEL(EB[sd - 1], EB[sd - 2], m); ES[sd - 2] = VSEL(ES[sd - 1], ES[sd - 2], m); \
+        EH[sd - 2] = VSEL(EH[sd - 1], EH[sd - 2], m);                                      \
+    }
+// b + (a - b)*h of the two top entries' materials, into sd-2
+#define BLEND(h)                                                                           \
+    if (mat) {                                                                             \
+        ER[sd - 2] = ER[sd - 1] + (ER[sd - 2] - ER[sd - 1]) * (h);                         \
+        EG[sd - 2] = EG[sd - 1] + (EG[sd - 2] - EG[sd - 1]) * (h);                         \
+        EB[sd - 2] = EB[sd - 1] + (EB[sd - 2] - EB[sd - 1]) * (h);                         \
+        ES[sd - 2] = ES[sd - 1] + (ES[sd - 2] - ES[sd - 1]) * (h);                         \
+        EH[sd - 2] = EH[sd - 1] + (EH[sd - 2] - EH[sd - 1]) * (h);                         \
+    }
+#ifdef SCENE_3D
+#define BOXD(a) sd_box(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2], a[3], a[4], a[5], 0.0f)
+#else
+#define BOXD(a) sd_rect(PX[pp] - a[0], PY[pp] - a[1], a[3], a[4], 0.0f)
+#endif
+#define NEWPOINT(X, Y, Z)                                                                  \
+    {                                                                                      \
+        VT nx_ = (X), ny_ = (Y), nz_ = (Z);                                                \
+        pp++;                                                                              \
+        PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_;                                          \
+    }
+    for (;;) {
+        const int op = (int)T[pc];
+        global const float *restrict a = T + pc + 1;
+        switch (op) {
+        // ---- primitives
+        case OP_SPHERE: PUSHD(sd_sphere(PT, a[0])); pc += 2; break;
+        case OP_BOX: PUSHD(sd_box(PT, a[0], a[1], a[2], a[3])); pc += 5; break;
+        case OP_TORUS: PUSHD(sd_torus(PT, a[0], a[1])); pc += 3; break;
+        case OP_CYLINDER: PUSHD(sd_cylinder(PT, a[0], a[1])); pc += 3; break;
+        case OP_CAPSULE:
+            PUSHD(sd_capsule(PT, a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]));
+            pc += 9;
+            break;
+        case OP_CONE: PUSHD(sd_cone(PT, a[0], a[1], a[2])); pc += 4; break;
+        case OP_PLANE:
+            PUSHD(PX[pp] * a[0] + PY[pp] * a[1] + PZ[pp] * a[2] - a[3]);
+            pc += 5;
+            break;
+        case OP_ELLIPSOID: PUSHD(sd_ellipsoid(PT, a[0], a[1], a[2])); pc += 4; break;
+        case OP_OCTAHEDRON: PUSHD(sd_octahedron(PT, a[0])); pc += 2; break;
+        case OP_CIRCLE: PUSHD(sd_circle(PX[pp], PY[pp], a[0])); pc += 2; break;
+        case OP_RECT: PUSHD(sd_rect(PX[pp], PY[pp], a[0], a[1], a[2])); pc += 4; break;
+        case OP_SEGMENT:
+            PUSHD(sd_segment(PX[pp], PY[pp], a[0], a[1], a[2], a[3], a[4]));
+            pc += 6;
+            break;
+        case OP_POLYGON: {
+            const int n = (int)a[0];
+            PUSHD(sd_polygon_g(PX[pp], PY[pp], a + 2, n, a[1]));
+            pc += 3 + 2 * n;
+            break;
+        }
+        // ---- point operations
+        case OP_TRANSLATE: NEWPOINT(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2]); pc += 4; break;
+        case OP_ROTATE:  // the child sees transpose(R) p, R row-major in a[0..8]
+            NEWPOINT(a[0] * PX[pp] + a[3] * PY[pp] + a[6] * PZ[pp],
+                     a[1] * PX[pp] + a[4] * PY[pp] + a[7] * PZ[pp],
+                     a[2] * PX[pp] + a[5] * PY[pp] + a[8] * PZ[pp]);
+            pc += 10;
+            break;
+        case OP_SCALE: NEWPOINT(PX[pp] / a[0], PY[pp] / a[1], PZ[pp] / a[2]); pc += 4; break;
+        case OP_REPEAT:  // a period of 0 leaves the axis alone
+            NEWPOINT(a[0] > 0.0f ? p_repeat(PX[pp], a[0]) : PX[pp],
+                     a[1] > 0.0f ? p_repeat(PY[pp], a[1]) : PY[pp],
+                     a[2] > 0.0f ? p_repeat(PZ[pp], a[2]) : PZ[pp]);
+            pc += 4;
+            break;
+        case OP_REPEAT_LIMITED:
+            NEWPOINT(a[0] > 0.0f ? p_repeat_limited(PX[pp], a[0], a[3]) : PX[pp],
+                     a[1] > 0.0f ? p_repeat_limited(PY[pp], a[1], a[4]) : PY[pp],
+                     a[2] > 0.0f ? p_repeat_limited(PZ[pp], a[2], a[5]) : PZ[pp]);
+            pc += 7;
+            break;
+        case OP_REPEAT_POLAR: {  // a[1]: 1 around y (3D, the xz plane), 0 around z (2D)
+            VT u = PX[pp], v = a[1] != 0.0f ? PZ[pp] : PY[pp];
+            p_repeat_polar(&u, &v, a[0]);
+            if (a[1] != 0.0f) NEWPOINT(u, PY[pp], v) else NEWPOINT(u, v, PZ[pp])
+            pc += 3;
+            break;
+        }
+        case OP_REVOLVE:
+            NEWPOINT(vlen2(PX[pp], PZ[pp]) - a[0], PY[pp], (VT)(0.0f));
+            pc += 2;
+            break;
+        case OP_POP: pp--; pc += 1; break;
+        // ---- on the top distance
+        case OP_MUL: D[sd - 1] = D[sd - 1] * a[0]; pc += 2; break;
+        case OP_SUB: D[sd - 1] = D[sd - 1] - a[0]; pc += 2; break;
+        case OP_ONION: D[sd - 1] = fabs(D[sd - 1]) - a[0]; pc += 2; break;
+        case OP_EXTRUDE: D[sd - 1] = op_extrude(D[sd - 1], PZ[pp], a[0]); pc += 2; break;
+        // ---- two distances -> one (a = the left, deeper one)
+        case OP_UNION: {
+            VI m = VM(D[sd - 2] <= D[sd - 1]);
+            PICK(m);
+            D[sd - 2] = op_union(D[sd - 2], D[sd - 1]);
+            sd--; pc += 1;
+            break;
+        }
+        case OP_INTERSECTION: {
+            VI m = VM(D[sd - 2] >= D[sd - 1]);
+            PICK(m);
+            D[sd - 2] = op_intersection(D[sd - 2], D[sd - 1]);
+            sd--; pc += 1;
+            break;
+        }
+        case OP_DIFFERENCE: D[sd - 2] = op_difference(D[sd - 2], D[sd - 1]); sd--; pc += 1; break;
+        case OP_SMOOTH_UNION: {
+            VT h;
+            D[sd - 2] = op_smooth_union(D[sd - 2], D[sd - 1], a[0], &h);
+            BLEND(h);
+            sd--; pc += 2;
+            break;
+        }
+        case OP_SMOOTH_INTERSECTION: {
+            VT h;
+            D[sd - 2] = op_smooth_intersection(D[sd - 2], D[sd - 1], a[0], &h);
+            BLEND(h);
+            sd--; pc += 2;
+            break;
+        }
+        case OP_SMOOTH_DIFFERENCE:
+            D[sd - 2] = op_smooth_difference(D[sd - 2], D[sd - 1], a[0]);
+            sd--; pc += 2;
+            break;
+        // ---- groups
+        case OP_GROUP: {
+            VT bd = BOXD(a);
+            if (VANY(bd < best)) {
+                pc += 8;
+            } else {
+                PUSHD(bd);
+                pc = (int)a[6];
+            }
+            break;
+        }
+        case OP_GROUP_END:  // max(group, box), the group's material
+            D[sd - 1] = vmax(D[sd - 1], BOXD(a));
+            pc += 7;
+            break;
+        case OP_SAVE: BS[sb++] = best; pc += 1; break;
+        case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
+        case OP_RESTORE: best = BS[--sb]; pc += 1; break;
+        case OP_TMIN: best = vmin(best, D[sd - 1]); pc += 1; break;
+        // ---- textures and materials
+        case OP_RGB:
+            CR[sc] = (VT)(a[0]); CG[sc] = (VT)(a[1]); CB[sc] = (VT)(a[2]);
+            sc++; pc += 4;
+            break;
+        case OP_CHECKER: {
+            VI m = tx_checker(PT, a[0]);
+            CR[sc - 2] = VSEL(CR[sc - 1], CR[sc - 2], m);
+            CG[sc - 2] = VSEL(CG[sc - 1], CG[sc - 2], m);
+            CB[sc - 2] = VSEL(CB[sc - 1], CB[sc - 2], m);
+            sc--; pc += 2;
+            break;
+        }
+        case OP_STRIPES: {
+            const int axis = (int)a[0];
+            VI m = tx_stripes(axis == 0 ? PX[pp] : axis == 1 ? PY[pp] : PZ[pp], a[1]);
+            CR[sc - 2] = VSEL(CR[sc - 1], CR[sc - 2], m);
+            CG[sc - 2] = VSEL(CG[sc - 1], CG[sc - 2], m);
+            CB[sc - 2] = VSEL(CB[sc - 1], CB[sc - 2], m);
+            sc--; pc += 3;
+            break;
+        }
+        case OP_NOISE: {
+            VT n = tx_noise(PX[pp] / a[0], PY[pp] / a[0], PZ[pp] / a[0]);
+            CR[sc - 2] = CR[sc - 2] + (CR[sc - 1] - CR[sc - 2]) * n;
+            CG[sc - 2] = CG[sc - 2] + (CG[sc - 1] - CG[sc - 2]) * n;
+            CB[sc - 2] = CB[sc - 2] + (CB[sc - 1] - CB[sc - 2]) * n;
+            sc--; pc += 2;
+            break;
+        }
+        case OP_MATERIAL:
+            sm++;
+            MR[sm] = CR[sc - 1]; MG[sm] = CG[sc - 1]; MB[sm] = CB[sc - 1];
+            MS[sm] = (VT)(a[0]); MH[sm] = (VT)(a[1]);
+            sc--; pc += 3;
+            break;
+        case OP_MATERIAL_POP: sm--; pc += 1; break;
+        default:  // OP_END
+            goto done;
+        }
+    }
+done:
+    if (mat) {
+        *r = ER[0]; *g = EG[0]; *b = EB[0]; *sp = ES[0]; *sh = EH[0];
+    }
+    return D[0];
+#undef PT
+#undef PUSHD
+#undef PICK
+#undef BLEND
+#undef NEWPOINT
+#undef BOXD
+}
+
+#ifdef SCENE_3D
+FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
+    VT unused;
+    return tape_run(x, y, z, T, 0, &unused, &unused, &unused, &unused, &unused);
+}
+FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
+    return tape_run(x, y, z, T, 1, r, g, b, sp, sh);
+}
+#else
+FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
+    VT unused;
+    return tape_run(x, y, (VT)(0.0f), T, 0, &unused, &unused, &unused, &unused, &unused);
+}
+FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
+    return tape_run(x, y, (VT)(0.0f), T, 1, r, g, b, sp, sh);
+}
+#endif

@@ -1,0 +1,331 @@
+"""IR -> tape: the scene as instructions for the fixed interpreter kernel (kernels/tape.cl).
+
+The tape engine's program text is the same for every scene, so PoCL builds it once per
+machine (its disk cache keeps it); a scene is only data, a float buffer T:
+
+    T[0] = start of the distance tape, T[1] = start of the material tape, then the tapes.
+
+An instruction is its opcode (a small whole number, exact as a float) and its operands. The
+interpreter is a stack machine over 16-lane values: a point stack (a point operation pushes
+the point its child sees, POP restores it), a distance stack (a primitive pushes, an operator
+pops two and pushes one), in the material tape a stack of inherited materials and the colour
+stack of the textures, and the best distance so far for skipping groups:
+
+    GROUP cx cy cz hx hy hz skip   the box distance bd: if no lane has bd < BEST, pushes bd
+                                   and jumps to `skip` (after the matching GROUP_END), else
+                                   runs the group; GROUP_END cx cy cz hx hy hz takes the
+                                   group's distance c to max(c, bd) (bd computed again, so
+                                   that a group keeps no stack entry while it runs)
+    SAVE / SAVE_INF / RESTORE      keep BEST across a union fold (BEST = min(BEST, acc) after
+                                   each child: TMIN) or hide it below an operation that
+                                   changes distances (scale, round, smooth operators, ...)
+
+This mirrors codegen.py's thresholds exactly, so both engines skip the same groups. Values
+that depend on params are Syms in the template and are filled in per frame (`Tape.values`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..ir import Node, Sym, eval_sym
+from ..values import sop
+from .codegen import SAME_DISTANCE
+
+DEPTH = 32  # the interpreter's stack depth (kernels/tape.cl, TAPE_DEPTH)
+
+OPCODES = (
+    "END",
+    # primitives: push a distance at the current point
+    "SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "CONE", "PLANE", "ELLIPSOID",
+    "OCTAHEDRON", "CIRCLE", "RECT", "SEGMENT", "POLYGON",
+    # point operations: push the child's point (POP restores the previous one)
+    "TRANSLATE", "ROTATE", "SCALE", "REPEAT", "REPEAT_LIMITED", "REPEAT_POLAR", "REVOLVE", "POP",
+    # on the distance at the top of the stack
+    "MUL", "SUB", "ONION", "EXTRUDE",
+    # two distances -> one
+    "UNION", "INTERSECTION", "DIFFERENCE", "SMOOTH_UNION", "SMOOTH_INTERSECTION",
+    "SMOOTH_DIFFERENCE",
+    # groups and the best distance so far
+    "GROUP", "GROUP_END", "SAVE", "SAVE_INF", "RESTORE", "TMIN",
+    # materials (material tape only): textures push colours, MATERIAL pops one
+    "RGB", "CHECKER", "STRIPES", "NOISE", "MATERIAL", "MATERIAL_POP",
+)
+OP = {name: i for i, name in enumerate(OPCODES)}
+
+
+def defines() -> str:
+    """The opcodes as C #defines (prepended to kernels/tape.cl)."""
+    return "\n".join(f"#define OP_{name} {i}" for i, name in enumerate(OPCODES))
+
+
+def _half(x):
+    return sop("mul", x, 0.5)
+
+
+def _seg(a, b):
+    """a, b - a and 1/dot(b - a, b - a) (0 when a == b), as the library's segment wants."""
+    ba = tuple(sop("sub", y, x) for x, y in zip(a, b))
+    dd = 0.0
+    for c in ba:
+        dd = sop("add", dd, sop("mul", c, c))
+    if isinstance(dd, Sym):
+        inv = Sym("select", (Sym("gt", (dd, 0.0)), Sym("div", (1.0, dd)), 0.0))
+    else:
+        inv = 1.0 / dd if dd > 0 else 0.0
+    return [*a, *ba, inv]
+
+
+def _vertices(points, scale):
+    return [float(len(points)), scale, *(float(c) for pt in points for c in pt)]
+
+
+def _regular(n, r):
+    k = np.arange(n) * (2 * math.pi / n)
+    return _vertices([(float(-np.sin(x)), float(np.cos(x))) for x in k], r)
+
+
+# IR primitive -> (opcode, operands from its args)
+PRIMS = {
+    "sphere": ("SPHERE", lambda r: [r]),
+    "box": ("BOX", lambda s, rnd: [*map(_half, s), rnd]),
+    "torus": ("TORUS", lambda a, b: [a, b]),
+    "cylinder": ("CYLINDER", lambda r, h: [r, _half(h)]),
+    "capsule": ("CAPSULE", lambda a, b, r: [*_seg(a, b), r]),
+    "cone": ("CONE", lambda r1, r2, h: [r1, r2, _half(h)]),
+    "plane": ("PLANE", lambda n, o: [*n, *([0.0] * (3 - len(n))), o]),
+    "ellipsoid": ("ELLIPSOID", lambda r: [*r]),
+    "octahedron": ("OCTAHEDRON", lambda s: [s]),
+    "circle": ("CIRCLE", lambda r: [r]),
+    "rect": ("RECT", lambda s, rnd: [*map(_half, s), rnd]),
+    "segment": ("SEGMENT", lambda a, b: _seg(a, b)),
+    "polygon": ("POLYGON", lambda pts: _vertices(pts, 1.0)),
+    "regular_polygon": ("POLYGON", _regular),
+}
+COMBINE = {"union": "UNION", "intersection": "INTERSECTION", "difference": "DIFFERENCE",
+           "smooth_union": "SMOOTH_UNION", "smooth_intersection": "SMOOTH_INTERSECTION",
+           "smooth_difference": "SMOOTH_DIFFERENCE"}
+
+
+class TooDeep(Exception):
+    """The scene needs deeper stacks than the interpreter has (use the compiled engine)."""
+
+
+@dataclass
+class Tape:
+    template: np.ndarray  # float64, the constant entries (0 where a Sym goes)
+    syms: tuple  # (index, Sym) of the param-dependent entries
+    dim: int
+
+    def values(self, params: dict) -> np.ndarray:
+        out = self.template.copy()
+        memo: dict = {}
+        for i, s in self.syms:
+            out[i] = float(eval_sym(s, params, memo))
+        return out.astype(np.float32)
+
+    def __len__(self) -> int:
+        return len(self.template)
+
+
+class _Encoder:
+    def __init__(self, dim: int, material: bool, bound_memo: dict):
+        self.dim = dim
+        self.material = material
+        self.out: list = []
+        self.syms: list = []  # (index in out, Sym)
+        self.bound_memo = bound_memo
+        self.dims = [dim]  # the dimension of the shapes being encoded (2 below extrude/revolve)
+        self.skips: list[int] = []  # where GROUP's skip targets are
+        self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0}
+        self.top = dict(self.depth)
+
+    def emit(self, op: str, *operands):
+        out = self.out
+        out.append(float(OP[op]))
+        for x in operands:
+            if isinstance(x, Sym):
+                self.syms.append((len(out), x))
+                out.append(0.0)
+            else:
+                out.append(x)
+
+    def grow(self, stack: str, n: int):
+        self.depth[stack] += n
+        if self.depth[stack] > self.top[stack]:
+            self.top[stack] = self.depth[stack]
+            if self.top[stack] > DEPTH:
+                raise TooDeep(stack)
+
+    def has_bound(self, node: Node) -> bool:
+        key = id(node)
+        if key not in self.bound_memo:
+            self.bound_memo[key] = node.op == "bound" or (
+                node.op in ("union", *SAME_DISTANCE) and any(map(self.has_bound, node.children)))
+        return self.bound_memo[key]
+
+    # ---------------------------------------------------------------- shapes
+    def node(self, n: Node, tau: bool):
+        """Code leaving n's distance on the stack; `tau`: BEST holds a distance the caller
+        takes the minimum with (else BEST is +inf below here)."""
+        op, a = n.op, n.args
+        if op in PRIMS:
+            code, operands = PRIMS[op]
+            self.emit(code, *operands(*a))
+            self.grow("d", 1)
+            return
+        if op == "bound":
+            self.group(n, tau)
+            return
+        if op == "union" and any(map(self.has_bound, n.children)):
+            self.emit("SAVE")
+            self.grow("b", 1)
+            for i, child in enumerate(n.children):
+                self.node(child, True)
+                if i:
+                    self.emit("UNION")
+                    self.grow("d", -1)
+                if i < len(n.children) - 1:
+                    self.emit("TMIN")
+            self.emit("RESTORE")
+            self.grow("b", -1)
+            return
+        if op in COMBINE:
+            hide = self.hide(n)
+            for i, child in enumerate(n.children):
+                self.node(child, False)
+                if i:
+                    self.emit(COMBINE[op], *a)
+                    self.grow("d", -1)
+            self.unhide(hide)
+            return
+        self.point_op(n, tau)
+
+    def hide(self, n: Node) -> bool:
+        """Below an operation that changes distances, BEST must not be used: SAVE_INF."""
+        if any(map(self.has_bound, n.children)):
+            self.emit("SAVE_INF")
+            self.grow("b", 1)
+            return True
+        return False
+
+    def unhide(self, hidden: bool):
+        if hidden:
+            self.emit("RESTORE")
+            self.grow("b", -1)
+
+    def group(self, n: Node, tau: bool):
+        lo, hi = n.args
+        centre = [(x + y) / 2 for x, y in zip(lo, hi)]
+        half = [(y - x) / 2 for x, y in zip(lo, hi)]
+        if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
+            centre, half = centre + [0.0], half + [1e30]
+        self.emit("GROUP", *centre, *half, 0.0)
+        at = len(self.out) - 1  # the skip target, patched below
+        self.skips.append(at)
+        self.node(n.children[0], tau)
+        self.emit("GROUP_END", *centre, *half)
+        self.out[at] = float(len(self.out))
+
+    def point_op(self, n: Node, tau: bool):
+        op, a = n.op, n.args
+        child = n.children[0]
+        tau = tau and op in SAME_DISTANCE
+        hide = False if tau else self.hide(n)
+        pushed = True
+        post = None
+        if op == "translate":
+            self.emit("TRANSLATE", *a[0], *([0.0] * (3 - len(a[0]))))
+        elif op == "rotate":
+            m = list(a[0])
+            if len(m) == 4:  # 2D: about z
+                m = [m[0], m[1], 0.0, m[2], m[3], 0.0, 0.0, 0.0, 1.0]
+            self.emit("ROTATE", *m)
+        elif op == "scale":
+            self.emit("SCALE", a[0], a[0], a[0])
+            post = ("MUL", a[0])
+        elif op == "scale_axes":
+            s = list(a[0]) + [1.0] * (3 - len(a[0]))
+            smin = a[0][0]
+            for x in a[0][1:]:
+                smin = sop("min", smin, x)
+            self.emit("SCALE", *s)
+            post = ("MUL", smin)
+        elif op == "repeat":
+            self.emit("REPEAT", *a[0], *([0.0] * (3 - len(a[0]))))
+        elif op == "repeat_limited":
+            per, counts = a
+            pad = 3 - len(per)
+            self.emit("REPEAT_LIMITED", *per, *([0.0] * pad), *map(float, counts), *([1.0] * pad))
+        elif op == "repeat_polar":
+            self.emit("REPEAT_POLAR", 2 * math.pi / a[0], 1.0 if self.dims[-1] == 3 else 0.0)
+        elif op == "revolve":
+            self.emit("REVOLVE", a[0])
+        else:
+            pushed = False
+            if op == "round":
+                post = ("SUB", a[0])
+            elif op == "onion":
+                post = ("ONION", a[0])
+            elif op == "extrude":
+                post = ("EXTRUDE", a[0])
+            elif op != "material":
+                raise KeyError(op)
+        if pushed:
+            self.grow("p", 1)
+        if op == "material" and self.material:
+            color, spec, shin = a
+            self.texture(color)
+            self.emit("MATERIAL", spec, shin)
+            self.grow("c", -1)
+            self.grow("m", 1)
+        self.dims.append(2 if op in ("extrude", "revolve") else self.dims[-1])
+        self.node(child, tau)
+        self.dims.pop()
+        if post:
+            self.emit(*post)
+        if op == "material" and self.material:
+            self.emit("MATERIAL_POP")
+            self.grow("m", -1)
+        if pushed:
+            self.emit("POP")
+            self.grow("p", -1)
+        self.unhide(hide)
+
+    # ---------------------------------------------------------------- textures
+    def texture(self, n: Node):
+        """Code pushing the texture's colour at the current point."""
+        op, a = n.op, n.args
+        if op == "rgb":
+            self.emit("RGB", *a)
+            self.grow("c", 1)
+            return
+        self.texture(n.children[0])
+        self.texture(n.children[1])
+        if op == "checker":
+            self.emit("CHECKER", a[0])
+        elif op == "stripes":
+            self.emit("STRIPES", float(a[0]), a[1])
+        else:
+            self.emit("NOISE", a[0])
+        self.grow("c", -1)
+
+
+def encode(root: Node, dim: int) -> Tape:
+    """The tape of a scene; raises TooDeep when its stacks would not fit the interpreter."""
+    body: list = [0.0, 0.0]
+    syms: list = []
+    memo: dict = {}
+    for k, material in enumerate((False, True)):
+        e = _Encoder(dim, material, memo)
+        e.node(root, False)
+        e.emit("END")
+        off = len(body)
+        body[k] = float(off)
+        for at in e.skips:  # skip targets are relative to their own tape until here
+            e.out[at] += off
+        syms.extend((i + off, x) for i, x in e.syms)
+        body.extend(e.out)
+    return Tape(np.array(body, dtype=np.float64), tuple(syms), dim)

@@ -1,0 +1,128 @@
+"""The tape engine against the oracle (the compiled engine is held to it in test_opencl.py),
+the two engines against each other, large scenes, and how `auto` picks."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+import sdflang
+from sdflang.cli import main as cli_main
+from sdflang.opencl import program, runtime
+from sdflang.render import render
+
+from test_opencl import SCENES, _compare_renders, sample_points, shapes
+
+
+@pytest.fixture(scope="module")
+def device():
+    try:
+        return runtime.get_runtime()
+    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
+        pytest.skip(str(e))
+
+
+def big_scene(n: int, shadows: str = "hard") -> str:
+    """n spheres and boxes scattered by a sine hash of the index (the benchmark's generator)."""
+    return f"""
+camera(eye = (0, 14, 26), target = (0, 0, 0), fov = 50);
+render(shadows = {shadows}, ao = false);
+def rnd(i) = fract(sin((i, i + 0.37, i + 0.71) * (12.9898, 78.233, 37.719)) * 43758.5453);
+plane((0, 1, 0), -1);
+for i in range({n}) {{
+  let r = rnd(i);
+  let q = rnd(i + 0.5);
+  let s = q.x < 0.5 ? sphere(0.2 + 0.3 * q.y) : box(0.3 + 0.4 * q.y, round = 0.05);
+  translate((r.x * 30 - 15, r.y * 3 - 0.5, r.z * 30 - 15)) color(q) s;
+}}"""
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_tape_distances_and_colours_agree_with_the_oracle(path, device):
+    scene = sdflang.load(path)
+    pts = sample_points(scene, 20_000).astype(np.float32).astype(np.float64)
+    d = scene.eval(pts, backend="opencl", engine="tape")
+    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5, f"worst at {pts[err.argmax()]}"
+    # colours: the compiled engine computes the same float32 operations in the same order,
+    # so the two engines agree exactly wherever both are away from a colour jump
+    c_tape = scene.color(pts, backend="opencl", engine="tape")
+    c_comp = scene.color(pts, backend="opencl", engine="compiled")
+    same = np.all(np.abs(c_tape - c_comp) <= 1e-5, axis=1)
+    assert same.mean() > 0.999
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_tape_renders_match_the_compiled_engine(path, device):
+    # the compiled engine is held to the oracle's renders (test_opencl.py); the tape engine
+    # must give the compiled engine's image: the same hits, depths, normals and colours
+    scene = sdflang.load(path)
+    a = render(scene, width=160, height=90, aa=1, aov=True, engine="compiled")
+    b = render(scene, width=160, height=90, aa=1, aov=True, engine="tape")
+    hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
+    assert np.mean(hit_a != hit_b) <= 1e-3
+    both = hit_a & hit_b
+    ta, tb = a.aov[..., 0][both], b.aov[..., 0][both]
+    assert np.mean(np.abs(ta - tb) <= 1e-4 * (1 + tb)) > 0.999
+    cos = np.sum(a.aov[..., 1:4] * b.aov[..., 1:4], axis=-1)[both]
+    assert np.mean(cos >= np.cos(np.radians(0.5))) > 0.999
+    mse = np.mean((np.clip(a.rgba[..., :3], 0, 1) - np.clip(b.rgba[..., :3], 0, 1)) ** 2)
+    assert mse == 0 or 10 * np.log10(1 / mse) >= 50
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(body=shapes())
+def test_tape_on_generated_scenes(body, device):
+    scene = sdflang.load(f"plane((0, 1, 0), -2); {body}")
+    pts = sample_points(scene, 4000, seed=3)
+    d = scene.eval(pts, backend="opencl", engine="tape")
+    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5
+
+
+@pytest.mark.parametrize("engine", ["compiled", "tape"])
+def test_a_large_scene_agrees_with_the_oracle(engine, device):
+    scene = sdflang.load(big_scene(300), "big.sdf")
+    pts = sample_points(scene, 20_000, seed=5)
+    d = scene.eval(pts, backend="opencl", engine=engine)
+    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5
+    _compare_renders(scene, 48, 27, engine=engine)
+
+
+def test_the_engines_make_the_same_image(device):
+    scene = sdflang.load(sdflang.__path__[0] + "/../examples/chess.sdf")
+    a = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
+    b = render(scene, width=160, height=90, aa=1, engine="tape").rgba
+    assert np.mean(np.abs(a - b) > 1e-3) < 1e-3
+
+
+def test_auto_picks_by_size_and_the_tape_program_is_built_once(device):
+    small = sdflang.load("sphere(1);")
+    assert program.engine_for(small) == "compiled"
+    big = sdflang.load(big_scene(200), "big.sdf")
+    assert program.ir_size(big) >= program.TAPE_FROM_NODES
+    assert program.engine_for(big) == "tape"
+    render(big, width=32, height=18)
+    builds = device.builds
+    other = sdflang.load(big_scene(250), "other.sdf")
+    render(other, width=32, height=18, engine="tape")
+    render(sdflang.load("plane((0, 1, 0), 0); sphere(2);"), width=32, height=18, engine="tape")
+    assert device.builds == builds  # one interpreter for every 3D scene
+
+
+def test_a_scene_too_deep_for_the_tape_falls_back_or_is_refused(device, tmp_path, capsys,
+                                                                monkeypatch):
+    src = "sphere(1);"
+    for _ in range(40):
+        src = f"translate(0.01, 0, 0) smooth_union(0.1) {{ sphere(0.5); {src} }}"
+    scene = sdflang.load(src)
+    monkeypatch.setattr(program, "TAPE_FROM_NODES", 1)  # auto would take the tape
+    assert program.engine_for(scene) == "compiled"
+    with pytest.raises(program.EngineError, match="deeper"):
+        program.engine_for(scene, "tape")
+    f = tmp_path / "deep.sdf"
+    f.write_text(src)
+    assert cli_main(["render", str(f), "--engine", "tape", "-o", str(tmp_path / "x.png"),
+                     "--width", "8", "--height", "8"]) == 2
+    assert "deeper" in capsys.readouterr().err
