@@ -38,6 +38,7 @@ sys.path.insert(0, str(ROOT))
 
 import sdflang  # noqa: E402
 from sdflang.opencl import runtime  # noqa: E402
+from sdflang.opencl.program import engine_for, scene_tape  # noqa: E402
 from sdflang.render import merged_settings  # noqa: E402
 
 WARM_SNIPPET = """
@@ -49,7 +50,7 @@ s = sdflang.load(sys.argv[1])
 st = dict(s.settings.render)
 runtime.get_runtime()
 t1 = time.perf_counter()
-runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st)
+runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st, engine=sys.argv[4])
 t2 = time.perf_counter()
 print(t2 - t1, t2 - t0)
 """
@@ -70,26 +71,52 @@ def scene_paths(names: str) -> list[Path]:
     return out
 
 
-def timed_renders(scene, width, height, params, st, reps):
+LARGE_N = (100, 1000, 5000, 20000)
+LARGE_SIZE = (640, 360)
+
+
+def large_scene(n: int) -> str:
+    """n spheres and boxes over an 80 x 80 field, placed by a sine hash of the index."""
+    return f"""// {n} spheres and boxes scattered by a sine hash of the index
+camera(eye = (0, 30, 60), target = (0, 0, 0), fov = 45);
+render(shadows = hard, ao = false);
+def rnd(i) = fract(sin((i, i + 0.37, i + 0.71) * (12.9898, 78.233, 37.719)) * 43758.5453);
+plane((0, 1, 0), -1);
+for i in range({n}) {{
+  let r = rnd(i);
+  let q = rnd(i + 0.5);
+  let s = q.x < 0.5 ? sphere(0.3 + 0.4 * q.y) : box(0.4 + 0.6 * q.y);
+  translate((r.x * 80 - 40, r.y * 6 - 0.5, r.z * 80 - 40)) color(q) s;
+}}
+"""
+
+
+def timed_renders(scene, width, height, params, st, reps, engine=None):
     times, cpus, frame = [], [], None
     for _ in range(reps):
         c0 = time.process_time()
-        frame = runtime.render(scene, width, height, params, st, aov=False)
+        frame = runtime.render(scene, width, height, params, st, aov=False, engine=engine)
         times.append(frame.seconds)
         cpus.append(time.process_time() - c0)
     return times, cpus, frame
 
 
-def measure(path: Path, width: int, height: int, reps: int, ref: bool) -> dict:
-    scene = sdflang.load(path)
+def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: str = "auto",
+            text: str | None = None) -> dict:
+    t0 = time.perf_counter()
+    scene = sdflang.load(text, str(path)) if text is not None else sdflang.load(path)
+    load = time.perf_counter() - t0
     rt = runtime.get_runtime()
     st = merged_settings(scene, width=width, height=height, aa=1)
     params = scene.param_values()
     t0 = time.perf_counter()
-    rt.program(scene)
+    engine = engine_for(scene, engine)
+    rt.program(scene, 16, engine)
+    if engine == "tape":
+        scene_tape(scene)  # the encoding is this engine's compile
     build = time.perf_counter() - t0
-    first = runtime.render(scene, width, height, params, st).seconds
-    times, cpus, frame = timed_renders(scene, width, height, params, st, reps)
+    first = runtime.render(scene, width, height, params, st, engine=engine).seconds
+    times, cpus, frame = timed_renders(scene, width, height, params, st, reps, engine)
     yard = []
     if ref:
         # the machine's speed drifts: alternate yardstick and sdflang runs, compare medians
@@ -97,25 +124,32 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool) -> dict:
             r = yardstick(path.stem, reps)
             if r:
                 yard += r["render_all_s"]
-            t, c, frame = timed_renders(scene, width, height, params, st, reps)
+            t, c, frame = timed_renders(scene, width, height, params, st, reps, engine)
             times += t
             cpus += c
     med = statistics.median(times)
-    frame = runtime.render(scene, width, height, params, st)  # once more, for the step counts
+    # once more, for the step counts
+    frame = runtime.render(scene, width, height, params, st, engine=engine)
     # params and the camera change: no rebuild
     builds = rt.builds
     for name, info in scene.params.items():
-        runtime.render(scene, 64, 36, {**params, name: params[name] * 0.9 + 0.01}, st)
+        runtime.render(scene, 64, 36, {**params, name: params[name] * 0.9 + 0.01}, st,
+                       engine=engine)
     scene.settings.camera = {**scene.settings.camera,
                              "fov": float(scene.settings.camera["fov"]) * 0.9}
-    runtime.render(scene, 64, 36, params, st)
-    warm = subprocess.run([sys.executable, "-c", WARM_SNIPPET, str(path), str(width), str(height)],
-                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    warm_first, warm_total = (float(x) for x in (warm.stdout.split() or ["nan", "nan"]))
+    runtime.render(scene, 64, 36, params, st, engine=engine)
+    warm_first = warm_total = float("nan")
+    if text is None:
+        warm = subprocess.run([sys.executable, "-c", WARM_SNIPPET, str(path), str(width),
+                               str(height), engine], capture_output=True, text=True,
+                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+        warm_first, warm_total = (float(x) for x in (warm.stdout.split() or ["nan", "nan"]))
     return {
-        "scene": path.stem, "engine": "straight-line", "size": f"{width}x{height}",
+        "scene": path.stem, "engine": engine, "size": f"{width}x{height}",
+        "load_s": round(load, 3),
         "build_s": round(build, 3), "first_launch_s": round(first - med, 3),
         "cold_first_pixel_s": round(build + first, 3),
+        "compile_first_frame_s": round(load + build + first, 3),
         # a second process, PoCL's cache warm: build + first frame, and the whole process
         "warm_first_pixel_s": round(warm_first, 3), "warm_process_s": round(warm_total, 3),
         "render_median_s": round(med, 4), "mrays_s": round(width * height / med / 1e6, 2),
@@ -138,34 +172,88 @@ def yardstick(scene: str, reps: int) -> dict | None:
     return None
 
 
+def cli_seconds(path: Path, width: int, height: int) -> float:
+    """Wall time of a whole `sdflang render` process (the second of two: caches warm)."""
+    out = Path(tempfile.mkdtemp(prefix="sdflang-bench-")) / "out.png"
+    cmd = [sys.executable, "-m", "sdflang", "render", str(path), "--width", str(width),
+           "--height", str(height), "-o", str(out)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    best = float("inf")
+    for i in range(3):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, env=env, check=True)
+        if i:
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+COLUMNS = (("scene", "{:<14}"), ("engine", "{:<8}"), ("load_s", "{:6.2f}"), ("build_s", "{:6.2f}"),
+           ("first_launch_s", "{:6.2f}"), ("render_median_s", "{:9.4f}"), ("mrays_s", "{:7.2f}"),
+           ("steps_px", "{:6.1f}"), ("cold_first_pixel_s", "{:6.2f}"),
+           ("compile_first_frame_s", "{:6.2f}"), ("warm_first_pixel_s", "{:6.2f}"),
+           ("warm_process_s", "{:6.2f}"), ("rebuilds", "{:>4}"), ("yardstick_render_s", "{:9.4f}"),
+           ("ratio", "{:6.2f}"), ("fp_issue_fraction", "{:6.2f}"))
+HEADS = ("scene", "engine", "load", "build", "first", "render s", "Mray/s", "steps", "cold", "c+f",
+         "warm", "proc", "rb", "yard s", "ratio", "FP-bnd")
+
+# scene A: 62 flops / 63 FP instructions per SDF evaluation and 48.6 evaluations per pixel in
+# the yardstick's algorithm (../shared/PERFORMANCE.md): 13.8 ms at the FP-issue bound
+FP_ISSUE_BOUND_A_S = 0.0138
+
+
+def print_row(row: dict) -> None:
+    cells = []
+    for key, fmt in COLUMNS:
+        v = row.get(key)
+        missing = v is None or (isinstance(v, float) and v != v)
+        cells.append(f"{'-':>{len(fmt.format(0.0))}}" if missing else fmt.format(v))
+    print(" ".join(cells), flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", default="all", help="a,b,c, examples, all, or paths")
+    ap.add_argument("--scenes", default="all", help="a,b,c, examples, all, large, or paths")
+    ap.add_argument("--engines", default="auto", help="auto, compiled, tape, or a list")
     ap.add_argument("--width", type=int, default=1280)
     ap.add_argument("--height", type=int, default=720)
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--json", help="also write the rows as JSON here")
     ap.add_argument("--no-ref", action="store_true", help="skip the yardstick")
+    ap.add_argument("--cli", action="store_true",
+                    help="also time `sdflang render examples/showcase.sdf` at 640x360, whole process")
     args = ap.parse_args(argv)
     rt = runtime.get_runtime()
     print(f"# device: {rt.describe()}; PoCL cache cold in {runtime.cache_dir()}")
+    print(" ".join(f"{h:>{len(f.format(0.0))}}" for (_, f), h in zip(COLUMNS, HEADS)))
     rows = []
-    head = (f"{'scene':<12} {'build':>6} {'first':>6} {'render':>8} {'Mray/s':>7} {'steps':>6} "
-            f"{'cpu':>7} {'cold':>6} {'warm':>6} {'proc':>6} {'rebuild':>7} {'yard':>8} {'ratio':>6}")
-    print(head)
-    for path in scene_paths(args.scenes):
+    engines = args.engines.split(",")
+    names = [n for n in args.scenes.split(",") if n != "large"]
+    for path in scene_paths(",".join(names)) if names else []:
         with_ref = not args.no_ref and path.parent == SHARED / "scenes"
-        row = measure(path, args.width, args.height, args.reps, with_ref)
-        rows.append(row)
-        yard = f"{row['yardstick_render_s'] * 1000:7.1f}ms" if "yardstick_render_s" in row else f"{'-':>8}"
-        ratio = f"{row['ratio']:6.2f}" if "ratio" in row else f"{'-':>6}"
-        print(f"{row['scene']:<12} {row['build_s']:6.2f} {row['first_launch_s']:6.2f} "
-              f"{row['render_median_s'] * 1000:6.1f}ms {row['mrays_s']:7.2f} {row['steps_px']:6.1f} "
-              f"{row['cpu_s']:7.3f} {row['cold_first_pixel_s']:6.2f} {row['warm_first_pixel_s']:6.2f} "
-              f"{row['warm_process_s']:6.2f} {row['rebuilds']:>7} "
-              f"{yard} {ratio}", flush=True)
+        for engine in engines:
+            row = measure(path, args.width, args.height, args.reps, with_ref, engine)
+            if row["scene"] == "a" and row.get("render_median_s"):
+                row["fp_issue_fraction"] = round(FP_ISSUE_BOUND_A_S / row["render_median_s"], 2)
+            rows.append(row)
+            print_row(row)
+    if "large" in args.scenes.split(","):
+        w, h = LARGE_SIZE
+        for n in LARGE_N:
+            for engine in engines:
+                row = measure(Path(f"large-{n}.sdf"), w, h, args.reps, False, engine,
+                              text=large_scene(n))
+                row["instances"] = n
+                rows.append(row)
+                print_row(row)
+    extra = {}
+    if args.cli:
+        extra["showcase_640x360_process_s"] = round(
+            cli_seconds(ROOT / "examples" / "showcase.sdf", 640, 360), 3)
+        print(f"# sdflang render examples/showcase.sdf --width 640 --height 360: "
+              f"{extra['showcase_640x360_process_s']:.2f} s (whole process, warm)")
     if args.json:
-        Path(args.json).write_text(json.dumps({"device": rt.describe(), "rows": rows}, indent=1) + "\n")
+        Path(args.json).write_text(json.dumps({"device": rt.describe(), "rows": rows, **extra},
+                                              indent=1) + "\n")
     return 0
 
 
