@@ -47,6 +47,9 @@
 #ifndef AO_TAPS
 #define AO_TAPS 5
 #endif
+#ifndef OMEGA
+#define OMEGA 1.2f
+#endif
 
 #if defined(SCENE_3D) && LANES == 16
 #define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
@@ -181,6 +184,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     const float eps = U[U_EPS], tmax = U[U_TMAX];
 
     VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
+    VT w[PACKETS], prev[PACKETS], stp[PACKETS];  // over-relaxation: factor, |d| before, step
     VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
 #define SETUP(k)                                                                           \
@@ -189,18 +193,27 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         act[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);                    \
         ray_dir(U, W, H, lx, ly, &dx[k], &dy[k], &dz[k]);                                  \
         t[k] = (VT)(0.0f);                                                                 \
+        w[k] = (VT)(OMEGA); prev[k] = (VT)(0.0f); stp[k] = (VT)(0.0f);                     \
         hit[k] = (VI)(0);                                                                  \
         steps[k] = (VI)(0);                                                                \
     }
     FOR_PACKETS(SETUP)
+// over-relaxed sphere tracing (Keinert et al. 2014; sdflang/shading.py OMEGA): step w*d while
+// the unbounding spheres of consecutive points overlap, else undo to a safe point, w = 1
 #define PRIMARY_STEP(k)                                                                    \
     if (VANY(act[k])) {                                                                    \
-        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k], SCENE_ARGS);     \
+        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k],         \
+                          SCENE_ARGS);                                                     \
         steps[k] -= act[k];                                                                \
-        VI h = (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                                \
+        VT r = fabs(d);                                                                    \
+        VI fail = VM(w[k] > 1.0f) & VM(r + prev[k] < stp[k]);                              \
+        stp[k] = VSEL(d * w[k], stp[k] - w[k] * stp[k], fail);                             \
+        w[k] = VSEL(w[k], (VT)(1.0f), fail);                                               \
+        prev[k] = r;                                                                       \
+        VI h = ~fail & (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                        \
         hit[k] |= h;                                                                       \
         act[k] &= ~h;                                                                      \
-        t[k] = VSEL(t[k], t[k] + d, act[k]);                                               \
+        t[k] = VSEL(t[k], t[k] + stp[k], act[k]);                                          \
         act[k] &= (t[k] < tmax);                                                           \
         any_active |= act[k];                                                              \
     }

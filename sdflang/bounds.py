@@ -198,8 +198,10 @@ def _compute(node: Node, kids: list) -> Info:
     if op in ("union", "smooth_union"):
         box = _union(boxes)
         if op == "smooth_union" and box is not None:
+            # each step of the left fold lies at most k/4 below the min of its two inputs
             k = args[0]
-            box = _grow(box, k / 4) if _const(k) and all(c.exact for c in kids) else None
+            box = (_grow(box, k / 4 * (len(kids) - 1))
+                   if _const(k) and all(c.exact for c in kids) else None)
         return Info(box, exact)
     if op in ("intersection", "smooth_intersection"):
         return Info(_intersect(boxes), False)

@@ -18,6 +18,10 @@ from .ir import eval_sym
 
 AMBIENT = 0.15
 SHADOW_STEPS = 64
+# over-relaxed sphere tracing of primary rays (Keinert et al. 2014): step OMEGA*d while the
+# unbounding spheres of consecutive points overlap; when they do not, step back to a safe
+# point and go on with plain steps (docs/rendering.md, "Sphere tracing")
+OMEGA = 1.2
 SHADOW_OFFSET_REL = 4.0  # the shadow ray starts 4*epsilon*max(1, t) + 1e-3 above the surface
 SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
 AO_TAPS = 5  # Quilez's occlusion: h_i = 0.01 + 0.12*i/4, weights 0.95^i, ao = clamp(1 - 3*occ)

@@ -87,7 +87,9 @@ def test_a_large_scene_agrees_with_the_oracle(engine, device):
     d = scene.eval(pts, backend="opencl", engine=engine)
     err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
     assert err.max() <= 1e-5
-    _compare_renders(scene, 48, 27, engine=engine)
+    # soft shadows: at this low resolution one hard-shadow pixel that a grazing shadow ray
+    # sees differently in float32 would be most of the error budget
+    _compare_renders(sdflang.load(big_scene(300, "soft"), "big.sdf"), 64, 36, engine=engine)
 
 
 def test_the_engines_make_the_same_image(device):

@@ -309,3 +309,27 @@ def test_shadow_of_a_sphere_has_the_analytic_area(backend, device):
     pixel = (4.0 / n) ** 2
     area = shadowed.sum() * pixel
     assert area == pytest.approx(np.sqrt(2) * np.pi * r * r, rel=0.03)
+
+
+def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
+    # a plain sphere-traced oracle (omega = 1) against the over-relaxed one and the kernel
+    from sdflang.shading import OMEGA
+
+    assert OMEGA > 1
+    scene = sdflang.load(BENCH[0]) if BENCH else sdflang.load(ROOT / "examples" / "primitives.sdf")
+    eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 96, 54)
+    field = trace.Field(scene.param_values())
+    st = scene.settings.render
+    args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
+    t1, hit1, steps1 = trace.march(*args, omega=1.0)
+    tw, hitw, stepsw = trace.march(*args)
+    assert stepsw.sum() < 0.95 * steps1.sum()
+    # a ray whose hit changes is one that plain steps could not finish within max_steps (rays
+    # grazing the floor near the horizon): over-relaxation ends more of them, on the floor
+    changed = hit1 != hitw
+    assert np.all(steps1[changed] == int(st["max_steps"])) and np.all(hitw[changed])
+    both = hit1 & hitw
+    assert np.all(np.abs(t1[both] - tw[both]) <= 2 * st["epsilon"] * (1 + t1[both]))
+    k = render(scene, width=96, height=54, aa=1, aov=True)
+    np.testing.assert_array_equal(k.aov[..., 4].ravel() > 0, True)
+    assert abs(k.aov[..., 4].mean() - stepsw.mean()) < 0.02 * stepsw.mean()

@@ -133,7 +133,7 @@ class Runtime:
         opts = [f"-DLANES={lanes}", f"-DTX={tx}", f"-DTY={ty}", f"-DPACKETS={packets}",
                 f"-DSHADOW_STEPS={shading.SHADOW_STEPS}",
                 f"-DSHADOW_OFFSET_REL={shading.SHADOW_OFFSET_REL!r}f",
-                f"-DAO_TAPS={shading.AO_TAPS}", "-cl-mad-enable"]
+                f"-DAO_TAPS={shading.AO_TAPS}", f"-DOMEGA={shading.OMEGA!r}f", "-cl-mad-enable", "-cl-unsafe-math-optimizations"]
         if self.is_pocl_x86:
             opts.append("-DSDF_TARGET_FIX")
         return opts

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..shading import (AMBIENT, AO_TAPS, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
+from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
                        camera_basis, lights, vec)
 from .field import Field, default_material
 
@@ -25,13 +25,18 @@ def primary_rays(settings, params, width: int, height: int):
     return eye, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def march(field: Field, root, origins, dirs, max_steps, eps, tmax):
-    """Sphere tracing of every ray: (t, hit mask, steps)."""
+def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA):
+    """Over-relaxed sphere tracing of every ray: (t, hit mask, steps). A step is omega*d
+    while the unbounding spheres of consecutive points overlap (|d| + |d_prev| >= the last
+    step); where they do not, the step is undone to a safe point and omega becomes 1."""
     n = len(dirs)
     t = np.zeros(n)
     hit = np.zeros(n, bool)
     active = np.ones(n, bool)
     steps = np.zeros(n, np.int64)
+    w = np.full(n, float(omega))
+    prev = np.zeros(n)
+    step = np.zeros(n)
     for _ in range(max_steps):
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
@@ -39,10 +44,15 @@ def march(field: Field, root, origins, dirs, max_steps, eps, tmax):
         o = origins if origins.ndim == 1 else origins[idx]
         d = field.distance(root, o + dirs[idx] * t[idx, None])
         steps[idx] += 1
-        h = d < eps * np.maximum(t[idx], 1.0)
+        r = np.abs(d)
+        fail = (w[idx] > 1) & (r + prev[idx] < step[idx])
+        step[idx] = np.where(fail, step[idx] - w[idx] * step[idx], d * w[idx])
+        w[idx[fail]] = 1.0
+        prev[idx] = r
+        h = ~fail & (d < eps * np.maximum(t[idx], 1.0))
         hit[idx[h]] = True
         go = idx[~h]
-        t[go] += d[~h]
+        t[go] += step[go]
         active[idx[h]] = False
         active[go[t[go] >= tmax]] = False
     return t, hit, steps
