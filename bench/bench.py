@@ -10,8 +10,12 @@ For each scene, at 1280x720 (aa 1) unless told otherwise:
   build   clBuildProgram of the scene's program, PoCL's cache cold (a fresh cache directory)
   first   the first launch (PoCL generates the real code then), minus a warm render
   render  median of --reps warm renders; Mrays/s; primary steps per pixel; CPU-seconds
-  cold    compile-to-first-pixel in this process: build + first frame, PoCL's cache cold
-  warm    the same in a second process (PoCL's disk cache warm); proc: that whole process
+  load    parse and elaborate (and group) the scene
+  cold    compile-to-first-pixel in this process, PoCL's cache cold: load + build + the first
+          tile of pixels (about half a megapixel of whole rows); c+f: to the whole first frame
+  warm    compile-to-first-pixel in a second process (PoCL's disk cache warm, so the compiled
+          engine's program and the tape interpreter are both built already); proc: that whole
+          process after Python's start-up, imports included
   rebuilds  programs built while params and the camera changed (must be 0)
 and, for the yardstick scenes, the yardstick's median render and the ratio sdflang / yardstick
 (the two are run alternately, twice, and all their renders pooled, since this machine's speed
@@ -46,13 +50,13 @@ import sys, time
 t0 = time.perf_counter()
 import sdflang
 from sdflang.opencl import runtime
-s = sdflang.load(sys.argv[1])
-st = dict(s.settings.render)
 runtime.get_runtime()
 t1 = time.perf_counter()
-runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st, engine=sys.argv[4])
+s = sdflang.load(sys.argv[1])
+st = dict(s.settings.render)
+f = runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st, engine=sys.argv[4])
 t2 = time.perf_counter()
-print(t2 - t1, t2 - t0)
+print(t2 - t1 - f.seconds + f.first_tile_s, t2 - t0)
 """
 
 
@@ -115,7 +119,8 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: s
     if engine == "tape":
         scene_tape(scene)  # the encoding is this engine's compile
     build = time.perf_counter() - t0
-    first = runtime.render(scene, width, height, params, st, engine=engine).seconds
+    first_frame = runtime.render(scene, width, height, params, st, engine=engine)
+    first = first_frame.seconds
     times, cpus, frame = timed_renders(scene, width, height, params, st, reps, engine)
     yard = []
     if ref:
@@ -148,7 +153,9 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: s
         "scene": path.stem, "engine": engine, "size": f"{width}x{height}",
         "load_s": round(load, 3),
         "build_s": round(build, 3), "first_launch_s": round(first - med, 3),
-        "cold_first_pixel_s": round(build + first, 3),
+        # the first tile of pixels written (a tile is about half a megapixel of whole rows)
+        "cold_first_pixel_s": round(load + build + first_frame.first_tile_s, 3),
+        "cold_first_frame_s": round(load + build + first, 3),
         "compile_first_frame_s": round(load + build + first, 3),
         # a second process, PoCL's cache warm: build + first frame, and the whole process
         "warm_first_pixel_s": round(warm_first, 3), "warm_process_s": round(warm_total, 3),

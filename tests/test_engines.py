@@ -11,6 +11,7 @@ from sdflang.cli import main as cli_main
 from sdflang.opencl import program, runtime
 from sdflang.render import render
 
+from conftest import ROOT
 from test_opencl import SCENES, _compare_renders, sample_points, shapes
 
 
@@ -93,7 +94,7 @@ def test_a_large_scene_agrees_with_the_oracle(engine, device):
 
 
 def test_the_engines_make_the_same_image(device):
-    scene = sdflang.load(sdflang.__path__[0] + "/../examples/chess.sdf")
+    scene = sdflang.load(ROOT / "examples" / "chess.sdf")
     a = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
     b = render(scene, width=160, height=90, aa=1, engine="tape").rgba
     assert np.mean(np.abs(a - b) > 1e-3) < 1e-3

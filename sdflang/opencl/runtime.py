@@ -221,6 +221,7 @@ class Frame:
     rgba: np.ndarray  # (H, W, 4) linear RGB, A
     aov: np.ndarray  # (H, W, 5): t, normal xyz, steps
     seconds: float
+    first_tile_s: float = 0.0  # when the first tile of pixels was done, from the start
 
 
 def render(scene, width: int, height: int, params: dict, render_settings: dict,
@@ -260,8 +261,11 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     try:
         for tile in tiles[:IN_FLIGHT]:
             launch(tile)
+        first_tile = None
         for i in range(len(tiles)):
             pending.pop(0).wait()
+            if first_tile is None:
+                first_tile = time.perf_counter() - t0
             if i + IN_FLIGHT < len(tiles):
                 launch(tiles[i + IN_FLIGHT])
             if progress is not None:
@@ -272,4 +276,4 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     if aov:
         cl.enqueue_copy(rt.queue, aovs, abuf)
     rt.queue.finish()
-    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0)
+    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0)
