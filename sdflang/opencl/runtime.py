@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import shading
+from ..cachedir import ENV_CACHE, cache_dir  # noqa: F401 (cache_dir is part of this module's API)
 from .program import PACKET, engine_for, full_source, tape_source, tape_values, uniforms
 
 ENV_DEVICE = "SDFLANG_DEVICE"
-ENV_CACHE = "SDFLANG_CACHE_DIR"
 LOCAL_SIZE = (1, 1)
 # a launch covers whole rows, about this many pixels: few enough launches that the cores do not
 # wait at each one's end, enough that progress shows and Ctrl-C stops soon
@@ -34,10 +34,6 @@ class DeviceError(Exception):
     """No usable OpenCL device, or the one asked for does not exist."""
 
 
-def cache_dir() -> Path:
-    base = os.environ.get(ENV_CACHE) or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "sdflang")
-    return Path(base)
 
 
 def clear_cache() -> Path:

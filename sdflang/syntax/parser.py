@@ -7,6 +7,7 @@ top-level statement, so that several independent mistakes are all reported.
 from __future__ import annotations
 
 import functools
+import hashlib
 
 import lark
 from lark import Transformer_NonRecursive, v_args
@@ -14,6 +15,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from .. import diagnostics as dg
 from ..diagnostics import Source, Span
+from ..cachedir import cache_dir
 from ..resources import read_text
 from . import ast
 
@@ -24,8 +26,20 @@ _STATEMENT_KEYWORDS = {"LET", "PARAM", "DEF", "FOR", "IMPORT"}
 
 @functools.cache
 def _lark(start: str = "start") -> lark.Lark:
-    return lark.Lark(read_text("grammar", "sdf.lark"), parser="lalr", start=start,
-                     propagate_positions=True, maybe_placeholders=True, lexer="basic")
+    """The LALR parser. Building its tables takes a fifth of a second, so they are kept in
+    sdflang's cache directory, under a name that changes with the grammar and lark's version
+    (lark carries on without the file if it cannot read or write it)."""
+    text = read_text("grammar", "sdf.lark")
+    key = hashlib.sha256(f"{lark.__version__}\0{start}\0{text}".encode()).hexdigest()[:20]
+    cache = None
+    try:
+        folder = cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        cache = str(folder / f"parser-{key}.lark")
+    except OSError:
+        pass
+    return lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
+                     maybe_placeholders=True, lexer="basic", cache=cache)
 
 
 def grammar_text() -> str:
