@@ -114,7 +114,7 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: s
     st = merged_settings(scene, width=width, height=height, aa=1)
     params = scene.param_values()
     t0 = time.perf_counter()
-    engine = engine_for(scene, engine)
+    engine = engine_for(scene, engine, runtime.render_work(scene, width, height, params, st))
     rt.program(scene, 16, engine)
     if engine == "tape":
         scene_tape(scene)  # the encoding is this engine's compile

@@ -66,7 +66,7 @@ def make(name: str) -> dict:
     path = ROOT / "examples" / f"{name}.sdf"
     scene = sdflang.load(path)
     t0 = time.perf_counter()
-    first = render(scene, width=WIDTH, height=HEIGHT)
+    render(scene, width=WIDTH, height=HEIGHT)  # the first frame: timed, not kept
     t1 = time.perf_counter()
     warm = render(scene, width=WIDTH, height=HEIGHT)
     t2 = time.perf_counter()

@@ -105,12 +105,9 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
         dev = "python (numpy float64 oracle)"
     elif backend == "opencl":
         from .opencl import runtime
-        from .opencl.program import engine_for
-
-        engine = engine_for(scene, engine)
         frame = runtime.render(scene, w * n, h * n, values, st, device, progress,
                                aov=aov and n == 1, engine=engine)
-        rgba, aovs = frame.rgba, frame.aov
+        rgba, aovs, engine = frame.rgba, frame.aov, frame.engine
         if n > 1 and aov:
             aovs = runtime.render(scene, w, h, values, st, device, engine=engine).aov
         dev = runtime.get_runtime(device).describe()

@@ -100,9 +100,20 @@ def test_the_engines_make_the_same_image(device):
     assert np.mean(np.abs(a - b) > 1e-3) < 1e-3
 
 
-def test_auto_picks_by_size_and_the_tape_program_is_built_once(device):
+def test_auto_picks_by_size_work_and_what_is_built(device, tmp_path, monkeypatch):
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))  # no compiled program built yet
     small = sdflang.load("sphere(1);")
-    assert program.engine_for(small) == "compiled"
+    assert program.engine_for(small) == "tape"  # a new scene, a small job: no compile
+    assert program.engine_for(small, work=1e3) == "tape"
+    assert program.engine_for(small, work=program.COMPILE_FROM_WORK) == "compiled"
+    # once its compiled program is built, auto takes it for any job
+    render(small, width=16, height=9, engine="compiled")
+    assert program.compiled_is_built(small)
+    assert program.engine_for(sdflang.load("sphere(1);")) == "compiled"
+    assert render(small, width=16, height=9).engine == "compiled"
+
+
+def test_the_tape_program_is_built_once(device):
     big = sdflang.load(big_scene(200), "big.sdf")
     assert program.ir_size(big) >= program.TAPE_FROM_NODES
     assert program.engine_for(big) == "tape"

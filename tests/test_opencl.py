@@ -1,5 +1,7 @@
 """The OpenCL back end against the numpy oracle: distances, colours and renders of every
-example, generated scenes, the compiled standalone file, rebuild counting."""
+example, generated scenes, the compiled standalone file, rebuild counting. Everything here runs
+the compiled engine (named, since `auto` may take the tape); test_engines.py holds the tape
+engine to it."""
 from __future__ import annotations
 
 import re
@@ -48,7 +50,7 @@ def device():
 def test_distances_agree_with_the_oracle(path, device):
     scene = sdflang.load(path)
     pts = sample_points(scene, 100_000)
-    d_cl = scene.eval(pts, backend="opencl")
+    d_cl = scene.eval(pts, backend="opencl", engine="compiled")
     d_py = scene.eval(pts)
     assert d_cl.dtype == np.float32 and np.all(np.isfinite(d_cl))
     err = np.abs(d_cl - d_py) / (1 + np.linalg.norm(pts, axis=1))
@@ -60,7 +62,7 @@ def test_colours_agree_with_the_oracle(path, device):
     scene = sdflang.load(path)
     # the oracle gets the points as the kernel does, rounded to float32
     pts = sample_points(scene, 10_000, seed=1).astype(np.float32).astype(np.float64)
-    c_cl = scene.color(pts, backend="opencl")
+    c_cl = scene.color(pts, backend="opencl", engine="compiled")
     c_py = scene.color(pts)
     assert np.all(np.isfinite(c_cl))
     # 1e-5 in the scene's region; beyond |p| = 10 (the far samples, out to |p| ~ 200) float32
@@ -80,6 +82,7 @@ def test_colours_agree_with_the_oracle(path, device):
 
 
 def _compare_renders(scene, w=160, h=90, aa=1, **kw):
+    kw.setdefault("engine", "compiled")  # the tape is held to the compiled engine (test_engines)
     a = render(scene, width=w, height=h, aa=aa, backend="opencl", aov=True, **kw)
     b = render(scene, width=w, height=h, aa=aa, backend="python", aov=True, **kw)
     for img in (a.rgba, a.aov[..., 1:]):
@@ -151,25 +154,25 @@ def test_generated_scenes_agree(body, name, k, device):
     generated = text.split("// ---- the scene")[1].split("// ---- kernels/")[0]
     assert not re.search(rf"\b{name}_s\b", generated)  # user names never reach C
     pts = np.random.default_rng(3).uniform(-3, 3, (4096, 3))
-    err = np.abs(scene.eval(pts, backend="opencl") - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    err = np.abs(scene.eval(pts, backend="opencl", engine="compiled") - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
     assert err.max() <= 1e-5
     other = {name: 0.5 - float(k)}
-    err = np.abs(scene.eval(pts, params=other, backend="opencl") - scene.eval(pts, params=other))
+    err = np.abs(scene.eval(pts, params=other, backend="opencl", engine="compiled") - scene.eval(pts, params=other))
     assert (err / (1 + np.linalg.norm(pts, axis=1))).max() <= 1e-5
 
 
 # ---------------------------------------------------------------- building
 def test_params_and_camera_change_without_rebuilding(device):
     scene = sdflang.load("param r = 1 in 0.5 .. 2; camera(eye = (0, 1, 5)); sphere(r);")
-    render(scene, width=32, height=18, backend="opencl")
+    render(scene, width=32, height=18, backend="opencl", engine="compiled")
     builds = device.builds
     for r in (0.6, 1.5):
-        img = render(scene, width=32, height=18, params={"r": r}, backend="opencl").rgba
+        img = render(scene, width=32, height=18, params={"r": r}, backend="opencl", engine="compiled").rgba
         assert img[..., 3].any()
     other = sdflang.load("param r = 1 in 0.5 .. 2; camera(eye = (3, 1, 5), fov = 30); sphere(r);")
-    render(other, width=32, height=18, backend="opencl")
+    render(other, width=32, height=18, backend="opencl", engine="compiled")
     assert device.builds == builds  # same source: one program
-    d = other.eval(np.array([[0.0, 0.0, 0.0]]), params={"r": 1.5}, backend="opencl")
+    d = other.eval(np.array([[0.0, 0.0, 0.0]]), params={"r": 1.5}, backend="opencl", engine="compiled")
     assert d[0] == pytest.approx(-1.5)
     assert device.builds == builds
 
@@ -219,7 +222,7 @@ def test_lit_plane_shows_no_shadow_acne(shadows, device):
     # one plane, one unoccluded light: every plane pixel gets exactly ambient + lambert
     scene = sdflang.load(f"camera(eye = (0, 3, 6)); light((-0.3, -1, -0.2)); "
                          f"render(shadows = {shadows}); material((1, 1, 1), specular = 0) plane((0, 1, 0), -1);")
-    img = render(scene, width=160, height=90, backend="opencl").rgba
+    img = render(scene, width=160, height=90, backend="opencl", engine="compiled").rgba
     hit = img[..., 3] > 0.5
     lam = np.dot([0, 1, 0], -np.array([-0.3, -1, -0.2]) / np.linalg.norm([-0.3, -1, -0.2]))
     np.testing.assert_allclose(img[hit][:, :3], 0.15 + lam, atol=1e-5)
@@ -243,7 +246,7 @@ def test_beauty_with_everything_on_and_supersampling_agrees(device):
 
 def _img(ao="false", fog=0, spec=0):
     return render(sdflang.load(FEATURES.format(ao=ao, fog=fog, spec=spec)), width=96, height=54,
-                  backend="opencl").rgba
+                  backend="opencl", engine="compiled").rgba
 
 
 def test_each_lighting_feature_changes_the_image(device):
@@ -257,8 +260,8 @@ def test_each_lighting_feature_changes_the_image(device):
     # fog pulls far pixels towards the background more than near ones
     flat = ("background((0.2, 0.4, 0.9)); light((0, -1, 0)); render(ao = false, fog = {});"
             "material((0.9, 0.9, 0.9), specular = 0) plane((0, 1, 0), -1);")
-    clear = render(sdflang.load(flat.format(0)), width=64, height=36, backend="opencl")
-    foggy = render(sdflang.load(flat.format(0.2)), width=64, height=36, backend="opencl")
+    clear = render(sdflang.load(flat.format(0)), width=64, height=36, backend="opencl", engine="compiled")
+    foggy = render(sdflang.load(flat.format(0.2)), width=64, height=36, backend="opencl", engine="compiled")
     change = np.abs(foggy.rgba - clear.rgba)[:, 32, :3].sum(axis=1)
     floor = clear.rgba[:, 32, 3] == 1
     assert floor.sum() > 10 and np.all(change[floor] > 0)
@@ -269,7 +272,7 @@ def test_noise_lattice_values_are_bit_identical(device):
     # at lattice points the noise is the lattice value itself, k / 2^24: exact in float32
     scene = sdflang.load("color(noise(1, (0, 0, 0), (1, 1, 1))) box(100000);")
     pts = np.random.default_rng(11).integers(-40000, 40000, (100_000, 3)).astype(np.float64)
-    c_cl = scene.color(pts, backend="opencl")[:, 0].astype(np.float64)
+    c_cl = scene.color(pts, backend="opencl", engine="compiled")[:, 0].astype(np.float64)
     c_py = scene.color(pts)[:, 0]
     assert np.array_equal(c_cl, c_py)
     assert len(np.unique(c_py)) > 90_000  # the hash spreads the lattice
@@ -280,15 +283,15 @@ def test_shadow_softness_exposure_and_tonemap(device):
            " exposure = {e}, tonemap = {m}); translate(0, 0.3, 0) sphere(0.7); plane((0, 1, 0), -1);")
     base = sdflang.load(src.format(s=8, e=1, m="none"))
     _compare_renders(sdflang.load(src.format(s=2.5, e=1, m="none")))
-    a = render(base, width=96, height=54, backend="opencl").rgba
+    a = render(base, width=96, height=54, backend="opencl", engine="compiled").rgba
     soft = render(sdflang.load(src.format(s=2, e=1, m="none")), width=96, height=54,
-                  backend="opencl").rgba
+                  backend="opencl", engine="compiled").rgba
     assert np.abs(soft - a)[..., :3].max() > 0.02  # a wider penumbra
     bright = render(sdflang.load(src.format(s=8, e=2, m="none")), width=96, height=54,
-                    backend="opencl").rgba
+                    backend="opencl", engine="compiled").rgba
     np.testing.assert_allclose(bright[..., :3], 2 * a[..., :3], rtol=1e-6, atol=1e-7)
     film = render(sdflang.load(src.format(s=8, e=4, m="filmic")), width=96, height=54,
-                  backend="opencl").rgba
+                  backend="opencl", engine="compiled").rgba
     assert film[..., :3].max() <= 1.0 and film[..., :3].min() >= 0.0
     order = np.argsort(a[..., 0].ravel())
     assert np.all(np.diff(film[..., 0].ravel()[order]) >= -1e-6)  # monotone in the input

@@ -2,8 +2,12 @@
 generated scene functions, and the uniform buffer that feeds it."""
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
 
+from ..cachedir import cache_dir
 from ..ir import eval_sym
 from ..resources import read_text
 from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, vec
@@ -17,10 +21,15 @@ LIGHT_BASE, LIGHT_STRIDE = 32, 8
 PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
 
 ENGINES = ("auto", "compiled", "tape")
-# `auto` takes the tape when the straight-line code would be this big (IR nodes reached, a
-# shared sub-scene counted once): PoCL's compile time grows with the code, the tape's is paid
-# once per machine (bench/README.md, "Engines")
+# `auto` (docs/rendering.md, "Engines"): the tape when the straight-line code would be this big
+# (IR nodes reached, a shared sub-scene counted once, a polygon's vertices too), since PoCL's
+# compile time grows with the code and the tape's build is paid once per machine ...
 TAPE_FROM_NODES = 400
+# ... else the compiled engine if its program for this scene was built on this machine before
+# (PoCL's cache has it), or if the job is big enough to pay for its compile: work = rays (or
+# points) x IR size x (1 + shadow-casting lights), which costs about 2.5e-9 s per unit
+# compiled and twice that on the tape; a compile costs about a second
+COMPILE_FROM_WORK = 4e8
 
 
 class EngineError(Exception):
@@ -44,13 +53,16 @@ def ir_size(scene) -> int:
     return cached
 
 
-def engine_for(scene, requested: str | None = None) -> str:
-    """`compiled` or `tape`: the request, else (auto) by the scene's size."""
+def engine_for(scene, requested: str | None = None, work: float | None = None) -> str:
+    """`compiled` or `tape`: the request, else (auto) by the scene's size, whether its compiled
+    program is built already, and the `work` of the job at hand (see COMPILE_FROM_WORK)."""
     requested = requested or "auto"
     if requested not in ENGINES:
         raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
     if requested == "auto":
-        if ir_size(scene) < TAPE_FROM_NODES:
+        size = ir_size(scene)
+        if size < TAPE_FROM_NODES and (compiled_is_built(scene) or
+                                       (work is not None and work * size >= COMPILE_FROM_WORK)):
             return "compiled"
         try:
             scene_tape(scene)
@@ -64,6 +76,36 @@ def engine_for(scene, requested: str | None = None) -> str:
             raise EngineError(f"the scene nests deeper than the tape interpreter's stacks "
                               f"({DEPTH}, {e}): use --engine compiled") from None
     return requested
+
+
+def compiled_source(scene) -> tuple[str, str]:
+    """The compiled engine's program text of a scene and its sha256 (made once per scene)."""
+    cached = getattr(scene, "_cl_source", None)
+    if cached is None:
+        text = full_source(scene)
+        cached = scene._cl_source = (text, hashlib.sha256(text.encode()).hexdigest())
+    return cached
+
+
+def _built_marker(scene) -> Path:
+    return cache_dir() / "compiled" / compiled_source(scene)[1][:40]
+
+
+def compiled_is_built(scene) -> bool:
+    """Whether this machine built the scene's compiled program before (so PoCL has it)."""
+    try:
+        return _built_marker(scene).exists()
+    except OSError:
+        return False
+
+
+def mark_compiled_built(scene) -> None:
+    try:
+        marker = _built_marker(scene)
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:
+        pass
 
 
 def scene_code(scene) -> Emitted:

@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import shading
-from ..cachedir import ENV_CACHE, cache_dir  # noqa: F401 (cache_dir is part of this module's API)
-from .program import PACKET, engine_for, full_source, tape_source, tape_values, uniforms
+from ..cachedir import cache_dir
+from .program import (PACKET, compiled_source, engine_for, mark_compiled_built,
+                      tape_source, tape_values, uniforms)
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 LOCAL_SIZE = (1, 1)
@@ -143,10 +144,7 @@ class Runtime:
                 text = tape_source(scene.dim)
                 cached = _TAPE_SOURCES[scene.dim] = (text, hashlib.sha256(text.encode()).hexdigest())
         else:
-            cached = getattr(scene, "_cl_source", None)  # read and hashed once per scene
-            if cached is None:
-                text = full_source(scene)
-                cached = scene._cl_source = (text, hashlib.sha256(text.encode()).hexdigest())
+            cached = compiled_source(scene)
         source, digest = cached
         key = (digest, lanes)
         prog = self.programs.get(key)
@@ -156,6 +154,8 @@ class Runtime:
             self.builds += 1
             kernels = {k.function_name: k for k in prog.all_kernels()}
             self.programs[key] = prog = (prog, kernels)
+            if engine == "compiled":
+                mark_compiled_built(scene)
         return prog
 
 
@@ -187,7 +187,7 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
     cl = _cl()
     rt = get_runtime(device)
-    engine = engine_for(scene, engine)
+    engine = engine_for(scene, engine, work=len(points))
     _, kernels = rt.program(scene, lanes, engine)
     n = len(points)
     npad = max(lanes, -(-n // lanes) * lanes)
@@ -218,6 +218,15 @@ class Frame:
     aov: np.ndarray  # (H, W, 5): t, normal xyz, steps
     seconds: float
     first_tile_s: float = 0.0  # when the first tile of pixels was done, from the start
+    engine: str = ""  # the engine that rendered it
+
+
+def render_work(scene, width: int, height: int, params: dict, render_settings: dict) -> float:
+    """Rays times (1 + shadow-casting lights): the frame's share of program.COMPILE_FROM_WORK."""
+    shadowed = 0
+    if scene.dim == 3 and render_settings["shadows"] != "none":
+        shadowed = len(shading.lights(scene.settings, params))
+    return float(width * height * (1 + shadowed))
 
 
 def render(scene, width: int, height: int, params: dict, render_settings: dict,
@@ -228,7 +237,8 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     the AOVs are not written (Frame.aov is None)."""
     cl = _cl()
     rt = get_runtime(device)
-    engine = engine_for(scene, engine)
+    engine = engine_for(scene, engine, work=render_work(scene, width, height, params,
+                                                       render_settings))
     _, kernels = rt.program(scene, 16, engine)
     k = kernels["render"]
     mf = cl.mem_flags
@@ -272,4 +282,4 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     if aov:
         cl.enqueue_copy(rt.queue, aovs, abuf)
     rt.queue.finish()
-    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0)
+    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0, engine)
