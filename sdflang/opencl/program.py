@@ -27,9 +27,10 @@ ENGINES = ("auto", "compiled", "tape")
 TAPE_FROM_NODES = 400
 # ... else the compiled engine if its program for this scene was built on this machine before
 # (PoCL's cache has it), or if the job is big enough to pay for its compile: work = rays (or
-# points) x IR size x (1 + shadow-casting lights), which costs about 2.5e-9 s per unit
-# compiled and twice that on the tape; a compile costs about a second
-COMPILE_FROM_WORK = 4e8
+# points) x IR size x (1 + shadow-casting lights). On the examples (bench/README.md) the tape
+# takes 1.3-2x the compiled time, 1-4e-9 s per unit of work, and a compile about a second:
+# from 2e9 the compile is about paid for
+COMPILE_FROM_WORK = 2e9
 
 
 class EngineError(Exception):
