@@ -27,6 +27,7 @@
 #define U_FOG 26
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
+#define U_ESC 96
 
 #ifndef TX
 #define TX 8
@@ -53,6 +54,25 @@
 
 #if defined(SCENE_3D) && LANES == 16
 #define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+
+// hard shadow rays' early exit (sdflang/shading.py, shadow_escape): lanes whose point (x, y, z),
+// moving along (lx, ly, lz), is out of the bounded shapes' box moving away from it, and above
+// every top-level plane moving away from it: nothing can block them any more
+FN VI shadow_escaped(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz) {
+    constant float *E = U + U_ESC;
+    VI gone = (VI)(-1);
+    if (E[1] != 0.0f)
+        gone = (VM(x > E[5]) & VM(lx >= 0.0f)) | (VM(x < E[2]) & VM(lx <= 0.0f)) |
+               (VM(y > E[6]) & VM(ly >= 0.0f)) | (VM(y < E[3]) & VM(ly <= 0.0f)) |
+               (VM(z > E[7]) & VM(lz >= 0.0f)) | (VM(z < E[4]) & VM(lz <= 0.0f));
+    const int np = (int)E[8];
+    for (int i = 0; i < np; i++) {
+        constant float *P = E + 9 + 4 * i;
+        gone &= VM(x * P[0] + y * P[1] + z * P[2] - P[3] > 0.0f) &
+                VM(lx * P[0] + ly * P[1] + lz * P[2] >= 0.0f);
+    }
+    return gone;
+}
 
 // the normal step: float32 needs it to grow with the distance from the origin
 FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
@@ -237,6 +257,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 
     const int nl = (int)U[U_NLIGHTS];
     const int shadows = (int)U[U_SHADOWS];
+    const int escape = shadows == 1 && U[U_ESC] != 0.0f;
     const float soft = U[U_SOFT];
     for (int l = 0; l < nl; l++) {
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
@@ -277,6 +298,9 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             }                                                                              \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
             sact[k] &= VM(st[k] < LD);                                                     \
+            if (escape)                                                                    \
+                sact[k] &= ~shadow_escaped(U, sx[k] + LX * st[k], sy[k] + LY * st[k],      \
+                                           sz[k] + LZ * st[k], LX, LY, LZ);                \
             any_active |= sact[k];                                                         \
         }
 // a directional light's direction is uniform: scalars keep the loop's registers for the rays

@@ -2,8 +2,9 @@
 distance is exact, and a Lipschitz factor.
 
 `info(node)` is memoised per node. A box is `(lo, hi)` tuples of floats (2 or 3 components)
-containing every point where the node's distance is negative; `None` means unbounded (a plane,
-infinite repetition) or unknown at compile time (a size that depends on a param). Every
+containing every point where the node's distance is negative, infinite along the axes of an
+infinite repetition; `None` means unbounded in every way we track (a plane, a rotated infinite
+box) or unknown at compile time (a size that depends on a param). Every
 distance sdflang makes is 1-Lipschitz (exact distances and the bounds of the contract alike):
 `lipschitz` is 1.0 for every node today and is carried so that a future non-distance field can
 say otherwise (sphere tracing steps by d / lipschitz).
@@ -108,10 +109,17 @@ def _corners(box):
 
 
 def _rotate(box, m):
+    if not finite(box):
+        return None
     n = len(box[0])
     R = np.asarray(m, dtype=np.float64).reshape(n, n)
     world = _corners(box) @ R.T  # the child sees transpose(R) p: its points are R q
     return tuple(map(float, world.min(axis=0))), tuple(map(float, world.max(axis=0)))
+
+
+def finite(box) -> bool:
+    """Whether a box (not None) is bounded on every axis (infinite repetition is not)."""
+    return all(math.isfinite(x) for x in (*box[0], *box[1]))
 
 
 def _radius_xz(box) -> float:
@@ -132,8 +140,10 @@ def _point_box(op, args, box, child_exact):
     if op == "scale_axes":
         (s,) = args
         return tuple(x * k for x, k in zip(box[0], s)), tuple(x * k for x, k in zip(box[1], s))
-    if op == "repeat":
-        return box if all(c == 0 for c in args[0]) else None
+    if op == "repeat":  # infinite along each repeated axis
+        inf = math.inf
+        return (tuple(-inf if c > 0 else x for x, c in zip(box[0], args[0])),
+                tuple(inf if c > 0 else x for x, c in zip(box[1], args[0])))
     if op == "repeat_limited":
         period, counts = args
         ext = tuple(c * (n - 1) / 2 for c, n in zip(period, counts))

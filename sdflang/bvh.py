@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import info
+from .bounds import finite, info
 from .ir import Interner, Node
 
 GROUP_MIN = 8  # a union with fewer bounded children is left alone
@@ -56,8 +56,8 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
 
 
 def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:
-    free = [k for k in kids if info(k).box is None]
-    boxed = [k for k in kids if info(k).box is not None]
+    boxed = [k for k in kids if info(k).box is not None and finite(info(k).box)]
+    free = [k for k in kids if not (info(k).box is not None and finite(info(k).box))]
     if len(boxed) >= GROUP_MIN:
         tree = _build(boxed, nodes, cost)
     elif len(kids) >= 2:

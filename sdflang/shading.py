@@ -70,3 +70,59 @@ def lights(settings, params: dict) -> list[tuple]:
         else:
             out.append((1, v, rgb))
     return out
+
+
+# ---------------------------------------------------------------- hard shadow rays' early exit
+MAX_ESCAPE_PLANES = 6
+
+
+def shadow_escape(scene):
+    """Where a hard shadow ray may stop, lit, before max_distance: once it is outside the box of
+    the scene's bounded shapes and moving away from it along some axis, and above every
+    top-level plane moving away from it, nothing can block it any more. Returns (lo, hi,
+    planes) — lo/hi None when the scene has no bounded shapes, planes a list of (normal,
+    offset) — or None when some top-level shape has no box (the ray then marches on)."""
+    cached = getattr(scene, "_escape", False)
+    if cached is not False:
+        return cached
+    from .bounds import info
+
+    def bare(n):
+        while n.op == "material":
+            n = n.children[0]
+        return n
+
+    root = bare(scene.root) if scene.root is not None else None
+    kids = [bare(k) for k in root.children] if root is not None and root.op == "union" else [root]
+    planes, boxes, out = [], [], None
+    for k in kids:
+        if k is None:
+            break
+        if k.op == "plane" and all(isinstance(x, float) for x in (*k.args[0], k.args[1])):
+            planes.append((tuple(k.args[0]), k.args[1]))
+            continue
+        box = info(k).box
+        if box is None:
+            break
+        boxes.append(box)
+    else:
+        if len(planes) <= MAX_ESCAPE_PLANES and scene.dim == 3:
+            lo = tuple(map(min, zip(*(b[0] for b in boxes)))) if boxes else None
+            hi = tuple(map(max, zip(*(b[1] for b in boxes)))) if boxes else None
+            out = (lo, hi, planes)
+    scene._escape = out
+    return out
+
+
+def escaped(p, L, escape):
+    """numpy: which shadow-ray points p (N, 3), moving along L (N, 3), can no longer be
+    blocked (see shadow_escape)."""
+    lo, hi, planes = escape
+    gone = np.ones(len(p), bool)
+    if lo is not None:
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        gone = np.any(((p > hi) & (L >= 0)) | ((p < lo) & (L <= 0)), axis=1)
+    for n, o in planes:
+        n = np.asarray(n)
+        gone &= (p @ n - o > 0) & (L @ n >= 0)
+    return gone

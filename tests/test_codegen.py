@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sdflang
-from sdflang.opencl.codegen import emit_scene, lit
+from sdflang.opencl.codegen import SCENE_BASE, emit_scene, lit
 from sdflang.opencl.program import full_source
 
 from conftest import EXAMPLES, ROOT, check_golden
@@ -36,7 +36,7 @@ def test_literals_read_back_as_the_same_float32(x):
 def test_params_are_uniform_slots_not_literals():
     scene = sdflang.load("param r = 1.2345; sphere(r * 2);")
     code = emit_scene(scene.root, scene.dim)
-    assert "2.469" not in code.source and "U[96]" in code.source
+    assert "2.469" not in code.source and f"U[{SCENE_BASE}]" in code.source
     assert len(code.slots) == 1
 
 

@@ -336,3 +336,26 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     k = render(scene, width=96, height=54, aa=1, aov=True)
     np.testing.assert_array_equal(k.aov[..., 4].ravel() > 0, True)
     assert abs(k.aov[..., 4].mean() - stepsw.mean()) < 0.02 * stepsw.mean()
+
+
+def test_hard_shadow_rays_stop_where_nothing_can_block_them():
+    from sdflang.shading import shadow_escape
+
+    scene = sdflang.load(BENCH[2] if len(BENCH) > 2 else ROOT / "examples" / "repetition.sdf")
+    esc = shadow_escape(scene)
+    assert esc is not None and esc[2]  # a box (infinite along x and z for C) and the floor
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-4, 4, (3000, 3)) * (1, 0.3, 1) + (0, 0.2, 0)
+    field = trace.Field(scene.param_values())
+    keep = field.distance(scene.root, p) > 0.01
+    p = p[keep]
+    n = np.tile([0.0, 1.0, 0.0], (len(p), 1))
+    L = rng.normal(size=(len(p), 3))
+    L /= np.linalg.norm(L, axis=1, keepdims=True)
+    args = (field, scene.root, p, n, np.ones(len(p)), L, np.full(len(p), 100.0), 1, 1e-4, 8.0)
+    from sdflang.shading import escaped
+
+    assert escaped(p + 3 * L, L, esc).mean() > 0.2  # the exit is taken by many of these rays
+    np.testing.assert_array_equal(trace.visibility(*args), trace.visibility(*args, esc))
+    # a shape without a box at the top level (a moved plane) turns the early exit off
+    assert shadow_escape(sdflang.load("translate(0, 1, 0) plane((0, 1, 0), 0); sphere(1);")) is None

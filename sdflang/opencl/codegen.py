@@ -16,7 +16,7 @@ import numpy as np
 from ..ir import Node, Sym
 from ..values import sop
 
-SCENE_BASE = 96  # U[0:96] is the tracer's header (kernels/trace.cl); scene slots follow
+SCENE_BASE = 136  # U[0:136] is the tracer's header (kernels/trace.cl); scene slots follow
 
 
 def lit(x: float) -> str:

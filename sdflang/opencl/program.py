@@ -10,7 +10,7 @@ import numpy as np
 from ..cachedir import cache_dir
 from ..ir import eval_sym
 from ..resources import read_text
-from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, vec
+from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, shadow_escape, vec
 from .codegen import SCENE_BASE, Emitted, emit_scene
 from .tape import DEPTH, Tape, TooDeep, defines, encode
 
@@ -18,6 +18,7 @@ LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
 INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
+ESC_BASE = 96  # U[96:136]: where hard shadow rays may stop (kernels/trace.cl, U_ESC)
 PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
 
 ENGINES = ("auto", "compiled", "tape")
@@ -178,6 +179,15 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
     for i, (kind, v, rgb) in enumerate(ls):
         base = LIGHT_BASE + i * LIGHT_STRIDE
         u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb
+    escape = shadow_escape(scene) if scene.dim == 3 else None
+    if escape is not None:  # hard shadow rays' early exit (shading.shadow_escape)
+        lo, hi, planes = escape
+        u[ESC_BASE] = 1.0
+        if lo is not None:
+            u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
+        u[ESC_BASE + 8] = len(planes)
+        for i, (n, o) in enumerate(planes):
+            u[ESC_BASE + 9 + 4 * i:ESC_BASE + 13 + 4 * i] = (*n, o)
     for i, x in enumerate(slots):
         u[SCENE_BASE + i] = float(eval_sym(x, params, memo))
     return u.astype(np.float32)
@@ -205,7 +215,9 @@ def standalone_source(scene) -> str:
 //   [12] tan(fov/2), [13] epsilon, [14] max distance, [15] shadows (0 none, 1 hard, 2 soft),
 //   [16] shadow softness, [17] ambient, [18:21] background top, [21:24] bottom,
 //   [24] number of lights, [32 + 8*i ...] light i: kind (0 directional, 1 point), xyz (unit
-//   vector towards the light, or position), rgb * intensity;
+//   vector towards the light, or position), rgb * intensity; [96:136] where hard shadow rays
+//   may stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
+//   plane i's normal and offset;
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, lights, vec)
+                       camera_basis, escaped, lights, shadow_escape, vec)
 from .field import Field, default_material
 
 
@@ -80,8 +80,9 @@ def occlusion(field: Field, root, p, n):
     return np.clip(1.0 - 3.0 * occ, 0.0, 1.0)
 
 
-def visibility(field, root, p, n, t, L, ldist, mode, eps, softness):
-    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows."""
+def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None):
+    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows. A
+    hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops."""
     vis = np.ones(len(p))
     if mode == 0:
         return vis
@@ -103,6 +104,9 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness):
         st[go] += dg
         act[idx[blocked]] = False
         act[go[st[go] >= ldist[go]]] = False
+        if mode == 1 and escape is not None:
+            live = go[act[go]]
+            act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
     return vis
 
 
@@ -142,7 +146,8 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             lit = lam > 0
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
-                                      ldist[lit], mode, eps, float(render["shadow_softness"]))
+                                      ldist[lit], mode, eps, float(render["shadow_softness"]),
+                                      shadow_escape(scene))
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
             h = L - dirs[idx]
