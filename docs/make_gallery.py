@@ -73,8 +73,10 @@ def make(name: str) -> dict:
     assert np.all(np.isfinite(warm.rgba)), f"{name}: a non-finite pixel"
     image.write(OUT / f"{name}.png", half(warm.rgba), metadata={"scene": f"examples/{name}.sdf"})
     aa = int(warm.settings["aa"])
-    print(f"{name:10s} first {t1 - t0:6.2f} s  warm {t2 - t1:6.2f} s  (aa {aa})", flush=True)
-    return {"first": round(t1 - t0, 2), "warm": round(t2 - t1, 2), "aa": aa}
+    print(f"{name:10s} first {t1 - t0:6.2f} s  warm {t2 - t1:6.2f} s  (aa {aa}, "
+          f"{warm.engine} engine)", flush=True)
+    return {"first": round(t1 - t0, 2), "warm": round(t2 - t1, 2), "aa": aa,
+            "engine": warm.engine}
 
 
 def make_views(name: str) -> None:
@@ -95,7 +97,7 @@ def markdown(times: dict) -> str:
     for name, title in GALLERY:
         t = times.get(name)
         when = (f"first frame {t['first']:.2f} s, warm {t['warm']:.2f} s, aa {t['aa']}"
-                if t else "not timed")
+                + (f", {t['engine']} engine" if t.get("engine") else "") if t else "not timed")
         out += [f"## {title}", "", f"![{name}](gallery/{name}.png)", "",
                 f"[`examples/{name}.sdf`](../examples/{name}.sdf) — {when}", "",
                 leading_comment(ROOT / "examples" / f"{name}.sdf"), ""]
