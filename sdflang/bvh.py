@@ -56,8 +56,10 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
 
 
 def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:
-    boxed = [k for k in kids if info(k).box is not None and finite(info(k).box)]
-    free = [k for k in kids if not (info(k).box is not None and finite(info(k).box))]
+    boxed, free = [], []
+    for k in kids:
+        box = info(k).box
+        (boxed if box is not None and finite(box) else free).append(k)
     if len(boxed) >= GROUP_MIN:
         tree = _build(boxed, nodes, cost)
     elif len(kids) >= 2:

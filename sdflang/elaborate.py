@@ -98,6 +98,9 @@ class Elaborator:
         self.importing: list = []
         self._reported: set = set()
         self.steps = 0
+        # id(AST node) -> (the node, its value) for number and number-vector literals; holding
+        # the node keeps its id from being reused by another while the elaboration runs
+        self._literals: dict = {}
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
@@ -281,10 +284,15 @@ class Elaborator:
 
     # one method per expression class, found by _EXPR_HANDLERS (a dict: no chain of tests)
     def _number(self, e, scope, ctx):
+        found = self._literals.get(id(e))
+        if found is not None:
+            return found[1]
         v = e.value
         if not math.isfinite(v):
             raise Fault("ArithmeticErr", "this number is too large")
-        return Num((v,))
+        out = Num((v,))
+        self._literals[id(e)] = (e, out)
+        return out
 
     def _bool(self, e, scope, ctx):
         return BoolV(e.value)
@@ -298,6 +306,9 @@ class Elaborator:
         return self.call(e.func.id, e.args, e, scope, ctx)
 
     def _vector(self, e, scope, ctx):
+        found = self._literals.get(id(e))
+        if found is not None:  # a vector of number literals, met before (a loop body)
+            return found[1]
         items = e.items
         if len(items) > 3:
             raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
@@ -308,7 +319,10 @@ class Elaborator:
                 raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
                                       f"not {describe(v)}"))
             comps.append(v.c[0])
-        return Num(tuple(comps))
+        out = Num(tuple(comps))
+        if all(type(it) is ast.Number for it in items):
+            self._literals[id(e)] = (e, out)
+        return out
 
     def _list(self, e, scope, ctx):
         return ListV(tuple(self.expr(it, scope, ctx) for it in e.items))
