@@ -140,3 +140,19 @@ def test_a_scene_too_deep_for_the_tape_falls_back_or_is_refused(device, tmp_path
     assert cli_main(["render", str(f), "--engine", "tape", "-o", str(tmp_path / "x.png"),
                      "--width", "8", "--height", "8"]) == 2
     assert "deeper" in capsys.readouterr().err
+
+
+def test_tape_follows_params_without_rebuilding(device):
+    scene = sdflang.load(ROOT / "examples" / "params.sdf")
+    pts = sample_points(scene, 5000, seed=9)
+    render(scene, width=16, height=9, engine="tape")
+    builds = device.builds
+    for name, info in scene.params.items():
+        values = {name: [x * 0.8 + 0.05 for x in info.default]}
+        if info.lo is not None:
+            values = {name: [min(max(x * 0.8 + 0.05, lo), hi)
+                             for x, lo, hi in zip(info.default, info.lo, info.hi)]}
+        d = scene.eval(pts, params=values, backend="opencl", engine="tape")
+        err = np.abs(d - scene.eval(pts, params=values)) / (1 + np.linalg.norm(pts, axis=1))
+        assert err.max() <= 1e-5, name
+    assert device.builds == builds
