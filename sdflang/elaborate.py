@@ -19,6 +19,7 @@ from .builtins import Bail, bind_call
 from .ir import Interner, Sym
 from .scene import ParamInfo, Scene
 from .settings import Settings
+from .shading import MAX_LIGHTS
 from .syntax import ast
 from .syntax.parser import decode, parse
 from .values import (APPLICABLE, BoolV, ChainV, Fault, ListV, MaterialV, ModifierV, Num, OperatorV,
@@ -269,6 +270,9 @@ class Elaborator:
         entry = spec.BY_NAME[name]
         if name in self.settings.given and name != "light":
             raise Bail(dg.SettingError(e.span, f"`{name}` is given twice; a scene has one"))
+        if name == "light" and len(self.settings.lights) >= MAX_LIGHTS:
+            raise Bail(dg.LimitError(e.span, f"a scene has at most {MAX_LIGHTS} lights",
+                                     help="the tracer's uniform buffer holds that many"))
         args = e.args if isinstance(e, ast.Call) else ()
         b = self.bind(entry, args, e.span, scope, ctx)
         if name == "camera":

@@ -62,7 +62,7 @@ def lights(settings, params: dict) -> list[tuple]:
     """(0 directional / 1 point, unit vector towards the light or the position, rgb*intensity)."""
     memo: dict = {}
     out = []
-    for li in settings.all_lights()[:MAX_LIGHTS]:
+    for li in settings.all_lights():
         v = vec(li.vector, params, memo)
         rgb = vec(li.color, params, memo) * float(eval_sym(li.intensity, params, memo))
         if li.kind == "directional":

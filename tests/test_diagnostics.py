@@ -124,6 +124,7 @@ CASES = [
     # ------------------------------------------------------------------ limits (§3)
     case("recursion_never_ends", (dg.RecursionLimit, 1, 35), msg="`grow`"),
     case("loop_too_many_iterations", (dg.LimitError, 1, 10), msg="100000"),
+    case("limit_too_many_lights", (dg.LimitError, 10, 1), msg="at most 8 lights"),
     case("loop_iterations_per_file", (dg.LimitError, 3, 1), msg="100000"),
     # ------------------------------------------------------------------ imports (§3)
     case("import_missing_file", (dg.ImportErr, 1, 1), msg="no_such_lib.sdf"),
