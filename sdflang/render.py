@@ -113,10 +113,11 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
         dev = runtime.get_runtime(device).describe()
     else:
         raise ValueError(f"unknown back end `{backend}`")
-    rgba = _downsample(rgba, n)
-    from .shading import tone
+    rgba = _downsample(rgba, n)  # a fresh array (or the frame's own): changed in place
+    exposure, tonemap = float(st["exposure"]), st["tonemap"]
+    if exposure != 1.0 or tonemap != "none":  # else the image is already final
+        from .shading import tone
 
-    rgba = np.concatenate([tone(rgba[..., :3], float(st["exposure"]), st["tonemap"]),
-                           rgba[..., 3:]], axis=-1).astype(rgba.dtype)
+        rgba[..., :3] = tone(rgba[..., :3], exposure, tonemap)
     return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st,
                     engine=engine if backend == "opencl" else "")
