@@ -51,6 +51,14 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, VT *r, VT
         ES[sd - 2] = ES[sd - 1] + (ES[sd - 2] - ES[sd - 1]) * (h);                         \
         EH[sd - 2] = EH[sd - 1] + (EH[sd - 2] - EH[sd - 1]) * (h);                         \
     }
+// the texture colour of entry sc-2 where m, else that of sc-1, into sc-2
+#define CSEL(MASK)                                                                         \
+    {                                                                                      \
+        VI m_ = (MASK);                                                                    \
+        CR[sc - 2] = VSEL(CR[sc - 1], CR[sc - 2], m_);                                     \
+        CG[sc - 2] = VSEL(CG[sc - 1], CG[sc - 2], m_);                                     \
+        CB[sc - 2] = VSEL(CB[sc - 1], CB[sc - 2], m_);                                     \
+    }
 #ifdef SCENE_3D
 #define BOXD(a) sd_box(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2], a[3], a[4], a[5], 0.0f)
 #else
@@ -191,19 +199,13 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, VT *r, VT
             sc++; pc += 4;
             break;
         case OP_CHECKER: {
-            VI m = tx_checker(PT, a[0]);
-            CR[sc - 2] = VSEL(CR[sc - 1], CR[sc - 2], m);
-            CG[sc - 2] = VSEL(CG[sc - 1], CG[sc - 2], m);
-            CB[sc - 2] = VSEL(CB[sc - 1], CB[sc - 2], m);
+            CSEL(tx_checker(PT, a[0]));
             sc--; pc += 2;
             break;
         }
         case OP_STRIPES: {
             const int axis = (int)a[0];
-            VI m = tx_stripes(axis == 0 ? PX[pp] : axis == 1 ? PY[pp] : PZ[pp], a[1]);
-            CR[sc - 2] = VSEL(CR[sc - 1], CR[sc - 2], m);
-            CG[sc - 2] = VSEL(CG[sc - 1], CG[sc - 2], m);
-            CB[sc - 2] = VSEL(CB[sc - 1], CB[sc - 2], m);
+            CSEL(tx_stripes(axis == 0 ? PX[pp] : axis == 1 ? PY[pp] : PZ[pp], a[1]));
             sc--; pc += 3;
             break;
         }
@@ -237,6 +239,7 @@ done:
 #undef BLEND
 #undef NEWPOINT
 #undef BOXD
+#undef CSEL
 }
 
 #ifdef SCENE_3D

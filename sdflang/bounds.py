@@ -168,13 +168,14 @@ def _point_box(op, args, box, child_exact):
     raise KeyError(op)
 
 
+# IR op -> whether the spec entry it lowers from gives an exact distance; per-axis scaling is
+# the one IR op whose entry (scale) is exact only in its other form
+_EXACT = {op: e.exact == "exact" for e in spec.ENTRIES for op in e.lowers_to}
+_EXACT["scale_axes"] = False
+
+
 def _exact(op: str) -> bool:
-    e = spec.BY_NAME.get(op)
-    if op == "scale_axes":
-        return False
-    if op in ("repeat_limited",):
-        return True
-    return e is not None and e.exact == "exact"
+    return _EXACT.get(op, False)
 
 
 def info(node: Node) -> Info:

@@ -21,6 +21,11 @@ import numpy as np
 from .bounds import finite, info
 from .ir import Interner, Node
 
+# point operations whose distance is their child's, unchanged: a threshold (the best distance
+# an enclosing union already has) passes through them to the groups below
+SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_polar", "revolve",
+                 "material")
+
 GROUP_MIN = 8  # a union with fewer bounded children is left alone
 LEAF = 4  # children per innermost group
 COSTLY = 12  # IR nodes below a child that earn it a box of its own in a small union
@@ -102,3 +107,14 @@ def _wrap(items: list, boxes: np.ndarray, nodes: Interner, cost: dict) -> Node:
     lo = tuple(map(float, boxes[:, 0].min(axis=0)))
     hi = tuple(map(float, boxes[:, 1].max(axis=0)))
     return nodes.node("bound", (lo, hi), (nodes.node("union", (), kids),))
+
+
+def reaches_group(node: Node, memo: dict) -> bool:
+    """Whether a group is reachable from `node` through unions and distance-preserving
+    operations (so that a threshold passed to `node` can skip it); memoised in `memo`."""
+    key = id(node)
+    if key not in memo:
+        memo[key] = node.op == "bound" or (
+            node.op in ("union", *SAME_DISTANCE)
+            and any(reaches_group(c, memo) for c in node.children))
+    return memo[key]

@@ -135,3 +135,10 @@ def node_count(root: Node) -> int:
         stack.extend(n.children)
         stack.extend(a for a in n.args if isinstance(a, Node))
     return len(seen)
+
+
+def regular_polygon_unit(n: int) -> list[tuple[float, float]]:
+    """The vertices of `regular_polygon(n, 1)`: (-sin(k*tau/n), cos(k*tau/n)), the first at
+    (0, 1); every back end scales these by r."""
+    k = np.arange(n) * (2 * math.pi / n)
+    return [(float(-np.sin(x)), float(np.cos(x))) for x in k]

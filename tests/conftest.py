@@ -29,3 +29,14 @@ def check_golden(path: Path, actual: str, bless: bool) -> None:
         return
     expected = path.read_text(encoding="utf-8")
     assert actual == expected, f"{path.relative_to(ROOT)} differs (pytest --bless to accept)"
+
+
+@pytest.fixture(scope="session")
+def device():
+    """The OpenCL runtime the tests use (skipped where no device exists)."""
+    from sdflang.opencl import runtime
+
+    try:
+        return runtime.get_runtime()
+    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
+        pytest.skip(str(e))

@@ -8,19 +8,11 @@ from hypothesis import HealthCheck, given, settings
 
 import sdflang
 from sdflang.cli import main as cli_main
-from sdflang.opencl import program, runtime
+from sdflang.opencl import program
 from sdflang.render import render
 
 from conftest import ROOT
 from test_opencl import SCENES, _compare_renders, sample_points, shapes
-
-
-@pytest.fixture(scope="module")
-def device():
-    try:
-        return runtime.get_runtime()
-    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
-        pytest.skip(str(e))
 
 
 def big_scene(n: int, shadows: str = "hard") -> str:

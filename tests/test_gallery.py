@@ -9,7 +9,6 @@ import pytest
 
 import sdflang
 from sdflang import image
-from sdflang.opencl import runtime
 from sdflang.render import VIEWS, render
 
 from conftest import ROOT
@@ -18,14 +17,6 @@ _spec = importlib.util.spec_from_file_location("make_gallery", ROOT / "docs" / "
 gallery = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(gallery)
 NAMES = [name for name, _ in gallery.GALLERY]
-
-
-@pytest.fixture(scope="module")
-def device():
-    try:
-        return runtime.get_runtime()
-    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
-        pytest.skip(str(e))
 
 
 def test_the_gallery_has_at_least_eight_example_scenes():

@@ -38,14 +38,6 @@ def sample_points(scene, n: int, seed: int = 0) -> np.ndarray:
     return np.concatenate([box, near, far])
 
 
-@pytest.fixture(scope="session")
-def device():
-    try:
-        return runtime.get_runtime()
-    except runtime.DeviceError as e:  # pragma: no cover - CI has PoCL
-        pytest.skip(str(e))
-
-
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_distances_agree_with_the_oracle(path, device):
     scene = sdflang.load(path)

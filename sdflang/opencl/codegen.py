@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..ir import Node, Sym
+from ..bvh import SAME_DISTANCE, reaches_group
+from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
 
 SCENE_BASE = 136  # U[0:136] is the tracer's header (kernels/trace.cl); scene slots follow
@@ -51,6 +52,7 @@ class _Emitter:
         self.memo: dict = {}
         self.journals: list[list] = []  # keys memoised inside the open `if` blocks
         self.blocks = 0
+        self.reach: dict = {}  # bvh.reaches_group's memo
 
     # ---------------------------------------------------------------- values
     def u(self, x) -> str:
@@ -95,12 +97,7 @@ class _Emitter:
         self.lines.append("    }")
 
     def has_bound(self, node: Node) -> bool:
-        """Whether a group is reachable from `node` through distance-preserving operations."""
-        key = ("has_bound", id(node))
-        if key not in self.memo:
-            self.memo[key] = node.op == "bound" or (
-                node.op in ("union", *SAME_DISTANCE) and any(map(self.has_bound, node.children)))
-        return self.memo[key]
+        return reaches_group(node, self.reach)
 
     def box_dist(self, node: Node, p: tuple) -> str:
         """The signed distance to a `bound` node's box, by the library's box."""
@@ -331,7 +328,9 @@ def _half(x):
     return sop("mul", x, 0.5)
 
 
-def _seg(e, a, b):
+def segment_operands(a, b) -> list:
+    """a, b - a and 1/dot(b - a, b - a) (0 when a == b): what the library's segment and capsule
+    take (both engines)."""
     ba = tuple(sop("sub", y, x) for x, y in zip(a, b))
     dd = 0.0
     for c in ba:
@@ -340,7 +339,11 @@ def _seg(e, a, b):
         inv = Sym("select", (Sym("gt", (dd, 0.0)), Sym("div", (1.0, dd)), 0.0))
     else:
         inv = 1.0 / dd if dd > 0 else 0.0
-    return ", ".join(e.u(x) for x in (*a, *ba, inv))
+    return [*a, *ba, inv]
+
+
+def _seg(e, a, b):
+    return ", ".join(e.u(x) for x in segment_operands(a, b))
 
 
 def _poly(e, p, points):
@@ -348,8 +351,7 @@ def _poly(e, p, points):
 
 
 def _regular(e, p, n, r):
-    k = np.arange(n) * (2 * math.pi / n)
-    unit = [(float(-np.sin(x)), float(np.cos(x))) for x in k]
+    unit = regular_polygon_unit(n)
     return f"sd_polygon({p[0]}, {p[1]}, {e.const_array(unit)}, {n}, {e.u(r)})"
 
 
@@ -379,10 +381,6 @@ PRIMS = {
     "polygon": _poly,
     "regular_polygon": _regular,
 }
-
-# point operations whose distance is their child's, unchanged: a threshold passes through
-SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_polar", "revolve",
-                 "material")
 
 COMBINE = ("union", "intersection", "difference", "smooth_union", "smooth_intersection",
            "smooth_difference")

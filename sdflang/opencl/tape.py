@@ -30,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..ir import Node, Sym, eval_sym
+from ..bvh import SAME_DISTANCE, reaches_group
+from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
-from .codegen import SAME_DISTANCE
+from .codegen import segment_operands
 
 DEPTH = 32  # the interpreter's stack depth (kernels/tape.cl, TAPE_DEPTH)
 
@@ -65,26 +66,8 @@ def _half(x):
     return sop("mul", x, 0.5)
 
 
-def _seg(a, b):
-    """a, b - a and 1/dot(b - a, b - a) (0 when a == b), as the library's segment wants."""
-    ba = tuple(sop("sub", y, x) for x, y in zip(a, b))
-    dd = 0.0
-    for c in ba:
-        dd = sop("add", dd, sop("mul", c, c))
-    if isinstance(dd, Sym):
-        inv = Sym("select", (Sym("gt", (dd, 0.0)), Sym("div", (1.0, dd)), 0.0))
-    else:
-        inv = 1.0 / dd if dd > 0 else 0.0
-    return [*a, *ba, inv]
-
-
 def _vertices(points, scale):
     return [float(len(points)), scale, *(float(c) for pt in points for c in pt)]
-
-
-def _regular(n, r):
-    k = np.arange(n) * (2 * math.pi / n)
-    return _vertices([(float(-np.sin(x)), float(np.cos(x))) for x in k], r)
 
 
 # IR primitive -> (opcode, operands from its args)
@@ -93,16 +76,16 @@ PRIMS = {
     "box": ("BOX", lambda s, rnd: [*map(_half, s), rnd]),
     "torus": ("TORUS", lambda a, b: [a, b]),
     "cylinder": ("CYLINDER", lambda r, h: [r, _half(h)]),
-    "capsule": ("CAPSULE", lambda a, b, r: [*_seg(a, b), r]),
+    "capsule": ("CAPSULE", lambda a, b, r: [*segment_operands(a, b), r]),
     "cone": ("CONE", lambda r1, r2, h: [r1, r2, _half(h)]),
     "plane": ("PLANE", lambda n, o: [*n, *([0.0] * (3 - len(n))), o]),
     "ellipsoid": ("ELLIPSOID", lambda r: [*r]),
     "octahedron": ("OCTAHEDRON", lambda s: [s]),
     "circle": ("CIRCLE", lambda r: [r]),
     "rect": ("RECT", lambda s, rnd: [*map(_half, s), rnd]),
-    "segment": ("SEGMENT", lambda a, b: _seg(a, b)),
+    "segment": ("SEGMENT", segment_operands),
     "polygon": ("POLYGON", lambda pts: _vertices(pts, 1.0)),
-    "regular_polygon": ("POLYGON", _regular),
+    "regular_polygon": ("POLYGON", lambda n, r: _vertices(regular_polygon_unit(n), r)),
 }
 COMBINE = {"union": "UNION", "intersection": "INTERSECTION", "difference": "DIFFERENCE",
            "smooth_union": "SMOOTH_UNION", "smooth_intersection": "SMOOTH_INTERSECTION",
@@ -160,11 +143,7 @@ class _Encoder:
                 raise TooDeep(stack)
 
     def has_bound(self, node: Node) -> bool:
-        key = id(node)
-        if key not in self.bound_memo:
-            self.bound_memo[key] = node.op == "bound" or (
-                node.op in ("union", *SAME_DISTANCE) and any(map(self.has_bound, node.children)))
-        return self.bound_memo[key]
+        return reaches_group(node, self.bound_memo)
 
     # ---------------------------------------------------------------- shapes
     def node(self, n: Node, tau: bool):

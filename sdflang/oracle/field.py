@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..ir import Node, Sym, eval_sym
+from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from . import texture
 
 TAU = 2.0 * np.pi
@@ -156,8 +156,7 @@ def sd_polygon(env, p, points):
 
 
 def regular_polygon_vertices(n: int, r):
-    k = np.arange(n) * (TAU / n)
-    return np.stack([-np.sin(k) * r, np.cos(k) * r], axis=1)
+    return np.array(regular_polygon_unit(n)) * r
 
 
 def sd_regular_polygon(env, p, n, r):
