@@ -5,6 +5,11 @@
 // union; exact outside the shapes, a bound inside where they overlap
 FN VT op_union(VT a, VT b) { return vmin(a, b); }
 
+// a group behind its box (sdflang/bvh.py): s, raised to the box distance b outside the box
+FN VT op_bound(VT s, VT b) { return VSEL(s, b, VM(b > s) & VM(b > 0.0f)); }
+// the same for a group whose distance is only a bound: left as it is where `contract`
+FN VT op_bound_loose(VT s, VT b, int contract) { return contract ? s : op_bound(s, b); }
+
 // intersection; bound
 FN VT op_intersection(VT a, VT b) { return vmax(a, b); }
 

@@ -76,3 +76,6 @@ FN VT vmix(VT a, VT b, VT t) { return a + (b - a) * t; }
 // generated straight-line code does not read T)
 #define SCENE_PARAMS constant float *U, global const float *restrict T
 #define SCENE_ARGS U, T
+// U[U_CONTRACT] != 0 (the eval kernels): every shape's distance is the contract's own; else (the
+// tracer) a group whose shapes are only bounds is raised to its box distance outside its box
+#define U_CONTRACT 27

@@ -11,8 +11,8 @@
 
 // one scene evaluation at a packet of points: the distance, and with `mat` the material
 static __attribute__((noinline)) SDF_TARGET
-VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, VT *r, VT *g, VT *b,
-            VT *sp, VT *sh) {
+VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contract, VT *r,
+            VT *g, VT *b, VT *sp, VT *sh) {
     VT PX[TS], PY[TS], PZ[TS];  // the point stack
     VT D[TS];                   // the distance stack
     VT BS[TS];                  // saved BEST values
@@ -175,19 +175,20 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, VT *r, VT
             sd--; pc += 2;
             break;
         // ---- groups
-        case OP_GROUP: {
+        case OP_GROUP: {  // a[7]: the group's distance is only a bound
             VT bd = BOXD(a);
-            if (VANY(bd < best)) {
-                pc += 8;
+            if (VANY(VM(bd < best) | VM(bd <= 0.0f)) || (contract && a[7] != 0.0f)) {
+                pc += 9;
             } else {
                 PUSHD(bd);
                 pc = (int)a[6];
             }
             break;
         }
-        case OP_GROUP_END:  // max(group, box), the group's material
-            D[sd - 1] = vmax(D[sd - 1], BOXD(a));
-            pc += 7;
+        case OP_GROUP_END:  // the group behind its box, the group's material
+            D[sd - 1] = a[6] != 0.0f ? op_bound_loose(D[sd - 1], BOXD(a), contract)
+                                     : op_bound(D[sd - 1], BOXD(a));
+            pc += 8;
             break;
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
@@ -245,17 +246,19 @@ done:
 #ifdef SCENE_3D
 FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT unused;
-    return tape_run(x, y, z, T, 0, &unused, &unused, &unused, &unused, &unused);
+    return tape_run(x, y, z, T, 0, U[U_CONTRACT] != 0.0f, &unused, &unused, &unused, &unused,
+                    &unused);
 }
 FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
-    return tape_run(x, y, z, T, 1, r, g, b, sp, sh);
+    return tape_run(x, y, z, T, 1, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
 }
 #else
 FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
     VT unused;
-    return tape_run(x, y, (VT)(0.0f), T, 0, &unused, &unused, &unused, &unused, &unused);
+    return tape_run(x, y, (VT)(0.0f), T, 0, U[U_CONTRACT] != 0.0f, &unused, &unused, &unused,
+                    &unused, &unused);
 }
 FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
-    return tape_run(x, y, (VT)(0.0f), T, 1, r, g, b, sp, sh);
+    return tape_run(x, y, (VT)(0.0f), T, 1, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
 }
 #endif

@@ -74,6 +74,30 @@ FN VI shadow_escaped(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz) {
     return gone;
 }
 
+// soft shadow rays' early exit (sdflang/shading.py, slope and settled): a lower bound, for every
+// later point of rays now at (x, y, z), s along them and moving along (lx, ly, lz), of the
+// scene's distance there over the distance along the ray (0 where none is known)
+FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s) {
+    constant float *E = U + U_ESC;
+    VT lb = (VT)(INFINITY);
+    if (E[1] != 0.0f) {
+        VT qx = vmax(vmax(E[2] - x, x - E[5]), (VT)(0.0f));
+        VT qy = vmax(vmax(E[3] - y, y - E[6]), (VT)(0.0f));
+        VT qz = vmax(vmax(E[4] - z, z - E[7]), (VT)(0.0f));
+        VT b = vlen3(qx, qy, qz);
+        VT g = qx * VSEL(-lx, lx, VM(x > E[5])) + qy * VSEL(-ly, ly, VM(y > E[6])) +
+               qz * VSEL(-lz, lz, VM(z > E[7]));
+        lb = vmin(b / s, g / vmax(b, (VT)(1e-30f)));
+    }
+    const int np = (int)E[8];
+    for (int i = 0; i < np; i++) {
+        constant float *P = E + 9 + 4 * i;
+        lb = vmin(lb, vmin((x * P[0] + y * P[1] + z * P[2] - P[3]) / s,
+                           lx * P[0] + ly * P[1] + lz * P[2]));
+    }
+    return lb;
+}
+
 // the normal step: float32 needs it to grow with the distance from the origin
 FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
 
@@ -258,6 +282,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     const int nl = (int)U[U_NLIGHTS];
     const int shadows = (int)U[U_SHADOWS];
     const int escape = shadows == 1 && U[U_ESC] != 0.0f;
+    const int settle = shadows == 2 && U[U_ESC] != 0.0f && U[U_ESC + 33] != 0.0f;
     const float soft = U[U_SOFT];
     for (int l = 0; l < nl; l++) {
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
@@ -301,6 +326,12 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             if (escape)                                                                    \
                 sact[k] &= ~shadow_escaped(U, sx[k] + LX * st[k], sy[k] + LY * st[k],      \
                                            sz[k] + LZ * st[k], LX, LY, LZ);                \
+            if (settle) {                                                                  \
+                VT lb = shadow_slope(U, sx[k] + LX * st[k], sy[k] + LY * st[k],            \
+                                     sz[k] + LZ * st[k], LX, LY, LZ, st[k]);               \
+                sact[k] &= ~(VM(st[k] >= 1e-3f) & VM(lb >= eps) & VM(lb * st[k] >= eps) &  \
+                             VM(soft * lb >= vis[k]));                                     \
+            }                                                                              \
             any_active |= sact[k];                                                         \
         }
 // a directional light's direction is uniform: scalars keep the loop's registers for the rays

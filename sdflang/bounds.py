@@ -169,9 +169,11 @@ def _point_box(op, args, box, child_exact):
 
 
 # IR op -> whether the spec entry it lowers from gives an exact distance; per-axis scaling is
-# the one IR op whose entry (scale) is exact only in its other form
+# the one IR op whose entry (scale) is exact only in its other form, and a material (no
+# distance of its own) is as exact as its child
 _EXACT = {op: e.exact == "exact" for e in spec.ENTRIES for op in e.lowers_to}
 _EXACT["scale_axes"] = False
+_EXACT["material"] = True  # a material leaves its child's distance as it is
 
 
 def _exact(op: str) -> bool:

@@ -4,14 +4,18 @@
 (`bounds.info`): the unbounded children stay first, the bounded ones become a binary tree of
 `bound(lo, hi) { union { … } }` nodes, split at the median of the children's box centres along
 the widest axis, with at most LEAF children per innermost group. In a smaller union, a child
-of at least COSTLY IR nodes gets a box of its own.
+of at least COSTLY IR nodes gets a box of its own. At the top level (the root, or the children
+of a root union, under any materials), every boxed shape whose distance is only a bound gets a
+box of its own too, so that each top-level shape's distance is at least the distance to its box
+(what soft shadow rays' early exit relies on, shading.shadow_escape).
 
-The meaning of `bound(lo, hi) S` is `max(S, box(p))`, box the exact signed distance to the box
-(lo, hi). It is a valid distance bound wherever S is (the box contains S's solid, so box <= S's
-true distance outside it and box <= S inside S), and it is the same as S for an exact S. Both
-back ends evaluate exactly that; the OpenCL back end also skips a group when its box is farther
-than the distance the enclosing union already has — a skipped group's value (its box distance)
-is then no smaller than that distance, so the union's result is the same (docs/rendering.md,
+The meaning of `bound(lo, hi) S` is `max(S, b)` where the box distance b (the exact signed
+distance to the box (lo, hi)) is positive, and S inside the box. It is a valid distance bound
+wherever S is (the box contains S's solid, so b <= S's true distance outside it), the same as S
+for an exact S, and S's own value at every point of its box. Both back ends evaluate exactly
+that; the OpenCL back end also skips a group when its box distance is positive and no nearer
+than the distance the enclosing union already has — a skipped group's value (at least b) is
+then no smaller than that distance, so the union's result is the same (docs/rendering.md,
 "Bounding volumes").
 """
 from __future__ import annotations
@@ -29,6 +33,7 @@ SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_pola
 GROUP_MIN = 8  # a union with fewer bounded children is left alone
 LEAF = 4  # children per innermost group
 COSTLY = 12  # IR nodes below a child that earn it a box of its own in a small union
+TOP_BOUNDS = True  # top-level shapes that are only bounds get boxes of their own
 
 
 def group(root: Node | None, nodes: Interner) -> Node | None:
@@ -57,7 +62,29 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
         else:
             out = n
         done[id(n)] = out
-    return done[id(root)]
+    return _bound_top(done[id(root)], nodes) if TOP_BOUNDS else done[id(root)]
+
+
+def _bound_top(n: Node, nodes: Interner) -> Node:
+    if n.op == "material":
+        kid = _bound_top(n.children[0], nodes)
+        return n if kid is n.children[0] else nodes.node("material", n.args, (kid,))
+    if n.op == "union":
+        kids = tuple(_boxed(k, nodes) for k in n.children)
+        return n if all(a is b for a, b in zip(kids, n.children)) else nodes.node("union", (), kids)
+    return _boxed(n, nodes)
+
+
+def _boxed(k: Node, nodes: Interner) -> Node:
+    """A top-level shape behind its own box, unless its distance is exact (never below its box
+    distance already) or it has a box already or none."""
+    bare = k
+    while bare.op == "material":
+        bare = bare.children[0]
+    i = info(k)
+    if i.exact or bare.op == "bound" or i.box is None or not finite(i.box):
+        return k
+    return nodes.node("bound", i.box, (k,))
 
 
 def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:

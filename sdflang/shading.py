@@ -11,6 +11,7 @@ multi-tap occlusion (1 with ao = false). Fog mixes a hit towards the background 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -72,16 +73,23 @@ def lights(settings, params: dict) -> list[tuple]:
     return out
 
 
-# ---------------------------------------------------------------- hard shadow rays' early exit
+# ---------------------------------------------------------------- shadow rays' early exit
 MAX_ESCAPE_PLANES = 6
 
 
-def shadow_escape(scene):
-    """Where a hard shadow ray may stop, lit, before max_distance: once it is outside the box of
-    the scene's bounded shapes and moving away from it along some axis, and above every
-    top-level plane moving away from it, nothing can block it any more. Returns (lo, hi,
-    planes) — lo/hi None when the scene has no bounded shapes, planes a list of (normal,
-    offset) — or None when some top-level shape has no box (the ray then marches on)."""
+class Escape(NamedTuple):
+    lo: tuple | None  # the box of the top-level bounded shapes (None: there are none)
+    hi: tuple | None
+    planes: list  # the top-level planes, as (unit normal, offset)
+    soft: bool  # every bounded top-level shape's distance is at least its box distance
+
+
+def shadow_escape(scene) -> Escape | None:
+    """Where a shadow ray may stop before max_distance. A hard one: once it is outside the box
+    of the scene's bounded shapes and moving away from it along some axis, and above every
+    top-level plane moving away from it, nothing can block it any more. A soft one (when
+    `soft`): once no later step can lower its visibility (see `settled`). None when some
+    top-level shape has no box (the ray then marches on)."""
     cached = getattr(scene, "_escape", False)
     if cached is not False:
         return cached
@@ -94,22 +102,23 @@ def shadow_escape(scene):
 
     root = bare(scene.root) if scene.root is not None else None
     kids = [bare(k) for k in root.children] if root is not None and root.op == "union" else [root]
-    planes, boxes, out = [], [], None
+    planes, boxes, soft, out = [], [], True, None
     for k in kids:
         if k is None:
             break
         if k.op == "plane" and all(isinstance(x, float) for x in (*k.args[0], k.args[1])):
             planes.append((tuple(k.args[0]), k.args[1]))
             continue
-        box = info(k).box
-        if box is None:
+        i = info(k)
+        if i.box is None:
             break
-        boxes.append(box)
+        boxes.append(i.box)
+        soft = soft and (i.exact or k.op == "bound")
     else:
         if len(planes) <= MAX_ESCAPE_PLANES and scene.dim == 3:
             lo = tuple(map(min, zip(*(b[0] for b in boxes)))) if boxes else None
             hi = tuple(map(max, zip(*(b[1] for b in boxes)))) if boxes else None
-            out = (lo, hi, planes)
+            out = Escape(lo, hi, planes, soft)
     scene._escape = out
     return out
 
@@ -117,7 +126,7 @@ def shadow_escape(scene):
 def escaped(p, L, escape):
     """numpy: which shadow-ray points p (N, 3), moving along L (N, 3), can no longer be
     blocked (see shadow_escape)."""
-    lo, hi, planes = escape
+    lo, hi, planes, _ = escape
     gone = np.ones(len(p), bool)
     if lo is not None:
         lo, hi = np.asarray(lo), np.asarray(hi)
@@ -126,3 +135,33 @@ def escaped(p, L, escape):
         n = np.asarray(n)
         gone &= (p @ n - o > 0) & (L @ n >= 0)
     return gone
+
+
+def slope(p, L, s, escape):
+    """numpy: a lower bound, for every later point p + L*u (u >= 0) of shadow rays now at
+    distance s along them, of the scene's distance there divided by s + u; 0 where none is
+    known (see kernels/trace.cl, shadow_slope). Each top-level bounded shape's distance is at
+    least the box's distance b, which is convex along the ray, so b(s + u) >= b + g*u with g its
+    derivative; a plane's height h grows as h + c*u. And (a + g*u)/(s + u) >= min(a/s, g)."""
+    lo, hi, planes, _ = escape
+    lb = np.full(len(p), np.inf)
+    if lo is not None:
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        b = np.sqrt(np.sum(q * q, axis=1))
+        g = np.sum(q * np.where(p > hi, L, -L), axis=1) / np.maximum(b, 1e-30)
+        lb = np.minimum(lb, np.minimum(b / s, g))
+    for n, o in planes:
+        n = np.asarray(n)
+        lb = np.minimum(lb, np.minimum((p @ n - o) / s, L @ n))
+    return lb
+
+
+def settled(p, L, s, vis, eps, softness, escape):
+    """numpy: which soft shadow rays, at p moving along L with s travelled and visibility vis
+    so far, can neither be blocked nor darkened by a later step: the later penumbra terms
+    k*d/s are all at least k*slope >= vis, and d >= slope*s stays above the hit threshold
+    eps*max(1, s)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lb = slope(p, L, s, escape)
+    return (s >= 1e-3) & (lb >= eps) & (lb * s >= eps) & (softness * lb >= vis)

@@ -60,7 +60,7 @@ _SCATTER = st.lists(st.tuples(st.integers(-6, 6), st.integers(-2, 2), st.integer
                               st.sampled_from(["sphere(0.4)", "box(0.6)", "torus(0.4, 0.1)",
                                                "rotate(x = 30) cylinder(0.2, 0.7)",
                                                "scale((1, 2, 1)) sphere(0.3)",
-                                               "round(0.05) box(0.4)",
+                                               "round(0.05) box(0.4)", "ellipsoid((0.3, 0.5, 0.4))",
                                                "smooth_union(0.2) { sphere(0.3); box(0.4); }"])),
                     min_size=bvh.GROUP_MIN, max_size=40)
 
@@ -70,17 +70,23 @@ _SCATTER = st.lists(st.tuples(st.integers(-6, 6), st.integers(-2, 2), st.integer
 def test_grouping_keeps_the_solid_and_exact_distances(items):
     body = " ".join(f"translate({x}, {y}, {z}) {s};" for x, y, z, s in items)
     grouped = sdflang.load(f"plane((0, 1, 0), -3); {body}")
-    saved = bvh.GROUP_MIN, bvh.COSTLY
-    bvh.GROUP_MIN, bvh.COSTLY = 10 ** 9, 10 ** 9
+    saved = bvh.GROUP_MIN, bvh.COSTLY, bvh.TOP_BOUNDS
+    bvh.GROUP_MIN, bvh.COSTLY, bvh.TOP_BOUNDS = 10 ** 9, 10 ** 9, False
     try:
         plain = sdflang.load(f"plane((0, 1, 0), -3); {body}")
     finally:
-        bvh.GROUP_MIN, bvh.COSTLY = saved
+        bvh.GROUP_MIN, bvh.COSTLY, bvh.TOP_BOUNDS = saved
     assert "bound" in {n.op for n in nodes_of(grouped.root)}
     assert "bound" not in {n.op for n in nodes_of(plain.root)}
     pts = np.random.default_rng(len(items)).uniform(-9, 9, (5000, 3))
-    a, b = grouped.eval(pts), plain.eval(pts)
+    b = plain.eval(pts)
+    # the contract's distances (eval) are untouched by the groups
+    np.testing.assert_array_equal(grouped.eval(pts), b)
+    # the tracer's are a tighter bound: raised to the box distance outside a group's box only
+    a = Field(grouped.param_values(), tracing=True).distance(grouped.root, pts)
     assert np.all(np.sign(a) == np.sign(b)) and np.all(a >= b - 1e-12)
+    # inside the solid every shape keeps its own distance (an ellipsoid's is not above its box's)
+    np.testing.assert_array_equal(a[b < 0], b[b < 0])
     if bounds.info(plain.root).exact:
         np.testing.assert_allclose(a, b, atol=1e-12)
     # the colour rules see the same nearest child

@@ -351,3 +351,72 @@ def test_hard_shadow_rays_stop_where_nothing_can_block_them():
     np.testing.assert_array_equal(trace.visibility(*args), trace.visibility(*args, esc))
     # a shape without a box at the top level (a moved plane) turns the early exit off
     assert shadow_escape(sdflang.load("translate(0, 1, 0) plane((0, 1, 0), 0); sphere(1);")) is None
+
+
+SOFT_SCENES = [
+    # exact shapes only
+    "plane((0, 1, 0), 0); translate(0, 1, 0) sphere(1); translate(2.5, 0.5, 0) box((1, 1, 1));",
+    # shapes whose distance is only a bound, each put behind its box at the top level
+    "plane((0, 1, 0), -1); smooth_union(0.4) { sphere(1); translate(1.2, 0, 0) sphere(0.6); }"
+    " color(1, 0, 0) intersection { translate(-2, 0, 0) box((1, 1, 1)); sphere(2.3); }",
+]
+
+
+@pytest.mark.parametrize("src", SOFT_SCENES + ["showcase"], ids=["exact", "bounds", "showcase"])
+def test_soft_shadow_rays_stop_where_no_step_can_darken_them(src):
+    from sdflang.shading import settled, shadow_escape
+
+    scene = sdflang.load(ROOT / "examples" / "showcase.sdf") if src == "showcase" else sdflang.load(src)
+    esc = shadow_escape(scene)
+    assert esc is not None and esc.soft
+    rng = np.random.default_rng(5)
+    field = trace.Field(scene.param_values())
+    p = rng.uniform(-3, 3, (4000, 3)) * (1, 0.5, 1)
+    p = p[field.distance(scene.root, p) > 0.01]
+    n = np.tile([0.0, 1.0, 0.0], (len(p), 1))
+    L = rng.normal(size=(len(p), 3)) + (0, 1.5, 0)
+    L /= np.linalg.norm(L, axis=1, keepdims=True)
+    calls = []
+    distance = field.distance
+    field.distance = lambda node, q: calls.append(len(q)) or distance(node, q)
+    args = (field, scene.root, p, n, np.ones(len(p)), L, np.full(len(p), 100.0), 2, 1e-4, 8.0)
+    plain = trace.visibility(*args)
+    marched, calls[:] = sum(calls), []
+    early = trace.visibility(*args, esc)
+    np.testing.assert_allclose(early, plain, rtol=0, atol=1e-12)
+    assert sum(calls) < 0.6 * marched  # the exit is taken, and early
+    assert 0.05 < (plain < 1).mean() < 0.95  # penumbrae and shadows are among the rays
+    # the exit needs the slope to clear both the visibility and the hit threshold
+    q = p + 5 * L
+    assert not settled(q, L, np.full(len(q), 5.0), np.ones(len(q)), 1e-4, 1e-9, esc).any()
+
+
+def test_soft_shadow_exit_needs_every_top_level_shape_at_least_its_box_distance():
+    from sdflang import bvh
+    from sdflang.bounds import info
+    from sdflang.shading import shadow_escape
+
+    scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
+    kids = scene.root.children
+    for k in kids:
+        bare = k
+        while bare.op == "material":
+            bare = bare.children[0]
+        assert info(k).exact or bare.op == "bound" or info(k).box is None, k.op
+    assert any(k.op == "bound" and not info(k.children[0]).exact for k in kids)
+    # an infinite repetition of a bound has no finite box to stand behind: no soft exit
+    src = "plane((0, 1, 0), -1); repeat((3, 0, 3)) smooth_union(0.3) { sphere(1); translate(1, 0, 0) sphere(0.5); }"
+    esc = shadow_escape(sdflang.load(src))
+    assert esc is not None and not esc.soft
+    assert bvh.group(None, None) is None
+
+
+def test_kernel_soft_shadow_exit_keeps_the_image(device, monkeypatch):
+    from sdflang.opencl import program
+    from sdflang.shading import shadow_escape
+
+    scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
+    on = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
+    monkeypatch.setattr(program, "shadow_escape", lambda s: shadow_escape(s)._replace(soft=False))
+    off = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
+    assert np.abs(on - off).max() < 1e-4

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bounds import info
 from ..bvh import SAME_DISTANCE, reaches_group
 from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
@@ -107,6 +108,14 @@ class _Emitter:
         fn = "sd_box" if len(p) == 3 else "sd_rect"
         return self.tmp(f"{fn}({', '.join(q)}, {half}, 0.0f)")
 
+    @staticmethod
+    def raise_to(node: Node, d: str, bd: str) -> str:
+        """A `bound` node's distance from its child's d and its box distance bd (bvh.py); a
+        group that is only a bound keeps d in the eval kernels (U[U_CONTRACT])."""
+        if info(node.children[0]).exact:
+            return f"op_bound({d}, {bd})"
+        return f"op_bound_loose({d}, {bd}, U[U_CONTRACT] != 0.0f)"
+
     # ---------------------------------------------------------------- distance
     def dist(self, node: Node, p: tuple, tau: str | None = None) -> str:
         """The distance of `node` at p; `tau`, when given, is a distance the caller already has
@@ -122,7 +131,7 @@ class _Emitter:
             return self.tmp(PRIMS[op](self, p, *a))
         if op == "bound":
             bd = self.box_dist(node, p)
-            return self.tmp(f"vmax({self.dist(node.children[0], p, tau)}, {bd})")
+            return self.tmp(self.raise_to(node, self.dist(node.children[0], p, tau), bd))
         if op == "union":
             return self.union_fold(node, p, tau, None)[0]
         if op in COMBINE:
@@ -137,8 +146,8 @@ class _Emitter:
     def union_fold(self, node: Node, p: tuple, tau, m):
         """min over the children (with materials when `m` is the inherited material); a
         `bound` child is evaluated only if its box is nearer than the best distance so far
-        (this fold's, or the caller's `tau`) in some lane — else it counts as its box distance,
-        which cannot change the result (bvh.py)."""
+        (this fold's, or the caller's `tau`) or not positive in some lane — else it counts as
+        its box distance, which cannot change the result (bvh.py)."""
         d = ma = None
         for child in node.children:
             # the best distance so far: a child with groups may skip what cannot be nearer
@@ -149,13 +158,14 @@ class _Emitter:
                 bd = self.box_dist(child, p)
                 e = self.tmp(bd)
                 mb = m and tuple(self.tmp(x) for x in m)
-                self.open_block(f"VANY({bd} < {thr})")
+                loose = "" if info(child.children[0]).exact else " || U[U_CONTRACT] != 0.0f"
+                self.open_block(f"VANY(VM({bd} < {thr}) | VM({bd} <= 0.0f)){loose}")
                 if m is None:
                     c = self.dist(child.children[0], p, thr)
                 else:
                     c, mc = self.mat(child.children[0], p, m, thr)
                     self.lines.extend(f"    {x} = {y};" for x, y in zip(mb, mc) if x != y)
-                self.lines.append(f"    {e} = vmax({c}, {bd});")
+                self.lines.append(f"    {e} = {self.raise_to(child, c, bd)};")
                 self.close_block()
             elif m is None:
                 e, mb = self.dist(child, p, thr), None
@@ -258,7 +268,7 @@ class _Emitter:
         if op == "bound":
             bd = self.box_dist(node, p)
             d, mm = self.mat(node.children[0], p, m, tau)
-            return self.tmp(f"vmax({d}, {bd})"), mm
+            return self.tmp(self.raise_to(node, d, bd)), mm
         if op == "union":
             return self.union_fold(node, p, tau, m)
         if op in COMBINE:

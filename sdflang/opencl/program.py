@@ -18,7 +18,8 @@ LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
 INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
-ESC_BASE = 96  # U[96:136]: where hard shadow rays may stop (kernels/trace.cl, U_ESC)
+U_CONTRACT = 27  # 1: the contract's distances (the eval kernels), 0: the tracer's (kernels/prelude.cl)
+ESC_BASE = 96  # U[96:136]: where shadow rays may stop (kernels/trace.cl, U_ESC)
 PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
 
 ENGINES = ("auto", "compiled", "tape")
@@ -180,9 +181,9 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
         base = LIGHT_BASE + i * LIGHT_STRIDE
         u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb
     escape = shadow_escape(scene) if scene.dim == 3 else None
-    if escape is not None:  # hard shadow rays' early exit (shading.shadow_escape)
-        lo, hi, planes = escape
-        u[ESC_BASE] = 1.0
+    if escape is not None:  # shadow rays' early exit (shading.shadow_escape)
+        lo, hi, planes, soft = escape
+        u[ESC_BASE], u[ESC_BASE + 33] = 1.0, float(soft)
         if lo is not None:
             u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
         u[ESC_BASE + 8] = len(planes)
@@ -214,10 +215,12 @@ def standalone_source(scene) -> str:
 // The uniform buffer U (floats): [0:3] eye, [3:6] forward, [6:9] right, [9:12] up,
 //   [12] tan(fov/2), [13] epsilon, [14] max distance, [15] shadows (0 none, 1 hard, 2 soft),
 //   [16] shadow softness, [17] ambient, [18:21] background top, [21:24] bottom,
-//   [24] number of lights, [32 + 8*i ...] light i: kind (0 directional, 1 point), xyz (unit
-//   vector towards the light, or position), rgb * intensity; [96:136] where hard shadow rays
-//   may stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
-//   plane i's normal and offset;
+//   [24] number of lights, [25] ambient occlusion on, [26] fog density, [27] 1 for the
+//   contract's distances (set it for eval_dist/eval_color; 0, the tracer's tighter bounds
+//   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional, 1 point), xyz (unit
+//   vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
+//   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
+//   plane i's normal and offset, [129] soft shadow rays too;
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import shading
 from ..cachedir import cache_dir
-from .program import (PACKET, compiled_source, engine_for, mark_compiled_built,
+from .program import (PACKET, U_CONTRACT, compiled_source, engine_for, mark_compiled_built,
                       tape_source, tape_values, uniforms)
 
 ENV_DEVICE = "SDFLANG_DEVICE"
@@ -28,6 +28,8 @@ LOCAL_SIZE = (1, 1)
 # a launch covers whole rows, about this many pixels: few enough launches that the cores do not
 # wait at each one's end, enough that progress shows and Ctrl-C stops soon
 TILE_PIXELS = 500_000
+# the first launch is a thin band of rows, so that the first pixels are there soon
+FIRST_TILE_PIXELS = 40_000
 IN_FLIGHT = 2  # launches queued ahead of the one being waited for
 
 
@@ -197,6 +199,7 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     bufs = [cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
             for c in planes]
     u = uniforms(scene, params, scene.settings.render, engine)
+    u[U_CONTRACT] = 1.0  # the contract's distances, not the tracer's tighter bounds
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
     tbuf = tape_buffer(rt, scene, params, engine)
     out = np.empty((3 if color else 1) * npad, dtype=np.float32)
@@ -251,9 +254,13 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     abuf = rt.buffer("aov", aovs.nbytes)
     tx, ty, packets = PACKET
     rows_step = ty * packets
-    rows = max(rows_step, -(-max(1, TILE_PIXELS // width) // rows_step) * rows_step)
-    tiles = [(0, y, width, min(rows, height - y)) for y in range(0, height, rows)]
-    gsize = (-(-width // tx), rows // rows_step)
+
+    def whole(pixels):  # rows for about this many pixels, in whole work-items
+        return max(rows_step, -(-max(1, pixels // width) // rows_step) * rows_step)
+
+    first, rows = min(whole(FIRST_TILE_PIXELS), height), whole(TILE_PIXELS)
+    tiles = [(0, 0, width, first)] + [(0, y, width, min(rows, height - y))
+                                      for y in range(first, height, rows)]
     t0 = time.perf_counter()
     pending: list = []
 
@@ -262,6 +269,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
         k.set_args(rbuf, abuf, ubuf, tbuf, np.int32(width), np.int32(height), np.int32(ox),
                    np.int32(oy), np.int32(tw), np.int32(th),
                    np.int32(render_settings["max_steps"]), np.int32(aov))
+        gsize = (-(-tw // tx), -(-th // rows_step))
         pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
 
     try:

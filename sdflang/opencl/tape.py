@@ -11,11 +11,15 @@ the point its child sees, POP restores it), a distance stack (a primitive pushes
 pops two and pushes one), in the material tape a stack of inherited materials and the colour
 stack of the textures, and the best distance so far for skipping groups:
 
-    GROUP cx cy cz hx hy hz skip   the box distance bd: if no lane has bd < BEST, pushes bd
-                                   and jumps to `skip` (after the matching GROUP_END), else
-                                   runs the group; GROUP_END cx cy cz hx hy hz takes the
-                                   group's distance c to max(c, bd) (bd computed again, so
-                                   that a group keeps no stack entry while it runs)
+    GROUP cx cy cz hx hy hz skip loose
+                                   the box distance bd: if no lane has bd < BEST or bd <= 0,
+                                   pushes bd and jumps to `skip` (after the matching
+                                   GROUP_END), else runs the group; GROUP_END cx cy cz hx hy
+                                   hz loose takes the group's distance c to bvh's bound of c
+                                   and bd (bd computed again, so that a group keeps no stack
+                                   entry while it runs). `loose`: the group's distance is only
+                                   a bound, so the eval kernels (contract values) neither skip
+                                   it nor raise it
     SAVE / SAVE_INF / RESTORE      keep BEST across a union fold (BEST = min(BEST, acc) after
                                    each child: TMIN) or hide it below an operation that
                                    changes distances (scale, round, smooth operators, ...)
@@ -30,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bounds import info
 from ..bvh import SAME_DISTANCE, reaches_group
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
@@ -201,11 +206,12 @@ class _Encoder:
         half = [(y - x) / 2 for x, y in zip(lo, hi)]
         if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
             centre, half = centre + [0.0], half + [1e30]
-        self.emit("GROUP", *centre, *half, 0.0)
-        at = len(self.out) - 1  # the skip target, patched below
+        loose = 0.0 if info(n.children[0]).exact else 1.0
+        self.emit("GROUP", *centre, *half, 0.0, loose)
+        at = len(self.out) - 2  # the skip target, patched below
         self.skips.append(at)
         self.node(n.children[0], tau)
-        self.emit("GROUP_END", *centre, *half)
+        self.emit("GROUP_END", *centre, *half, loose)
         self.out[at] = float(len(self.out))
 
     def point_op(self, n: Node, tau: bool):

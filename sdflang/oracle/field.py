@@ -313,19 +313,33 @@ COMBINE = {
 DEFAULT_MATERIAL = ((0.8, 0.8, 0.8), 0.2, 32.0)
 
 
+def bound(s, b):
+    """A group behind its box (bvh.py): s, raised to the box distance b outside the box."""
+    return np.where((b > s) & (b > 0), b, s)
+
+
+
+
 # --------------------------------------------------------------------------- evaluation
 class Field:
-    """Evaluates one scene's IR on a batch of points."""
+    """Evaluates one scene's IR on a batch of points: the contract's distances, or with
+    `tracing` what the tracer steps by (a group of bounds raised to its box distance outside
+    its box, bvh.py)."""
 
-    def __init__(self, params: dict):
+    def __init__(self, params: dict, tracing: bool = False):
         self.env = Env(params)
+        self.tracing = tracing
+
+    def _bound(self, node, d, p):
+        # an exact child is never below its box distance: the contract's value is d either way
+        return bound(d, box_distance(p, *node.args)) if self.tracing else d
 
     def distance(self, node: Node, p: np.ndarray) -> np.ndarray:
         op = node.op
         if op in DISTANCE:
             return DISTANCE[op](self.env, p, *node.args)
         if op == "bound":
-            return np.maximum(self.distance(node.children[0], p), box_distance(p, *node.args))
+            return self._bound(node, self.distance(node.children[0], p), p)
         if op in POINT_OPS:
             q, post = POINT_OPS[op](self.env, p, *node.args)
             d = self.distance(node.children[0], q)
@@ -343,7 +357,7 @@ class Field:
             return DISTANCE[op](self.env, p, *node.args), inherited
         if op == "bound":
             d, m = self.material(node.children[0], p, inherited)
-            return np.maximum(d, box_distance(p, *node.args)), m
+            return self._bound(node, d, p), m
         if op in POINT_OPS:
             q, post = POINT_OPS[op](self.env, p, *node.args)
             if op == "material":

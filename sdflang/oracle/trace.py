@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, escaped, lights, shadow_escape, vec)
+                       camera_basis, escaped, lights, settled, shadow_escape, vec)
 from .field import Field, default_material
 
 
@@ -82,7 +82,8 @@ def occlusion(field: Field, root, p, n):
 
 def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None):
     """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows. A
-    hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops."""
+    hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops,
+    and so does a soft one that no later step can darken (shading.settled)."""
     vis = np.ones(len(p))
     if mode == 0:
         return vis
@@ -107,6 +108,10 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         if mode == 1 and escape is not None:
             live = go[act[go]]
             act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
+        elif mode == 2 and escape is not None and escape.soft:
+            live = go[act[go]]
+            act[live[settled(s0[live] + L[live] * st[live, None], L[live], st[live], vis[live],
+                             eps, softness, escape)]] = False
     return vis
 
 
@@ -114,7 +119,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre."""
     if scene.dim == 2:
         return render_2d(scene, width, height, params)
-    field = Field(params)
+    field = Field(params, tracing=True)
     root = scene.root
     st = scene.settings
     eps, tmax = float(render["epsilon"]), float(render["max_distance"])
@@ -172,7 +177,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
 def render_2d(scene, width: int, height: int, params: dict):
     """A 2D scene through the camera: rays meet the plane z = 0; inside a shape the pixel shows
     its material colour (unlit), elsewhere the background."""
-    field = Field(params)
+    field = Field(params, tracing=True)
     eye, dirs = primary_rays(scene.settings, params, width, height)
     dz = dirs[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):

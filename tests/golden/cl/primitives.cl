@@ -9,7 +9,7 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v4 = z - (-0.36650634f);
     VT v5 = sd_box(v2, v3, v4, 1.575f, 0.7f, 1.6165063f, 0.0f);
     VT v6 = v5;
-    if (VANY(v5 < v1)) {
+    if (VANY(VM(v5 < v1) | VM(v5 <= 0.0f))) {
     VT v7 = x - (-2.7f);
     VT v8 = y - (-0.35f);
     VT v9 = z - (-1.3f);
@@ -31,7 +31,7 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v25 = z - 0.7f;
     VT v26 = sd_cone(v23, v24, v25, 0.55f, 0.0f, 0.65f);
     VT v27 = op_union(v22, v26);
-    v6 = vmax(v27, v5);
+    v6 = op_bound(v27, v5);
     }
     VT v28 = op_union(v1, v6);
     VT v29 = x - 1.6357824f;
@@ -39,7 +39,7 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v31 = z - (-0.08921766f);
     VT v32 = sd_box(v29, v30, v31, 1.5357823f, 0.78f, 1.6607823f, 0.0f);
     VT v33 = v32;
-    if (VANY(v32 < v28)) {
+    if (VANY(VM(v32 < v28) | VM(v32 <= 0.0f)) || U[U_CONTRACT] != 0.0f) {
     VT v34 = x - 0.75f;
     VT v35 = y - (-0.62f);
     VT v36 = z - 0.7f;
@@ -65,7 +65,7 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v56 = z - (-1.3f);
     VT v57 = sd_cylinder(v54, v55, v56, 0.45f, 0.65f);
     VT v58 = op_union(v53, v57);
-    v33 = vmax(v58, v32);
+    v33 = op_bound_loose(v58, v32, U[U_CONTRACT] != 0.0f);
     }
     VT v59 = op_union(v28, v33);
     return v59;
@@ -93,7 +93,7 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     VT v78 = v62;
     VT v79 = v63;
     VT v80 = v64;
-    if (VANY(v74 < v70)) {
+    if (VANY(VM(v74 < v70) | VM(v74 <= 0.0f))) {
     VT v81 = x - (-2.7f);
     VT v82 = y - (-0.35f);
     VT v83 = z - (-1.3f);
@@ -158,7 +158,7 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     v78 = v136;
     v79 = v137;
     v80 = v138;
-    v75 = vmax(v139, v74);
+    v75 = op_bound(v139, v74);
     }
     VI v140 = VM(v70 <= v75);
     VT v141 = VSEL(v76, v65, v140);
@@ -177,7 +177,7 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     VT v154 = v62;
     VT v155 = v63;
     VT v156 = v64;
-    if (VANY(v150 < v146)) {
+    if (VANY(VM(v150 < v146) | VM(v150 <= 0.0f)) || U[U_CONTRACT] != 0.0f) {
     VT v157 = x - 0.75f;
     VT v158 = y - (-0.62f);
     VT v159 = z - 0.7f;
@@ -246,7 +246,7 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     v154 = v216;
     v155 = v217;
     v156 = v218;
-    v151 = vmax(v219, v150);
+    v151 = op_bound_loose(v219, v150, U[U_CONTRACT] != 0.0f);
     }
     VI v220 = VM(v146 <= v151);
     VT v221 = VSEL(v152, v141, v220);
