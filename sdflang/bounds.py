@@ -3,8 +3,9 @@ distance is exact, and a Lipschitz factor.
 
 `info(node)` is memoised per node. A box is `(lo, hi)` tuples of floats (2 or 3 components)
 containing every point where the node's distance is negative, infinite along the axes of an
-infinite repetition; `None` means unbounded in every way we track (a plane, a rotated infinite
-box) or unknown at compile time (a size that depends on a param). Every
+infinite repetition (and an axis-aligned plane's box is its half-space); `None` means unbounded
+in every way we track (a slanted plane, a rotated infinite box) or unknown at compile time (a
+size that depends on a param). Every
 distance sdflang makes is 1-Lipschitz (exact distances and the bounds of the contract alike):
 `lipschitz` is 1.0 for every node today and is carried so that a future non-distance field can
 say otherwise (sphere tracing steps by d / lipschitz).
@@ -62,6 +63,17 @@ def _points(points):
     return tuple(map(float, pts.min(axis=0))), tuple(map(float, pts.max(axis=0)))
 
 
+def _plane(normal, offset):
+    """An axis-aligned plane's half-space (its unit normal is then +-1 on one axis)."""
+    axes = [i for i, c in enumerate(normal) if c != 0.0]
+    if len(axes) != 1:
+        return None
+    i, c = axes[0], normal[axes[0]]
+    lo, hi = [-math.inf] * len(normal), [math.inf] * len(normal)
+    (hi if c > 0 else lo)[i] = offset / c
+    return tuple(lo), tuple(hi)
+
+
 PRIM_BOX = {
     "sphere": lambda r: _sym((r, r, r)),
     "box": lambda size, rnd: _sym(tuple(s / 2 for s in size)),
@@ -69,7 +81,7 @@ PRIM_BOX = {
     "cylinder": lambda r, h: _sym((r, h / 2, r)),
     "capsule": _capsule,
     "cone": lambda r1, r2, h: _sym((max(r1, r2), h / 2, max(r1, r2))),
-    "plane": lambda normal, offset: None,
+    "plane": _plane,
     "ellipsoid": lambda radii: _sym(tuple(radii)),
     "octahedron": lambda s: _sym((s, s, s)),
     "circle": lambda r: _sym((r, r)),

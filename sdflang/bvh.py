@@ -4,7 +4,8 @@
 (`bounds.info`): the unbounded children stay first, the bounded ones become a binary tree of
 `bound(lo, hi) { union { … } }` nodes, split at the median of the children's box centres along
 the widest axis, with at most LEAF children per innermost group. In a smaller union, a child
-of at least COSTLY IR nodes gets a box of its own. At the top level (the root, or the children
+of at least COSTLY IR nodes gets a box of its own, and so does such a child of a repetition (in
+the cell's frame, where a point far from the copy it folds to skips it). At the top level (the root, or the children
 of a root union, under any materials), every boxed shape whose distance is only a bound gets a
 box of its own too, so that each top-level shape's distance is at least the distance to its box
 (what soft shadow rays' early exit relies on, shading.shadow_escape).
@@ -33,6 +34,8 @@ SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_pola
 GROUP_MIN = 8  # a union with fewer bounded children is left alone
 LEAF = 4  # children per innermost group
 COSTLY = 12  # IR nodes below a child that earn it a box of its own in a small union
+# the repetitions: a costly child gets a box of its own in the repeated cell's frame
+REPEATS = ("repeat", "repeat_limited", "repeat_polar")
 TOP_BOUNDS = True  # top-level shapes that are only bounds get boxes of their own
 
 
@@ -57,6 +60,8 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
             cost[id(k)] = cost[id(c)]
         if n.op == "union":
             out = _group_union(kids, nodes, cost)
+        elif n.op in REPEATS and _boxable(kids[0]):
+            out = nodes.node(n.op, n.args, (_alone(kids[0], nodes, cost),))
         elif kids != n.children:
             out = nodes.node(n.op, n.args, kids)
         else:
@@ -101,6 +106,11 @@ def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:
     return nodes.node("union", (), tuple(free) + tree)
 
 
+def _boxable(k: Node) -> bool:
+    box = info(k).box
+    return box is not None and finite(box)
+
+
 def _alone(k: Node, nodes: Interner, cost: dict) -> Node:
     """An expensive child behind its own box."""
     if k.op == "bound" or cost[id(k)] < COSTLY:
@@ -136,12 +146,20 @@ def _wrap(items: list, boxes: np.ndarray, nodes: Interner, cost: dict) -> Node:
     return nodes.node("bound", (lo, hi), (nodes.node("union", (), kids),))
 
 
+def passes(op: str, i: int) -> bool:
+    """Whether a threshold given to a node of `op` passes on to its child i: the child's
+    distance x is taken unchanged, or by min (union) or max (intersection, and a difference's
+    first child). A child evaluated with skipping gives x' = x where x < thr and x' >= thr
+    elsewhere, and min, max and the identity keep that, so the enclosing union's result is the
+    same (docs/rendering.md, "Bounding volumes")."""
+    return op in SAME_DISTANCE or op in ("union", "intersection") or (op == "difference" and i == 0)
+
+
 def reaches_group(node: Node, memo: dict) -> bool:
-    """Whether a group is reachable from `node` through unions and distance-preserving
-    operations (so that a threshold passed to `node` can skip it); memoised in `memo`."""
+    """Whether a group is reachable from `node` through operations a threshold passes
+    (`passes`), so that a threshold passed to `node` can skip it; memoised in `memo`."""
     key = id(node)
     if key not in memo:
-        memo[key] = node.op == "bound" or (
-            node.op in ("union", *SAME_DISTANCE)
-            and any(reaches_group(c, memo) for c in node.children))
+        memo[key] = node.op == "bound" or any(
+            passes(node.op, i) and reaches_group(c, memo) for i, c in enumerate(node.children))
     return memo[key]

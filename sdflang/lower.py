@@ -134,6 +134,10 @@ def _rot3(x, y, z):
 
 def _matmul(a, b):
     n = len(a)
+    if all(type(x) is float for m in (a, b) for row in m for x in row):
+        # the common case, plain numbers: the same sums in the same order as sop's
+        cols = tuple(zip(*b))
+        return tuple(tuple(_dot(r, c) for c in cols) for r in a)
     out = []
     for i in range(n):
         row = []
@@ -144,6 +148,13 @@ def _matmul(a, b):
             row.append(acc)
         out.append(tuple(row))
     return tuple(out)
+
+
+def _dot(r, c) -> float:
+    acc = 0.0
+    for x, y in zip(r, c):
+        acc = acc + x * y
+    return acc
 
 
 def _axis_angle(angle, axis: Num):

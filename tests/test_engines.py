@@ -85,6 +85,38 @@ def test_a_large_scene_agrees_with_the_oracle(engine, device):
     _compare_renders(sdflang.load(big_scene(300, "soft"), "big.sdf"), 64, 36, engine=engine)
 
 
+CSG_GROUPS = """
+def dots(n) { for i in range(n) { translate(i * 0.7 - 3, 0.3 * sin(i), 0.4 * cos(2 * i)) sphere(0.3); } }
+plane((0, 1, 0), -1);
+difference { box((8, 4, 4)); dots(10); }
+translate(0, 2, 0) intersection { dots(12); box((5, 1, 1)); }
+translate(0, -0.5, 3) difference { dots(9); translate(0, 0.2, 0) dots(8); }
+"""
+
+
+@pytest.mark.parametrize("engine", ["compiled", "tape"])
+def test_thresholds_through_intersections_and_differences(engine, device):
+    # a group is skipped below an intersection and a difference's first child with the
+    # enclosing union's threshold, never in a difference's later children (they are negated)
+    scene = sdflang.load(CSG_GROUPS, "csg.sdf")
+    assert sum(n.op == "bound" for n in _nodes(scene.root)) >= 8
+    pts = sample_points(scene, 20_000, seed=9)
+    d = scene.eval(pts, backend="opencl", engine=engine)
+    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5, f"worst at {pts[err.argmax()]}"
+    _compare_renders(scene, 64, 36, engine=engine)
+
+
+def _nodes(root):
+    seen, stack = {}, [root]
+    while stack:
+        n = stack.pop()
+        if id(n) not in seen:
+            seen[id(n)] = n
+            stack.extend(n.children)
+    return list(seen.values())
+
+
 def test_the_engines_make_the_same_image(device):
     scene = sdflang.load(ROOT / "examples" / "chess.sdf")
     a = render(scene, width=160, height=90, aa=1, engine="compiled").rgba

@@ -349,8 +349,11 @@ def test_hard_shadow_rays_stop_where_nothing_can_block_them():
 
     assert escaped(p + 3 * L, L, esc).mean() > 0.2  # the exit is taken by many of these rays
     np.testing.assert_array_equal(trace.visibility(*args), trace.visibility(*args, esc))
-    # a shape without a box at the top level (a moved plane) turns the early exit off
-    assert shadow_escape(sdflang.load("translate(0, 1, 0) plane((0, 1, 0), 0); sphere(1);")) is None
+    # a shape without a box at the top level (a slanted moved plane) turns the early exit off
+    assert shadow_escape(sdflang.load("translate(0, 1, 0) plane((1, 1, 0), 0); sphere(1);")) is None
+    # an axis-aligned one is a half-space box
+    esc = shadow_escape(sdflang.load("translate(0, 1, 0) plane((0, 1, 0), 0); sphere(1);"))
+    assert esc.hi == (np.inf, 1.0, np.inf) and esc.lo == (-np.inf,) * 3
 
 
 SOFT_SCENES = [

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import SAME_DISTANCE, reaches_group
+from ..bvh import SAME_DISTANCE, passes, reaches_group
 from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
 
@@ -130,44 +130,51 @@ class _Emitter:
         if op in PRIMS:
             return self.tmp(PRIMS[op](self, p, *a))
         if op == "bound":
-            bd = self.box_dist(node, p)
-            return self.tmp(self.raise_to(node, self.dist(node.children[0], p, tau), bd))
+            return self.group(node, p, tau, None)[0]
         if op == "union":
             return self.union_fold(node, p, tau, None)[0]
         if op in COMBINE:
-            d = self.dist(node.children[0], p)
-            for child in node.children[1:]:
-                d, _ = self.combine(op, a, d, self.dist(child, p))
+            d = self.dist(node.children[0], p, tau if passes(op, 0) else None)
+            for i, child in enumerate(node.children[1:], 1):
+                d, _ = self.combine(op, a, d, self.dist(child, p, tau if passes(op, i) else None))
             return d
         q, post = self.point_op(node, p)
         d = self.dist(node.children[0], q, tau if op in SAME_DISTANCE else None)
         return self.tmp(post(d)) if post else d
 
+    def group(self, node: Node, p: tuple, tau, m):
+        """A `bound` node's (distance, material or None). With a threshold `tau` its child is
+        evaluated only where some lane is inside the box or has it nearer than tau — else it
+        counts as its box distance, which cannot change the enclosing union's result (bvh.py)."""
+        bd = self.box_dist(node, p)
+        child = node.children[0]
+        if tau is None:
+            d, mm = (self.dist(child, p), None) if m is None else self.mat(child, p, m)
+            return self.tmp(self.raise_to(node, d, bd)), mm
+        e = self.tmp(bd)
+        mb = m and tuple(self.tmp(x) for x in m)
+        loose = "" if info(child).exact else " || U[U_CONTRACT] != 0.0f"
+        self.open_block(f"VANY(VM({bd} < {tau}) | VM({bd} <= 0.0f)){loose}")
+        if m is None:
+            c = self.dist(child, p, tau)
+        else:
+            c, mc = self.mat(child, p, m, tau)
+            self.lines.extend(f"    {x} = {y};" for x, y in zip(mb, mc) if x != y)
+        self.lines.append(f"    {e} = {self.raise_to(node, c, bd)};")
+        self.close_block()
+        return e, mb
+
     def union_fold(self, node: Node, p: tuple, tau, m):
-        """min over the children (with materials when `m` is the inherited material); a
-        `bound` child is evaluated only if its box is nearer than the best distance so far
-        (this fold's, or the caller's `tau`) or not positive in some lane — else it counts as
-        its box distance, which cannot change the result (bvh.py)."""
+        """min over the children (with materials when `m` is the inherited material); each
+        child that reaches a group gets the best distance so far (this fold's, or the caller's
+        `tau`) as its threshold."""
         d = ma = None
         for child in node.children:
             # the best distance so far: a child with groups may skip what cannot be nearer
             thr = None
             if self.has_bound(child) and (d is not None or tau is not None):
                 thr = tau if d is None else (d if tau is None else self.tmp(f"vmin({tau}, {d})"))
-            if child.op == "bound" and thr is not None:
-                bd = self.box_dist(child, p)
-                e = self.tmp(bd)
-                mb = m and tuple(self.tmp(x) for x in m)
-                loose = "" if info(child.children[0]).exact else " || U[U_CONTRACT] != 0.0f"
-                self.open_block(f"VANY(VM({bd} < {thr}) | VM({bd} <= 0.0f)){loose}")
-                if m is None:
-                    c = self.dist(child.children[0], p, thr)
-                else:
-                    c, mc = self.mat(child.children[0], p, m, thr)
-                    self.lines.extend(f"    {x} = {y};" for x, y in zip(mb, mc) if x != y)
-                self.lines.append(f"    {e} = {self.raise_to(child, c, bd)};")
-                self.close_block()
-            elif m is None:
+            if m is None:
                 e, mb = self.dist(child, p, thr), None
             else:
                 e, mb = self.mat(child, p, m, thr)
@@ -266,15 +273,13 @@ class _Emitter:
         if op in PRIMS:
             return self.dist(node, p), m
         if op == "bound":
-            bd = self.box_dist(node, p)
-            d, mm = self.mat(node.children[0], p, m, tau)
-            return self.tmp(self.raise_to(node, d, bd)), mm
+            return self.group(node, p, tau, m)
         if op == "union":
             return self.union_fold(node, p, tau, m)
         if op in COMBINE:
-            d, ma = self.mat(node.children[0], p, m)
-            for child in node.children[1:]:
-                e, mb = self.mat(child, p, m)
+            d, ma = self.mat(node.children[0], p, m, tau if passes(op, 0) else None)
+            for i, child in enumerate(node.children[1:], 1):
+                e, mb = self.mat(child, p, m, tau if passes(op, i) else None)
                 if op in ("union", "intersection"):
                     cmp = "<=" if op == "union" else ">="
                     mask = self.tmp(f"VM({d} {cmp} {e})", "VI")

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import SAME_DISTANCE, reaches_group
+from ..bvh import SAME_DISTANCE, passes, reaches_group
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
 from .codegen import segment_operands
@@ -177,9 +177,16 @@ class _Encoder:
             self.grow("b", -1)
             return
         if op in COMBINE:
-            hide = self.hide(n)
+            # with a threshold, the children it passes to (bvh.passes) keep BEST, the others
+            # hide it; without one, BEST is hidden below this operation
+            hide = not tau and self.hide(n)
             for i, child in enumerate(n.children):
-                self.node(child, False)
+                if tau and passes(op, i):
+                    self.node(child, True)
+                else:
+                    hidden = tau and self.hide_from(child)
+                    self.node(child, False)
+                    self.unhide(hidden)
                 if i:
                     self.emit(COMBINE[op], *a)
                     self.grow("d", -1)
@@ -189,7 +196,10 @@ class _Encoder:
 
     def hide(self, n: Node) -> bool:
         """Below an operation that changes distances, BEST must not be used: SAVE_INF."""
-        if any(map(self.has_bound, n.children)):
+        return self.hide_from(*n.children)
+
+    def hide_from(self, *children: Node) -> bool:
+        if any(map(self.has_bound, children)):
             self.emit("SAVE_INF")
             self.grow("b", 1)
             return True
