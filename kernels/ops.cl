@@ -7,6 +7,16 @@ FN VT op_union(VT a, VT b) { return vmin(a, b); }
 
 // a group behind its box (sdflang/bvh.py): s, raised to the box distance b outside the box
 FN VT op_bound(VT s, VT b) { return VSEL(s, b, VM(b > s) & VM(b > 0.0f)); }
+// a ring group's b (sdflang/bvh.py, ring_bound): r the distance from the axis in the (u, v)
+// plane, y the height along it
+FN VT ring_dist(VT u, VT v, VT y, float ri, float ro, float y0, float y1) {
+    VT r = vlen2(u, v);
+    return vmax(vmax(ri - r, r - ro), vmax(y0 - y, y - y1));
+}
+FN VT ring_dist2(VT u, VT v, float ri, float ro) {
+    VT r = vlen2(u, v);
+    return vmax(ri - r, r - ro);
+}
 // the same for a group whose distance is only a bound: left as it is where `contract`
 FN VT op_bound_loose(VT s, VT b, int contract) { return contract ? s : op_bound(s, b); }
 
@@ -62,8 +72,10 @@ FN void p_repeat_polar(VT *u, VT *v, float s) {
     VT r = vlen2(*u, *v);
     VT a = atan2(*v, *u);
     a = vmod(a + 0.5f * s, s) - 0.5f * s;
-    *u = r * cos(a);
-    *v = r * sin(a);
+    VT c;
+    VT sn = sincos(a, &c);
+    *u = r * c;
+    *v = r * sn;
 }
 
 // the xy profile of an extrusion of full height h along z; d2 the 2D distance; exact

@@ -61,8 +61,11 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     }
 #ifdef SCENE_3D
 #define BOXD(a) sd_box(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2], a[3], a[4], a[5], 0.0f)
+#define RINGD(a) (a[4] != 0.0f ? ring_dist2(PX[pp], PY[pp], a[0], a[1])                   \
+                                : ring_dist(PX[pp], PZ[pp], PY[pp], a[0], a[1], a[2], a[3]))
 #else
 #define BOXD(a) sd_rect(PX[pp] - a[0], PY[pp] - a[1], a[3], a[4], 0.0f)
+#define RINGD(a) ring_dist2(PX[pp], PY[pp], a[0], a[1])
 #endif
 #define NEWPOINT(X, Y, Z)                                                                  \
     {                                                                                      \
@@ -175,21 +178,22 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
             sd--; pc += 2;
             break;
         // ---- groups
-        case OP_GROUP: {  // a[7]: the group's distance is only a bound
-            VT bd = BOXD(a);
-            if (VANY(VM(bd < best) | VM(bd <= 0.0f)) || (contract && a[7] != 0.0f)) {
-                pc += 9;
-            } else {
-                PUSHD(bd);
-                pc = (int)a[6];
-            }
-            break;
-        }
-        case OP_GROUP_END:  // the group behind its box, the group's material
-            D[sd - 1] = a[6] != 0.0f ? op_bound_loose(D[sd - 1], BOXD(a), contract)
-                                     : op_bound(D[sd - 1], BOXD(a));
-            pc += 8;
-            break;
+// a group's start: its shape's distance bd, the skip target a[N], whether it is loose a[N+1]
+#define GROUP_START(bd, N)                                                                 \
+    if (VANY(VM(bd < best) | VM(bd <= 0.0f)) || (contract && a[N + 1] != 0.0f)) {         \
+        pc += N + 3;                                                                       \
+    } else {                                                                               \
+        PUSHD(bd);                                                                         \
+        pc = (int)a[N];                                                                    \
+    }
+// a group's end: its distance behind its shape's distance bd (the group's material)
+#define GROUP_FINISH(bd, N)                                                                \
+    D[sd - 1] = a[N] != 0.0f ? op_bound_loose(D[sd - 1], bd, contract) : op_bound(D[sd - 1], bd); \
+    pc += N + 2;
+        case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
+        case OP_GROUP_END: { VT bd = BOXD(a); GROUP_FINISH(bd, 6) break; }
+        case OP_RING: { VT bd = RINGD(a); GROUP_START(bd, 5) break; }
+        case OP_RING_END: { VT bd = RINGD(a); GROUP_FINISH(bd, 5) break; }
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
         case OP_RESTORE: best = BS[--sb]; pc += 1; break;
@@ -240,6 +244,9 @@ done:
 #undef BLEND
 #undef NEWPOINT
 #undef BOXD
+#undef RINGD
+#undef GROUP_START
+#undef GROUP_FINISH
 #undef CSEL
 }
 

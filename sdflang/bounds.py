@@ -218,6 +218,8 @@ def _compute(node: Node, kids: list) -> Info:
     if op == "bound":
         lo, hi = args
         return Info((lo, hi), False)
+    if op == "ring_bound":  # never below its child's distance where that is exact (bvh.py)
+        return kids[0]
     exact = _exact(op) and all(k.exact for k in kids)
     boxes = [k.box for k in kids]
     if op in ("union", "smooth_union"):

@@ -21,6 +21,8 @@ then no smaller than that distance, so the union's result is the same (docs/rend
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .bounds import finite, info
@@ -33,8 +35,12 @@ SAME_DISTANCE = ("translate", "rotate", "repeat", "repeat_limited", "repeat_pola
 
 GROUP_MIN = 8  # a union with fewer bounded children is left alone
 LEAF = 4  # children per innermost group
-COSTLY = 12  # IR nodes below a child that earn it a box of its own in a small union
-# the repetitions: a costly child gets a box of its own in the repeated cell's frame
+COSTLY = 12  # IR nodes below a child (a polygon counts its edges) that earn it a box of its own
+GROUPS = ("bound", "ring_bound")  # the nodes a threshold may skip
+# the repetitions: a costly child gets a box of its own in the repeated cell's frame (and a
+# polar repetition a ring around its axis: `ring_bound(r_in, r_out, lo, hi)`, meaning
+# what `bound` means with b = max(r_in - r, r - r_out, lo - y, y - hi), r the distance from
+# the axis, a lower bound of the distance to the ring's solid)
 REPEATS = ("repeat", "repeat_limited", "repeat_polar")
 TOP_BOUNDS = True  # top-level shapes that are only bounds get boxes of their own
 
@@ -55,13 +61,15 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
             stack.extend((c, False) for c in n.children if id(c) not in done)
             continue
         kids = tuple(done[id(c)] for c in n.children)
-        cost[id(n)] = 1 + sum(cost[id(c)] for c in n.children)
+        cost[id(n)] = _weight(n) + sum(cost[id(c)] for c in n.children)
         for k, c in zip(kids, n.children):
             cost[id(k)] = cost[id(c)]
         if n.op == "union":
             out = _group_union(kids, nodes, cost)
         elif n.op in REPEATS and _boxable(kids[0]):
             out = nodes.node(n.op, n.args, (_alone(kids[0], nodes, cost),))
+            if n.op == "repeat_polar":  # the fold alone costs a few primitives
+                out = nodes.node("ring_bound", ring(info(kids[0]).box), (out,))
         elif kids != n.children:
             out = nodes.node(n.op, n.args, kids)
         else:
@@ -104,6 +112,30 @@ def _group_union(kids: tuple, nodes: Interner, cost: dict) -> Node:
     else:
         return nodes.node("union", (), kids)
     return nodes.node("union", (), tuple(free) + tree)
+
+
+def ring(box) -> tuple:
+    """(r_in, r_out, lo, hi) around a polar repetition whose child has the box `box` (in the
+    cell's frame): every copy lies at radius r_in..r_out from the axis (y in 3D, the origin in
+    2D) and, in 3D, at heights lo..hi (2D: -inf..inf)."""
+    lo, hi = box
+    u, v = (0, 2) if len(lo) == 3 else (0, 1)
+    gap = [max(lo[i], 0.0, -hi[i]) for i in (u, v)]
+    far = [max(abs(lo[i]), abs(hi[i])) for i in (u, v)]
+    y0, y1 = (lo[1], hi[1]) if len(lo) == 3 else (-math.inf, math.inf)
+    return math.hypot(*gap), math.hypot(*far), y0, y1
+
+
+def _weight(n: Node) -> int:
+    """A node's own share of the cost: one, a polygon's edges (each about a primitive), or
+    a polar repetition's fold."""
+    if n.op == "polygon":
+        return len(n.args[0])
+    if n.op == "regular_polygon":
+        return int(n.args[0])
+    if n.op == "repeat_polar":  # atan2, sin and cos
+        return 6
+    return 1
 
 
 def _boxable(k: Node) -> bool:
@@ -160,6 +192,6 @@ def reaches_group(node: Node, memo: dict) -> bool:
     (`passes`), so that a threshold passed to `node` can skip it; memoised in `memo`."""
     key = id(node)
     if key not in memo:
-        memo[key] = node.op == "bound" or any(
+        memo[key] = node.op in GROUPS or any(
             passes(node.op, i) and reaches_group(c, memo) for i, c in enumerate(node.children))
     return memo[key]

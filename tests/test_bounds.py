@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import sdflang
 from sdflang import bounds, bvh
-from sdflang.oracle.field import Field
+from sdflang.oracle.field import Field, ring_distance
 
 from test_opencl import SCENES, sample_points, shapes
 
@@ -39,6 +39,10 @@ def assert_boxes_hold(scene, pts):
         tol = 1e-9 * (1 + np.abs(q))
         ok = np.all((q >= lo - tol) & (q <= hi + tol), axis=1)
         assert np.all(ok[inside]), f"{node.op}: a point inside the solid lies outside its box {box}"
+        if node.op == "ring_bound":  # and inside its ring
+            b = ring_distance(q, *node.args)
+            assert np.all(b[inside] <= 1e-9 * (1 + np.linalg.norm(q[inside], axis=1)))
+            checked += 100
         checked += 1
     return checked
 
@@ -47,6 +51,18 @@ def assert_boxes_hold(scene, pts):
 def test_every_box_contains_its_solid(path):
     scene = sdflang.load(path)
     assert assert_boxes_hold(scene, sample_points(scene, 4000, seed=7)) > 0
+
+
+@pytest.mark.parametrize("src", [
+    "rotate(y = 15) repeat_polar(12) translate(3.4, -1, 0) { cylinder(0.2, 2); box((0.5, 0.1, 0.5)); }",
+    "extrude(0.2) repeat_polar(9) translate((1.5, 0.2)) rect((0.3, 0.4), 0.05);",
+    "revolve(0.5) repeat_polar(5) translate((0.8, 0)) circle(0.2);",
+])
+def test_polar_repetitions_lie_in_their_rings(src):
+    scene = sdflang.load(src)
+    assert "ring_bound" in {n.op for n in nodes_of(scene.root)}
+    pts = np.random.default_rng(3).uniform(-4, 4, (20000, 3))
+    assert assert_boxes_hold(scene, pts) >= 100
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import SAME_DISTANCE, passes, reaches_group
+from ..bvh import GROUPS, SAME_DISTANCE, passes, reaches_group
 from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
 
@@ -101,7 +101,14 @@ class _Emitter:
         return reaches_group(node, self.reach)
 
     def box_dist(self, node: Node, p: tuple) -> str:
-        """The signed distance to a `bound` node's box, by the library's box."""
+        """A group's b: the signed distance to a `bound` node's box (by the library's box), or
+        a `ring_bound`'s ring distance."""
+        if node.op == "ring_bound":
+            ri, ro, y0, y1 = node.args
+            if len(p) == 2:
+                return self.tmp(f"ring_dist2({p[0]}, {p[1]}, {lit(ri)}, {lit(ro)})")
+            return self.tmp(f"ring_dist({p[0]}, {p[2]}, {p[1]}, {lit(ri)}, {lit(ro)}, "
+                            f"{lit(y0)}, {lit(y1)})")
         lo, hi = node.args
         q = [self.tmp(f"{c} - {lit((a + b) / 2)}") for c, a, b in zip(p, lo, hi)]
         half = ", ".join(lit((b - a) / 2) for a, b in zip(lo, hi))
@@ -129,7 +136,7 @@ class _Emitter:
         op, a = node.op, node.args
         if op in PRIMS:
             return self.tmp(PRIMS[op](self, p, *a))
-        if op == "bound":
+        if op in GROUPS:
             return self.group(node, p, tau, None)[0]
         if op == "union":
             return self.union_fold(node, p, tau, None)[0]
@@ -272,7 +279,7 @@ class _Emitter:
         op, a = node.op, node.args
         if op in PRIMS:
             return self.dist(node, p), m
-        if op == "bound":
+        if op in GROUPS:
             return self.group(node, p, tau, m)
         if op == "union":
             return self.union_fold(node, p, tau, m)

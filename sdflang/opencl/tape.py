@@ -11,6 +11,8 @@ the point its child sees, POP restores it), a distance stack (a primitive pushes
 pops two and pushes one), in the material tape a stack of inherited materials and the colour
 stack of the textures, and the best distance so far for skipping groups:
 
+    RING ri ro y0 y1 flat skip loose, RING_END ri ro y0 y1 flat loose: the same for a
+                                   ring_bound (flat: a 2D one, about the origin of xy)
     GROUP cx cy cz hx hy hz skip loose
                                    the box distance bd: if no lane has bd < BEST or bd <= 0,
                                    pushes bd and jumps to `skip` (after the matching
@@ -35,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import SAME_DISTANCE, passes, reaches_group
+from ..bvh import GROUPS, SAME_DISTANCE, passes, reaches_group
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
 from .codegen import segment_operands
@@ -55,7 +57,7 @@ OPCODES = (
     "UNION", "INTERSECTION", "DIFFERENCE", "SMOOTH_UNION", "SMOOTH_INTERSECTION",
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
-    "GROUP", "GROUP_END", "SAVE", "SAVE_INF", "RESTORE", "TMIN",
+    "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "RESTORE", "TMIN",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "MATERIAL", "MATERIAL_POP",
 )
@@ -160,7 +162,7 @@ class _Encoder:
             self.emit(code, *operands(*a))
             self.grow("d", 1)
             return
-        if op == "bound":
+        if op in GROUPS:
             self.group(n, tau)
             return
         if op == "union" and any(map(self.has_bound, n.children)):
@@ -211,17 +213,25 @@ class _Encoder:
             self.grow("b", -1)
 
     def group(self, n: Node, tau: bool):
-        lo, hi = n.args
-        centre = [(x + y) / 2 for x, y in zip(lo, hi)]
-        half = [(y - x) / 2 for x, y in zip(lo, hi)]
-        if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
-            centre, half = centre + [0.0], half + [1e30]
+        if n.op == "ring_bound":
+            ri, ro, y0, y1 = n.args
+            flat = self.dims[-1] == 2  # a 2D ring (about the origin of the xy plane)
+            if flat:
+                y0, y1 = -1e30, 1e30
+            shape, start, end = [ri, ro, y0, y1, float(flat)], "RING", "RING_END"
+        else:
+            lo, hi = n.args
+            centre = [(x + y) / 2 for x, y in zip(lo, hi)]
+            half = [(y - x) / 2 for x, y in zip(lo, hi)]
+            if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
+                centre, half = centre + [0.0], half + [1e30]
+            shape, start, end = centre + half, "GROUP", "GROUP_END"
         loose = 0.0 if info(n.children[0]).exact else 1.0
-        self.emit("GROUP", *centre, *half, 0.0, loose)
+        self.emit(start, *shape, 0.0, loose)
         at = len(self.out) - 2  # the skip target, patched below
         self.skips.append(at)
         self.node(n.children[0], tau)
-        self.emit("GROUP_END", *centre, *half, loose)
+        self.emit(end, *shape, loose)
         self.out[at] = float(len(self.out))
 
     def point_op(self, n: Node, tau: bool):

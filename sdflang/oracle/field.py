@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..bvh import GROUPS
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from . import texture
 
@@ -332,13 +333,17 @@ class Field:
 
     def _bound(self, node, d, p):
         # an exact child is never below its box distance: the contract's value is d either way
-        return bound(d, box_distance(p, *node.args)) if self.tracing else d
+        if not self.tracing:
+            return d
+        if node.op == "ring_bound":
+            return bound(d, ring_distance(p, *node.args))
+        return bound(d, box_distance(p, *node.args))
 
     def distance(self, node: Node, p: np.ndarray) -> np.ndarray:
         op = node.op
         if op in DISTANCE:
             return DISTANCE[op](self.env, p, *node.args)
-        if op == "bound":
+        if op in GROUPS:
             return self._bound(node, self.distance(node.children[0], p), p)
         if op in POINT_OPS:
             q, post = POINT_OPS[op](self.env, p, *node.args)
@@ -355,7 +360,7 @@ class Field:
         op = node.op
         if op in DISTANCE:
             return DISTANCE[op](self.env, p, *node.args), inherited
-        if op == "bound":
+        if op in GROUPS:
             d, m = self.material(node.children[0], p, inherited)
             return self._bound(node, d, p), m
         if op in POINT_OPS:
@@ -374,6 +379,15 @@ class Field:
             d, h = fn(self.env, d, db, *node.args)
             m = tuple(_mix(b, a, h[:, None] if a.ndim == 2 else h) for a, b in zip(m, mb))
         return d, m
+
+
+def ring_distance(p, r_in, r_out, lo, hi):
+    """A `ring_bound`'s b (bvh.py): max(r_in - r, r - r_out, lo - y, y - hi)."""
+    if p.shape[1] == 2:
+        r = np.hypot(p[:, 0], p[:, 1])
+        return np.maximum(r_in - r, r - r_out)
+    r = np.hypot(p[:, 0], p[:, 2])
+    return np.maximum(np.maximum(r_in - r, r - r_out), np.maximum(lo - p[:, 1], p[:, 1] - hi))
 
 
 def box_distance(p, lo, hi):
