@@ -196,6 +196,7 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
         case OP_RING_END: { VT bd = RINGD(a); GROUP_FINISH(bd, 5) break; }
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
+        case OP_SAVE_NEG: BS[sb++] = best; best = -D[sd - 1]; pc += 1; break;
         case OP_RESTORE: best = BS[--sb]; pc += 1; break;
         case OP_TMIN: best = vmin(best, D[sd - 1]); pc += 1; break;
         // ---- textures and materials

@@ -187,6 +187,11 @@ def passes(op: str, i: int) -> bool:
     return op in SAME_DISTANCE or op in ("union", "intersection") or (op == "difference" and i == 0)
 
 
+# A difference's later children are subtracted: max(d, -b) takes b's value only where
+# b < -d, so b is evaluated with the threshold -d (d what the difference has so far): a b'
+# that is b below -d and at least -d elsewhere gives the same max. Both engines do that.
+
+
 def reaches_group(node: Node, memo: dict) -> bool:
     """Whether a group is reachable from `node` through operations a threshold passes
     (`passes`), so that a threshold passed to `node` can skip it; memoised in `memo`."""

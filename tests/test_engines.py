@@ -97,7 +97,8 @@ translate(0, -0.5, 3) difference { dots(9); translate(0, 0.2, 0) dots(8); }
 @pytest.mark.parametrize("engine", ["compiled", "tape"])
 def test_thresholds_through_intersections_and_differences(engine, device):
     # a group is skipped below an intersection and a difference's first child with the
-    # enclosing union's threshold, never in a difference's later children (they are negated)
+    # enclosing union's threshold, and in a difference's later children (negated) with minus
+    # what the difference has so far (a lower threshold there would change the distances)
     scene = sdflang.load(CSG_GROUPS, "csg.sdf")
     assert sum(n.op == "bound" for n in _nodes(scene.root)) >= 8
     pts = sample_points(scene, 20_000, seed=9)

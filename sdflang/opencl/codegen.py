@@ -143,11 +143,21 @@ class _Emitter:
         if op in COMBINE:
             d = self.dist(node.children[0], p, tau if passes(op, 0) else None)
             for i, child in enumerate(node.children[1:], 1):
-                d, _ = self.combine(op, a, d, self.dist(child, p, tau if passes(op, i) else None))
+                d, _ = self.combine(op, a, d, self.dist(child, p, self.child_tau(op, i, child, tau, d)))
             return d
         q, post = self.point_op(node, p)
         d = self.dist(node.children[0], q, tau if op in SAME_DISTANCE else None)
         return self.tmp(post(d)) if post else d
+
+    def child_tau(self, op: str, i: int, child: Node, tau, d: str):
+        """The threshold for child i of a combining operation: the caller's where it passes
+        (bvh.passes), -d (what the difference has so far) for a subtracted child that reaches
+        a group (bvh.py), else none."""
+        if passes(op, i):
+            return tau
+        if op == "difference" and self.has_bound(child):
+            return self.tmp(f"-{d}")
+        return None
 
     def group(self, node: Node, p: tuple, tau, m):
         """A `bound` node's (distance, material or None). With a threshold `tau` its child is
@@ -286,7 +296,7 @@ class _Emitter:
         if op in COMBINE:
             d, ma = self.mat(node.children[0], p, m, tau if passes(op, 0) else None)
             for i, child in enumerate(node.children[1:], 1):
-                e, mb = self.mat(child, p, m, tau if passes(op, i) else None)
+                e, mb = self.mat(child, p, m, self.child_tau(op, i, child, tau, d))
                 if op in ("union", "intersection"):
                     cmp = "<=" if op == "union" else ">="
                     mask = self.tmp(f"VM({d} {cmp} {e})", "VI")

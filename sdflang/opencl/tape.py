@@ -25,6 +25,8 @@ stack of the textures, and the best distance so far for skipping groups:
     SAVE / SAVE_INF / RESTORE      keep BEST across a union fold (BEST = min(BEST, acc) after
                                    each child: TMIN) or hide it below an operation that
                                    changes distances (scale, round, smooth operators, ...)
+    SAVE_NEG                       keep BEST, then BEST = -(top of the distance stack): a
+                                   difference's subtracted child's threshold (bvh.py)
 
 This mirrors codegen.py's thresholds exactly, so both engines skip the same groups. Values
 that depend on params are Syms in the template and are filled in per frame (`Tape.values`).
@@ -57,7 +59,7 @@ OPCODES = (
     "UNION", "INTERSECTION", "DIFFERENCE", "SMOOTH_UNION", "SMOOTH_INTERSECTION",
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
-    "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "RESTORE", "TMIN",
+    "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "RESTORE", "TMIN",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "MATERIAL", "MATERIAL_POP",
 )
@@ -185,6 +187,11 @@ class _Encoder:
             for i, child in enumerate(n.children):
                 if tau and passes(op, i):
                     self.node(child, True)
+                elif op == "difference" and i and self.has_bound(child):
+                    self.emit("SAVE_NEG")  # BEST = -(the difference so far), see bvh.py
+                    self.grow("b", 1)
+                    self.node(child, True)
+                    self.unhide(True)
                 else:
                     hidden = tau and self.hide_from(child)
                     self.node(child, False)
