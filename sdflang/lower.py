@@ -120,12 +120,22 @@ def apply(nodes: Interner, f, x, span, fspan):
                           "and operators can"))
 
 
+_QUARTERS = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))
+
+
+def _cos_sin(deg):
+    """cos and sin of an angle in degrees: exact at whole quarter turns (cos 90 is 0, not
+    6e-17), so that right-angle rotations cost no multiplications by noise."""
+    if isinstance(deg, float) and deg % 90.0 == 0.0:
+        return _QUARTERS[int(deg // 90.0) % 4]
+    a = sop("mul", deg, DEG)
+    return sop("cos", a), sop("sin", a)
+
+
 def _rot3(x, y, z):
     """R = Rz*Ry*Rx (degrees), row-major, as scalars or Syms."""
     m = sop
-    cx, sx = m("cos", m("mul", x, DEG)), m("sin", m("mul", x, DEG))
-    cy, sy = m("cos", m("mul", y, DEG)), m("sin", m("mul", y, DEG))
-    cz, sz = m("cos", m("mul", z, DEG)), m("sin", m("mul", z, DEG))
+    (cx, sx), (cy, sy), (cz, sz) = _cos_sin(x), _cos_sin(y), _cos_sin(z)
     rx = ((1.0, 0.0, 0.0), (0.0, cx, m("neg", sx)), (0.0, sx, cx))
     ry = ((cy, 0.0, sy), (0.0, 1.0, 0.0), (m("neg", sy), 0.0, cy))
     rz = ((cz, m("neg", sz), 0.0), (sz, cz, 0.0), (0.0, 0.0, 1.0))
@@ -159,8 +169,7 @@ def _dot(r, c) -> float:
 
 def _axis_angle(angle, axis: Num):
     k = normalize(axis).c
-    a = sop("mul", angle, DEG)
-    c, s = sop("cos", a), sop("sin", a)
+    c, s = _cos_sin(angle)
     t = sop("sub", 1.0, c)
     kx, ky, kz = k
     cross = ((0.0, sop("neg", kz), ky), (kz, 0.0, sop("neg", kx)), (sop("neg", ky), kx, 0.0))
@@ -263,8 +272,7 @@ def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span) -> ShapeV:
 
 
 def _rot2(z):
-    a = sop("mul", z, DEG)
-    c, s = sop("cos", a), sop("sin", a)
+    c, s = _cos_sin(z)
     return ((c, sop("neg", s)), (s, c))
 
 

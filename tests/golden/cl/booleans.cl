@@ -47,8 +47,8 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v38 = sd_sphere(v35, v36, v37, 0.6f);
     VT v39 = op_difference(v34, v38);
     VT v40 = v31;
-    VT v41 = 6.123234e-17f * v32 + v33;
-    VT v42 = (-1.0f) * v32 + 6.123234e-17f * v33;
+    VT v41 = v33;
+    VT v42 = (-1.0f) * v32;
     VT v43 = sd_cylinder(v40, v41, v42, 0.24f, 0.9f);
     VT v44 = op_difference(v39, v43);
     v30 = op_bound_loose(v44, v29, U[U_CONTRACT] != 0.0f);
@@ -236,8 +236,8 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     VT v203 = sd_sphere(v200, v201, v202, 0.6f);
     VT v204 = op_difference(v194, v203);
     VT v205 = v186;
-    VT v206 = 6.123234e-17f * v187 + v188;
-    VT v207 = (-1.0f) * v187 + 6.123234e-17f * v188;
+    VT v206 = v188;
+    VT v207 = (-1.0f) * v187;
     VT v208 = sd_cylinder(v205, v206, v207, 0.24f, 0.9f);
     VT v209 = op_difference(v204, v208);
     v181 = v189;

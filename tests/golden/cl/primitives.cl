@@ -48,8 +48,8 @@ SCENE_FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     VT v39 = y - (-0.22f);
     VT v40 = z - (-1.3f);
     VT v41 = v38;
-    VT v42 = 6.123234e-17f * v39 + v40;
-    VT v43 = (-1.0f) * v39 + 6.123234e-17f * v40;
+    VT v42 = v40;
+    VT v43 = (-1.0f) * v39;
     VT v44 = sd_torus(v41, v42, v43, 0.55f, 0.23f);
     VT v45 = op_union(v37, v44);
     VT v46 = x - 2.3f;
@@ -191,8 +191,8 @@ SCENE_FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *s
     VT v167 = y - (-0.22f);
     VT v168 = z - (-1.3f);
     VT v169 = v166;
-    VT v170 = 6.123234e-17f * v167 + v168;
-    VT v171 = (-1.0f) * v167 + 6.123234e-17f * v168;
+    VT v170 = v168;
+    VT v171 = (-1.0f) * v167;
     VT v172 = (VT)(0.95f);
     VT v173 = (VT)(0.75f);
     VT v174 = (VT)(0.2f);
