@@ -5,10 +5,11 @@
 `bound(lo, hi) { union { … } }` nodes, split at the median of the children's box centres along
 the widest axis, with at most LEAF children per innermost group. In a smaller union, a child
 of at least COSTLY IR nodes gets a box of its own, and so does such a child of a repetition (in
-the cell's frame, where a point far from the copy it folds to skips it). At the top level (the root, or the children
-of a root union, under any materials), every boxed shape whose distance is only a bound gets a
-box of its own too, so that each top-level shape's distance is at least the distance to its box
-(what soft shadow rays' early exit relies on, shading.shadow_escape).
+the cell's frame, where a point far from the copy it folds to skips it); a polar repetition
+gets a ring (`ring_bound`, below). At the top level (the root, or the children of a root union,
+under any materials), every boxed shape whose distance is only a bound gets a box of its own
+too, so that each top-level shape's distance is at least the distance to its box (what soft
+shadow rays' early exit relies on, shading.shadow_escape).
 
 The meaning of `bound(lo, hi) S` is `max(S, b)` where the box distance b (the exact signed
 distance to the box (lo, hi)) is positive, and S inside the box. It is a valid distance bound

@@ -143,7 +143,8 @@ class _Emitter:
         if op in COMBINE:
             d = self.dist(node.children[0], p, tau if passes(op, 0) else None)
             for i, child in enumerate(node.children[1:], 1):
-                d, _ = self.combine(op, a, d, self.dist(child, p, self.child_tau(op, i, child, tau, d)))
+                e = self.dist(child, p, self.child_tau(op, i, child, tau, d))
+                d, _ = self.combine(op, a, d, e)
             return d
         q, post = self.point_op(node, p)
         d = self.dist(node.children[0], q, tau if op in SAME_DISTANCE else None)

@@ -18,7 +18,7 @@ LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
 INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
-U_CONTRACT = 27  # 1: the contract's distances (the eval kernels), 0: the tracer's (kernels/prelude.cl)
+U_CONTRACT = 27  # 1: the contract's distances (eval kernels), 0: the tracer's (kernels/prelude.cl)
 ESC_BASE = 96  # U[96:136]: where shadow rays may stop (kernels/trace.cl, U_ESC)
 PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
 
@@ -217,8 +217,8 @@ def standalone_source(scene) -> str:
 //   [16] shadow softness, [17] ambient, [18:21] background top, [21:24] bottom,
 //   [24] number of lights, [25] ambient occlusion on, [26] fog density, [27] 1 for the
 //   contract's distances (set it for eval_dist/eval_color; 0, the tracer's tighter bounds
-//   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional, 1 point), xyz (unit
-//   vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
+//   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional,
+//   1 point), xyz (unit vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
 //   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
 //   plane i's normal and offset, [129] soft shadow rays too;
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
