@@ -197,6 +197,8 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
         case OP_SAVE_NEG: BS[sb++] = best; best = -D[sd - 1]; pc += 1; break;
+        case OP_SAVE_ADD: BS[sb++] = best; best = best + a[0]; pc += 2; break;
+        case OP_SAVE_MUL: BS[sb++] = best; best = best * a[0]; pc += 2; break;
         case OP_RESTORE: best = BS[--sb]; pc += 1; break;
         case OP_TMIN: best = vmin(best, D[sd - 1]); pc += 1; break;
         // ---- textures and materials

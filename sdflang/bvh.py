@@ -179,13 +179,38 @@ def _wrap(items: list, boxes: np.ndarray, nodes: Interner, cost: dict) -> Node:
     return nodes.node("bound", (lo, hi), (nodes.node("union", (), kids),))
 
 
+# point operations whose distance f(x) is non-decreasing in the child's x: a threshold thr
+# for f passes to the child as thr' with x >= thr' => f(x) >= thr (and x < thr' where
+# f(x) < thr): thr + r below round(r), thr / s below a scaling by s (its smallest factor),
+# thr itself below an extrusion (its distance is never below the profile's)
+SHIFTED = ("round", "scale", "scale_axes")
+MONOTONE = ("extrude", *SHIFTED)
+
+
 def passes(op: str, i: int) -> bool:
     """Whether a threshold given to a node of `op` passes on to its child i: the child's
-    distance x is taken unchanged, or by min (union) or max (intersection, and a difference's
-    first child). A child evaluated with skipping gives x' = x where x < thr and x' >= thr
-    elsewhere, and min, max and the identity keep that, so the enclosing union's result is the
-    same (docs/rendering.md, "Bounding volumes")."""
-    return op in SAME_DISTANCE or op in ("union", "intersection") or (op == "difference" and i == 0)
+    distance x is taken unchanged, by min (union) or max (intersection, and a difference's
+    first child), or through a non-decreasing f (MONOTONE, the threshold shifted). A child
+    evaluated with skipping gives x' = x where x < thr and x' >= thr elsewhere, and min, max,
+    the identity and those f keep that, so the enclosing union's result is the same
+    (docs/rendering.md, "Bounding volumes")."""
+    return (op in SAME_DISTANCE or op in MONOTONE or op in ("union", "intersection")
+            or (op == "difference" and i == 0))
+
+
+def shift(op: str, args: tuple):
+    """For an op in SHIFTED: ("add", r) or ("mul", 1/s) (s a float or a Sym) taking a
+    threshold for the op's distance to one for its child's."""
+    from .values import sop
+
+    if op == "round":
+        return "add", args[0]
+    smin = args[0]
+    if op == "scale_axes":
+        smin = smin[0]
+        for x in args[0][1:]:
+            smin = sop("min", smin, x)
+    return "mul", sop("div", 1.0, smin)
 
 
 # A difference's later children are subtracted: max(d, -b) takes b's value only where

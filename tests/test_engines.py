@@ -91,14 +91,20 @@ plane((0, 1, 0), -1);
 difference { box((8, 4, 4)); dots(10); }
 translate(0, 2, 0) intersection { dots(12); box((5, 1, 1)); }
 translate(0, -0.5, 3) difference { dots(9); translate(0, 0.2, 0) dots(8); }
+translate(0, 0, -3) round(0.3) dots(10);
+translate(0, 3, -3) scale(0.5) dots(10);
+translate(0, 4, 1) scale((2, 1, 3)) dots(10);
+translate(0, -0.6, -6) onion(0.2) dots(10);
+translate(0, -3, 2) extrude(0.4) union { for i in range(9) { translate((i * 0.5 - 2, 0)) circle(0.2); } }
 """
 
 
 @pytest.mark.parametrize("engine", ["compiled", "tape"])
 def test_thresholds_through_intersections_and_differences(engine, device):
     # a group is skipped below an intersection and a difference's first child with the
-    # enclosing union's threshold, and in a difference's later children (negated) with minus
-    # what the difference has so far (a lower threshold there would change the distances)
+    # enclosing union's threshold, in a difference's later children (negated) with minus
+    # what the difference has so far, below round(r) with thr + r, below a scaling by s with
+    # thr / s, below an extrusion with thr (a lower threshold would change the distances)
     scene = sdflang.load(CSG_GROUPS, "csg.sdf")
     assert sum(n.op == "bound" for n in _nodes(scene.root)) >= 8
     pts = sample_points(scene, 20_000, seed=9)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import GROUPS, SAME_DISTANCE, passes, reaches_group
+from ..bvh import GROUPS, SHIFTED, passes, reaches_group, shift
 from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
 
@@ -147,8 +147,18 @@ class _Emitter:
                 d, _ = self.combine(op, a, d, e)
             return d
         q, post = self.point_op(node, p)
-        d = self.dist(node.children[0], q, tau if op in SAME_DISTANCE else None)
+        d = self.dist(node.children[0], q, self.point_tau(node, tau))
         return self.tmp(post(d)) if post else d
+
+    def point_tau(self, node: Node, tau):
+        """The threshold a point operation's child gets from the caller's (bvh.passes)."""
+        op = node.op
+        if tau is None or not passes(op, 0):
+            return None
+        if op not in SHIFTED:
+            return tau
+        how, v = shift(op, node.args)
+        return self.tmp(f"{tau} + {self.u(v)}" if how == "add" else f"{tau} * {self.u(v)}")
 
     def child_tau(self, op: str, i: int, child: Node, tau, d: str):
         """The threshold for child i of a combining operation: the caller's where it passes
@@ -312,7 +322,7 @@ class _Emitter:
                     d, _ = self.combine(op, a, d, e)
             return d, ma
         q, post = self.point_op(node, p)
-        tau = tau if op in SAME_DISTANCE else None
+        tau = self.point_tau(node, tau)
         if op == "material":
             color, spec, shin = a
             rgb = self.color(color, q)

@@ -27,6 +27,8 @@ stack of the textures, and the best distance so far for skipping groups:
                                    changes distances (scale, round, smooth operators, ...)
     SAVE_NEG                       keep BEST, then BEST = -(top of the distance stack): a
                                    difference's subtracted child's threshold (bvh.py)
+    SAVE_ADD v / SAVE_MUL v        keep BEST, then BEST + v or BEST * v: the threshold below a
+                                   round or a scaling (bvh.shift)
 
 This mirrors codegen.py's thresholds exactly, so both engines skip the same groups. Values
 that depend on params are Syms in the template and are filled in per frame (`Tape.values`).
@@ -39,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bounds import info
-from ..bvh import GROUPS, SAME_DISTANCE, passes, reaches_group
+from ..bvh import GROUPS, SHIFTED, passes, reaches_group, shift
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
 from .codegen import segment_operands
@@ -59,7 +61,8 @@ OPCODES = (
     "UNION", "INTERSECTION", "DIFFERENCE", "SMOOTH_UNION", "SMOOTH_INTERSECTION",
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
-    "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "RESTORE", "TMIN",
+    "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "SAVE_ADD",
+    "SAVE_MUL", "RESTORE", "TMIN",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "MATERIAL", "MATERIAL_POP",
 )
@@ -244,7 +247,8 @@ class _Encoder:
     def point_op(self, n: Node, tau: bool):
         op, a = n.op, n.args
         child = n.children[0]
-        tau = tau and op in SAME_DISTANCE
+        tau = tau and passes(op, 0)
+        moved = tau and op in SHIFTED and self.has_bound(child)  # BEST shifted for the child
         hide = False if tau else self.hide(n)
         pushed = True
         post = None
@@ -294,7 +298,12 @@ class _Encoder:
             self.grow("c", -1)
             self.grow("m", 1)
         self.dims.append(2 if op in ("extrude", "revolve") else self.dims[-1])
+        if moved:
+            how, v = shift(op, a)
+            self.emit("SAVE_ADD" if how == "add" else "SAVE_MUL", v)
+            self.grow("b", 1)
         self.node(child, tau)
+        self.unhide(moved)
         self.dims.pop()
         if post:
             self.emit(*post)
