@@ -423,3 +423,20 @@ def test_kernel_soft_shadow_exit_keeps_the_image(device, monkeypatch):
     monkeypatch.setattr(program, "shadow_escape", lambda s: shadow_escape(s)._replace(soft=False))
     off = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
     assert np.abs(on - off).max() < 1e-4
+
+
+def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, monkeypatch):
+    # 1280 x 720: a first band of 36 rows (about FIRST_TILE_PIXELS), then 390-row tiles
+    scene = sdflang.load(ROOT / "examples" / "primitives.sdf")
+    st = dict(scene.settings.render)
+    params = scene.param_values()
+    calls = []
+    banded = runtime.render(scene, 1280, 720, params, st, progress=lambda d, t: calls.append((d, t)),
+                            aov=False, engine="compiled").rgba
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    monkeypatch.setattr(runtime, "FIRST_TILE_PIXELS", runtime.TILE_PIXELS)
+    calls.clear()
+    whole = runtime.render(scene, 1280, 720, params, st, progress=lambda d, t: calls.append((d, t)),
+                           aov=False, engine="compiled").rgba
+    assert calls[-1] == (2, 2)
+    np.testing.assert_array_equal(banded, whole)
