@@ -373,7 +373,7 @@ def test_soft_shadow_rays_stop_where_no_step_can_darken_them(src):
     esc = shadow_escape(scene)
     assert esc is not None and esc.soft
     rng = np.random.default_rng(5)
-    field = trace.Field(scene.param_values())
+    field = trace.Field(scene.param_values(), tracing=True)  # what the tracer marches
     p = rng.uniform(-3, 3, (4000, 3)) * (1, 0.5, 1)
     p = p[field.distance(scene.root, p) > 0.01]
     n = np.tile([0.0, 1.0, 0.0], (len(p), 1))
