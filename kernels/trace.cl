@@ -98,6 +98,44 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     return lb;
 }
 
+// primary rays' reach (sdflang/shading.py, ray_limits): beyond it nothing can be hit. The exit
+// from the top-level shapes' box grown by m = eps*max(tmax, 1), and for each top-level plane
+// the ray moves towards where it crosses it; tmax where the eye is within m of one
+FN VT ray_limit(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT dz, float eps,
+                float tmax) {
+    constant float *E = U + U_ESC;
+    const float m = eps * fmax(tmax, 1.0f);
+    VT lim = (VT)(0.0f);
+    if (E[1] != 0.0f) {
+        VT t0 = (VT)(0.0f), t1 = (VT)(tmax);
+#define SLAB(e, d, LO, HI)                                                                 \
+        {                                                                                  \
+            const float l = (LO) - m, h = (HI) + m;                                        \
+            const int inside = e >= l && e <= h;                                           \
+            VI z = VM(d == 0.0f);                                                          \
+            VT dd = VSEL(d, (VT)(1.0f), z);                                                \
+            VT ta = (l - e) / dd, tb = (h - e) / dd;                                       \
+            t0 = vmax(t0, VSEL(vmin(ta, tb), (VT)(inside ? -INFINITY : INFINITY), z));      \
+            t1 = vmin(t1, VSEL(vmax(ta, tb), (VT)(inside ? INFINITY : -INFINITY), z));      \
+        }
+        SLAB(ex, dx, E[2], E[5])
+        SLAB(ey, dy, E[3], E[6])
+        SLAB(ez, dz, E[4], E[7])
+#undef SLAB
+        lim = VSEL((VT)(0.0f), t1, VM(t0 <= t1));
+    }
+    const int np = (int)E[8];
+    for (int i = 0; i < np; i++) {
+        constant float *P = E + 9 + 4 * i;
+        const float h0 = ex * P[0] + ey * P[1] + ez * P[2] - P[3];
+        if (h0 <= m)
+            return (VT)(tmax);
+        VT c = dx * P[0] + dy * P[1] + dz * P[2];  // moving away or along: its height stays > m
+        lim = vmax(lim, VSEL((VT)(0.0f), h0 / VSEL((VT)(1.0f), -c, VM(c < 0.0f)), VM(c < 0.0f)));
+    }
+    return vmin(lim, (VT)(tmax));
+}
+
 // the normal step: float32 needs it to grow with the distance from the origin
 FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
 
@@ -229,6 +267,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 
     VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
     VT w[PACKETS], prev[PACKETS], stp[PACKETS];  // over-relaxation: factor, |d| before, step
+    VT tl[PACKETS];  // how far each ray can still hit anything (ray_limit)
+    const int limited = U[U_ESC] != 0.0f && U[U_ESC + 33] != 0.0f;
     VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
 #define SETUP(k)                                                                           \
@@ -236,6 +276,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);                          \
         act[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);                    \
         ray_dir(U, W, H, lx, ly, &dx[k], &dy[k], &dz[k]);                                  \
+        tl[k] = limited ? ray_limit(U, ex, ey, ez, dx[k], dy[k], dz[k], eps, tmax)         \
+                        : (VT)(tmax);                                                      \
         t[k] = (VT)(0.0f);                                                                 \
         w[k] = (VT)(OMEGA); prev[k] = (VT)(0.0f); stp[k] = (VT)(0.0f);                     \
         hit[k] = (VI)(0);                                                                  \
@@ -256,7 +298,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         prev[k] = r;                                                                       \
         VI h = ~fail & (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                        \
         hit[k] |= h;                                                                       \
-        act[k] &= ~h;                                                                      \
+        act[k] &= ~h & ~(~fail & VM(t[k] >= tl[k]));                                       \
         t[k] = VSEL(t[k], t[k] + stp[k], act[k]);                                          \
         act[k] &= (t[k] < tmax);                                                           \
         any_active |= act[k];                                                              \

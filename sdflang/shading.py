@@ -165,3 +165,36 @@ def settled(p, L, s, vis, eps, softness, escape):
     with np.errstate(divide="ignore", invalid="ignore"):
         lb = slope(p, L, s, escape)
     return (s >= 1e-3) & (lb >= eps) & (lb * s >= eps) & (softness * lb >= vis)
+
+
+def ray_limits(eye, dirs, escape, eps: float, tmax: float) -> np.ndarray:
+    """numpy: how far each primary ray from `eye` along `dirs` (N, 3) can still hit anything
+    (see kernels/trace.cl, ray_limit): the exit from the top-level shapes' box grown by
+    m = eps*max(tmax, 1) (beyond it every point is at least m from every bounded shape, whose
+    distance is at least its box distance, so no step there can count as a hit), and for each
+    top-level plane the ray moves towards, where it crosses it;
+    tmax where the eye is within m of a plane. (A plane the ray moves away from, or along, adds
+    nothing: its height stays above m >= eps*max(t, 1).) Only with `escape.soft`."""
+    n = len(dirs)
+    lo, hi, planes, _ = escape
+    m = eps * max(tmax, 1.0)
+    eye = np.asarray(eye, np.float64)
+    lim = np.zeros(n)
+    if lo is not None:
+        t0, t1 = np.zeros(n), np.full(n, tmax)
+        for a in range(3):
+            l, h, e, d = lo[a] - m, hi[a] + m, eye[a], dirs[:, a]
+            zero = d == 0
+            dd = np.where(zero, 1.0, d)
+            ta, tb = (l - e) / dd, (h - e) / dd
+            inside = l <= e <= h
+            t0 = np.maximum(t0, np.where(zero, -np.inf if inside else np.inf, np.minimum(ta, tb)))
+            t1 = np.minimum(t1, np.where(zero, np.inf if inside else -np.inf, np.maximum(ta, tb)))
+        lim = np.where(t0 <= t1, t1, 0.0)
+    for nrm, o in planes:
+        h0 = float(eye @ np.asarray(nrm)) - o
+        if h0 <= m:
+            return np.full(n, tmax)
+        c = dirs @ np.asarray(nrm)
+        lim = np.maximum(lim, np.where(c < 0, h0 / np.where(c < 0, -c, 1.0), 0.0))
+    return np.minimum(lim, tmax)

@@ -318,6 +318,13 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
     t1, hit1, steps1 = trace.march(*args, omega=1.0)
     tw, hitw, stepsw = trace.march(*args)
+    # the kernel also ends rays that can no longer hit anything (shading.ray_limits)
+    from sdflang.shading import ray_limits, shadow_escape
+
+    limit = ray_limits(eye, dirs, shadow_escape(scene), st["epsilon"], st["max_distance"])
+    tl, hitl, stepsl = trace.march(*args, limit=limit)
+    np.testing.assert_array_equal(hitl, hitw)
+    assert stepsl.sum() < 0.97 * stepsw.sum()  # sky rays stop at once
     assert stepsw.sum() < 0.95 * steps1.sum()
     # a ray whose hit changes is one that plain steps could not finish within max_steps (rays
     # grazing the floor near the horizon): over-relaxation ends more of them, on the floor
@@ -327,7 +334,7 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     assert np.all(np.abs(t1[both] - tw[both]) <= 2 * st["epsilon"] * (1 + t1[both]))
     k = render(scene, width=96, height=54, aa=1, aov=True)
     np.testing.assert_array_equal(k.aov[..., 4].ravel() > 0, True)
-    assert abs(k.aov[..., 4].mean() - stepsw.mean()) < 0.02 * stepsw.mean()
+    assert abs(k.aov[..., 4].mean() - stepsl.mean()) < 0.02 * stepsl.mean()
 
 
 def test_hard_shadow_rays_stop_where_nothing_can_block_them():
@@ -440,3 +447,55 @@ def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, mo
                            aov=False, engine="compiled").rgba
     assert calls[-1] == (2, 2)
     np.testing.assert_array_equal(banded, whole)
+
+
+RAY_LIMIT_SCENES = [
+    "showcase", "blend", "primitives",
+    # the eye a hair above the floor, rays grazing it: the plane's own reach decides
+    "camera(eye = (0, -0.99995, -6), target = (0, -0.99995, 0)); plane((0, 1, 0), -1);"
+    " translate(0, 0, 3) sphere(1);",
+    # a slanted plane and a box seen edge-on
+    "camera(eye = (4, 1, -5), target = (0, 0, 0)); plane(normalize((0.2, 1, 0.1)), -1);"
+    " box((2, 0.01, 2));",
+    # no floor: a thin far wall is the box's far face, hit just before the rays leave the box
+    "camera(eye = (0, 0, -6), target = (0, 0, 0)); sphere(1); translate(0, 0, 6) box((8, 8, 0.1));",
+]
+
+
+@pytest.mark.parametrize("src", RAY_LIMIT_SCENES, ids=lambda s: s if len(s) < 12 else s[:30])
+def test_primary_rays_end_where_nothing_can_be_hit(src):
+    from sdflang.shading import ray_limits, shadow_escape
+
+    scene = sdflang.load(ROOT / "examples" / f"{src}.sdf") if len(src) < 12 else sdflang.load(src)
+    esc = shadow_escape(scene)
+    assert esc is not None and esc.soft
+    eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 160, 90)
+    field = trace.Field(scene.param_values(), tracing=True)
+    st = scene.settings.render
+    args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
+    limit = ray_limits(eye, dirs, esc, st["epsilon"], st["max_distance"])
+    t0, hit0, steps0 = trace.march(*args)
+    t1, hit1, steps1 = trace.march(*args, limit=limit)
+    np.testing.assert_array_equal(hit1, hit0)
+    np.testing.assert_array_equal(t1[hit1], t0[hit0])
+    assert np.all(steps1 <= steps0)
+    if "-0.99995" in src:  # the eye is within the hit threshold of the floor: no limits
+        assert np.all(limit == st["max_distance"])
+        return
+    assert steps1.sum() < steps0.sum()
+    # the claim itself: past the limit of a ray that crosses no plane, no point is within the
+    # hit threshold of anything
+    eps, tmax = st["epsilon"], st["max_distance"]
+    free = limit < tmax
+    for nrm, _ in esc.planes:
+        free &= dirs @ np.asarray(nrm) >= 0
+    assert free.sum() > 20
+    u = np.linspace(0.0, 3.0, 61)
+    ts = np.minimum(limit[free, None] + u[None, :], tmax)
+    pts = eye + dirs[free, None, :] * ts[..., None]
+    d = field.distance(scene.root, pts.reshape(-1, 3)).reshape(ts.shape)
+    assert np.all(d >= eps * np.maximum(ts, 1.0))
+    if "8, 8, 0.1" in src:  # the kernel's limits (kernels/trace.cl, ray_limit) keep the wall
+        _compare_renders(scene, 64, 36)
+        k = render(scene, width=64, height=36, aa=1, aov=True, engine="compiled")
+        assert (k.rgba[..., 3] > 0.5).mean() > 0.3

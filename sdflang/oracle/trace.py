@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, escaped, lights, settled, shadow_escape, vec)
+                       camera_basis, escaped, lights, ray_limits, settled, shadow_escape, vec)
 from .field import Field, default_material
 
 
@@ -25,10 +25,11 @@ def primary_rays(settings, params, width: int, height: int):
     return eye, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA):
+def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA, limit=None):
     """Over-relaxed sphere tracing of every ray: (t, hit mask, steps). A step is omega*d
     while the unbounding spheres of consecutive points overlap (|d| + |d_prev| >= the last
-    step); where they do not, the step is undone to a safe point and omega becomes 1."""
+    step); where they do not, the step is undone to a safe point and omega becomes 1. A ray
+    whose checked point is at or beyond its `limit` (shading.ray_limits) is a miss."""
     n = len(dirs)
     t = np.zeros(n)
     hit = np.zeros(n, bool)
@@ -51,6 +52,8 @@ def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA):
         prev[idx] = r
         h = ~fail & (d < eps * np.maximum(t[idx], 1.0))
         hit[idx[h]] = True
+        if limit is not None:  # nothing can be hit beyond a checked point past the limit
+            h = h | (~fail & (t[idx] >= limit[idx]))
         go = idx[~h]
         t[go] += step[go]
         active[idx[h]] = False
@@ -124,7 +127,10 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     st = scene.settings
     eps, tmax = float(render["epsilon"]), float(render["max_distance"])
     eye, dirs = primary_rays(st, params, width, height)
-    t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax)
+    escape = shadow_escape(scene)
+    limit = ray_limits(eye, dirs, escape, eps, tmax) if escape is not None and escape.soft else None
+    t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax,
+                          limit=limit)
     top, bottom = (vec(c, params) for c in st.background)
     s = 0.5 * (dirs[:, 1:2] + 1)
     rgb = bottom + (top - bottom) * s
