@@ -31,6 +31,10 @@ class Info:
     box: tuple | None  # (lo, hi) or None
     exact: bool
     lipschitz: float = 1.0
+    # outside its box the distance the tracer sees is at least the distance to the box (true
+    # of exact distances; kept by unions, a difference's first child, bvh's groups, moves,
+    # uniform scaling, repetitions and round): what the shadow exits and ray limits rely on
+    above: bool = False
 
 
 _MEMO: "weakref.WeakKeyDictionary[Node, Info]" = weakref.WeakKeyDictionary()
@@ -210,7 +214,26 @@ def info(node: Node) -> Info:
     return _MEMO[node]
 
 
+# point operations whose distance is at least the distance to their box where their child's is
+_KEEP_ABOVE = ("material", "translate", "rotate", "scale", "repeat", "repeat_limited",
+               "repeat_polar", "round")
+
+
 def _compute(node: Node, kids: list) -> Info:
+    info = _compute_box(node, kids)
+    op = node.op
+    if info.exact or op == "bound":
+        above = True
+    elif op == "ring_bound" or op in _KEEP_ABOVE or op == "difference":
+        above = kids[0].above
+    elif op == "union":
+        above = all(k.above for k in kids)
+    else:
+        above = False
+    return Info(info.box, info.exact, info.lipschitz, above)
+
+
+def _compute_box(node: Node, kids: list) -> Info:
     op, args = node.op, node.args
     if op in PRIM_BOX:
         box = PRIM_BOX[op](*args) if _const(*args) else None

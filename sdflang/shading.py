@@ -81,7 +81,7 @@ class Escape(NamedTuple):
     lo: tuple | None  # the box of the top-level bounded shapes (None: there are none)
     hi: tuple | None
     planes: list  # the top-level planes, as (unit normal, offset)
-    soft: bool  # every bounded top-level shape's distance is at least its box distance
+    soft: bool  # every bounded top-level shape's distance is at least its box distance (above)
 
 
 def shadow_escape(scene) -> Escape | None:
@@ -113,7 +113,7 @@ def shadow_escape(scene) -> Escape | None:
         if i.box is None:
             break
         boxes.append(i.box)
-        soft = soft and (i.exact or k.op == "bound")
+        soft = soft and i.above
     else:
         if len(planes) <= MAX_ESCAPE_PLANES and scene.dim == 3:
             lo = tuple(map(min, zip(*(b[0] for b in boxes)))) if boxes else None

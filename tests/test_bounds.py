@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 import sdflang
 from sdflang import bounds, bvh
-from sdflang.oracle.field import Field, ring_distance
+from sdflang.bounds import finite
+from sdflang.oracle.field import Field, box_distance, ring_distance
 
 from test_opencl import SCENES, sample_points, shapes
 
@@ -27,6 +28,7 @@ def nodes_of(root):
 
 def assert_boxes_hold(scene, pts):
     field = Field(scene.param_values())
+    tracer = Field(scene.param_values(), tracing=True)
     checked = 0
     for node in nodes_of(scene.root):
         box = bounds.info(node).box
@@ -39,12 +41,24 @@ def assert_boxes_hold(scene, pts):
         tol = 1e-9 * (1 + np.abs(q))
         ok = np.all((q >= lo - tol) & (q <= hi + tol), axis=1)
         assert np.all(ok[inside]), f"{node.op}: a point inside the solid lies outside its box {box}"
+        if bounds.info(node).above:  # outside its box, the tracer's distance is at least the box's
+            b = box_distance(q, lo, hi) if finite(box) else _inf_box_distance(q, lo, hi)
+            out = b > 0
+            dt = tracer.distance(node, q)
+            assert np.all(dt[out] >= b[out] - 1e-9 * (1 + np.linalg.norm(q[out], axis=1))), node.op
         if node.op == "ring_bound":  # and inside its ring
             b = ring_distance(q, *node.args)
             assert np.all(b[inside] <= 1e-9 * (1 + np.linalg.norm(q[inside], axis=1)))
             checked += 100
         checked += 1
     return checked
+
+
+def _inf_box_distance(q, lo, hi):
+    """The distance to a box infinite along some axes."""
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    d = np.maximum(np.maximum(lo - q, q - hi), 0.0)
+    return np.sqrt(np.sum(d * d, axis=1))
 
 
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
