@@ -28,6 +28,7 @@
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
 #define U_ESC 96
+#define U_ABOVE 129  // the top-level shapes are never nearer than their boxes (Escape.above)
 
 #ifndef TX
 #define TX 8
@@ -268,7 +269,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
     VT w[PACKETS], prev[PACKETS], stp[PACKETS];  // over-relaxation: factor, |d| before, step
     VT tl[PACKETS];  // how far each ray can still hit anything (ray_limit)
-    const int limited = U[U_ESC] != 0.0f && U[U_ESC + 33] != 0.0f;
+    const int limited = U[U_ESC] != 0.0f && U[U_ABOVE] != 0.0f;
     VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
 #define SETUP(k)                                                                           \
@@ -324,7 +325,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     const int nl = (int)U[U_NLIGHTS];
     const int shadows = (int)U[U_SHADOWS];
     const int escape = shadows == 1 && U[U_ESC] != 0.0f;
-    const int settle = shadows == 2 && U[U_ESC] != 0.0f && U[U_ESC + 33] != 0.0f;
+    const int settle = shadows == 2 && U[U_ESC] != 0.0f && U[U_ABOVE] != 0.0f;
     const float soft = U[U_SOFT];
     for (int l = 0; l < nl; l++) {
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;

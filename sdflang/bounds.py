@@ -220,29 +220,29 @@ _KEEP_ABOVE = ("material", "translate", "rotate", "scale", "repeat", "repeat_lim
 
 
 def _compute(node: Node, kids: list) -> Info:
-    info = _compute_box(node, kids)
     op = node.op
-    if info.exact or op == "bound":
+    if op == "ring_bound":  # never below its child's distance where that is exact (bvh.py)
+        return kids[0]
+    box, exact = _box_exact(node, kids)
+    if exact or op == "bound":
         above = True
-    elif op == "ring_bound" or op in _KEEP_ABOVE or op == "difference":
+    elif op in _KEEP_ABOVE or op == "difference":
         above = kids[0].above
     elif op == "union":
         above = all(k.above for k in kids)
     else:
         above = False
-    return Info(info.box, info.exact, info.lipschitz, above)
+    return Info(box, exact, 1.0, above)
 
 
-def _compute_box(node: Node, kids: list) -> Info:
+def _box_exact(node: Node, kids: list) -> tuple:
+    """(box, exact) of a node from its children's Info."""
     op, args = node.op, node.args
     if op in PRIM_BOX:
-        box = PRIM_BOX[op](*args) if _const(*args) else None
-        return Info(box, _exact(op))
+        return (PRIM_BOX[op](*args) if _const(*args) else None), _exact(op)
     if op == "bound":
         lo, hi = args
-        return Info((lo, hi), False)
-    if op == "ring_bound":  # never below its child's distance where that is exact (bvh.py)
-        return kids[0]
+        return (lo, hi), False
     exact = _exact(op) and all(k.exact for k in kids)
     boxes = [k.box for k in kids]
     if op in ("union", "smooth_union"):
@@ -252,12 +252,12 @@ def _compute_box(node: Node, kids: list) -> Info:
             k = args[0]
             box = (_grow(box, k / 4 * (len(kids) - 1))
                    if _const(k) and all(c.exact for c in kids) else None)
-        return Info(box, exact)
+        return box, exact
     if op in ("intersection", "smooth_intersection"):
-        return Info(_intersect(boxes), False)
+        return _intersect(boxes), False
     if op in ("difference", "smooth_difference"):
-        return Info(boxes[0], False)
+        return boxes[0], False
     child = kids[0]
     if child.box is None or (op != "material" and not _const(*args)):
-        return Info(None, exact)
-    return Info(_point_box(op, args, child.box, child.exact), exact)
+        return None, exact
+    return _point_box(op, args, child.box, child.exact), exact

@@ -27,7 +27,8 @@ import math
 import numpy as np
 
 from .bounds import finite, info
-from .ir import Interner, Node
+from .ir import Interner, Node, bare
+from .values import sop
 
 # point operations whose distance is their child's, unchanged: a threshold (the best distance
 # an enclosing union already has) passes through them to the groups below
@@ -92,11 +93,8 @@ def _bound_top(n: Node, nodes: Interner) -> Node:
 def _boxed(k: Node, nodes: Interner) -> Node:
     """A top-level shape behind its own box, unless its distance is exact (never below its box
     distance already) or it has a box already or none."""
-    bare = k
-    while bare.op == "material":
-        bare = bare.children[0]
     i = info(k)
-    if i.exact or bare.op == "bound" or i.box is None or not finite(i.box):
+    if i.exact or bare(k).op == "bound" or i.box is None or not finite(i.box):
         return k
     return nodes.node("bound", i.box, (k,))
 
@@ -198,11 +196,21 @@ def passes(op: str, i: int) -> bool:
             or (op == "difference" and i == 0))
 
 
+def subtracted(op: str, i: int) -> bool:
+    """Whether child i of a combining `op` takes minus the distance so far as its threshold
+    (a difference's later children, see below)."""
+    return op == "difference" and i > 0
+
+
+def loose(group: Node) -> bool:
+    """Whether a group's child is only a distance bound: the tracer raises it to the group's
+    shape distance, the eval kernels (the contract's distances) neither raise nor skip it."""
+    return not info(group.children[0]).exact
+
+
 def shift(op: str, args: tuple):
     """For an op in SHIFTED: ("add", r) or ("mul", 1/s) (s a float or a Sym) taking a
     threshold for the op's distance to one for its child's."""
-    from .values import sop
-
     if op == "round":
         return "add", args[0]
     smin = args[0]

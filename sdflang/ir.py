@@ -137,6 +137,13 @@ def node_count(root: Node) -> int:
     return len(seen)
 
 
+def bare(node: Node) -> Node:
+    """The node below any materials (a material leaves distances as they are)."""
+    while node.op == "material":
+        node = node.children[0]
+    return node
+
+
 def regular_polygon_unit(n: int) -> list[tuple[float, float]]:
     """The vertices of `regular_polygon(n, 1)`: (-sin(k*tau/n), cos(k*tau/n)), the first at
     (0, 1); every back end scales these by r."""

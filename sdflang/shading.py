@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .ir import eval_sym
+from .ir import bare, eval_sym
 
 AMBIENT = 0.15
 SHADOW_STEPS = 64
@@ -81,28 +81,25 @@ class Escape(NamedTuple):
     lo: tuple | None  # the box of the top-level bounded shapes (None: there are none)
     hi: tuple | None
     planes: list  # the top-level planes, as (unit normal, offset)
-    soft: bool  # every bounded top-level shape's distance is at least its box distance (above)
+    # every bounded top-level shape's distance is at least its box distance (bounds.Info.above):
+    # what the soft-shadow exit and the primary rays' limits need
+    above: bool
 
 
 def shadow_escape(scene) -> Escape | None:
     """Where a shadow ray may stop before max_distance. A hard one: once it is outside the box
     of the scene's bounded shapes and moving away from it along some axis, and above every
     top-level plane moving away from it, nothing can block it any more. A soft one (when
-    `soft`): once no later step can lower its visibility (see `settled`). None when some
+    `above`): once no later step can lower its visibility (see `settled`). None when some
     top-level shape has no box (the ray then marches on)."""
     cached = getattr(scene, "_escape", False)
     if cached is not False:
         return cached
     from .bounds import info
 
-    def bare(n):
-        while n.op == "material":
-            n = n.children[0]
-        return n
-
     root = bare(scene.root) if scene.root is not None else None
     kids = [bare(k) for k in root.children] if root is not None and root.op == "union" else [root]
-    planes, boxes, soft, out = [], [], True, None
+    planes, boxes, above, out = [], [], True, None
     for k in kids:
         if k is None:
             break
@@ -113,12 +110,12 @@ def shadow_escape(scene) -> Escape | None:
         if i.box is None:
             break
         boxes.append(i.box)
-        soft = soft and i.above
+        above = above and i.above
     else:
         if len(planes) <= MAX_ESCAPE_PLANES and scene.dim == 3:
             lo = tuple(map(min, zip(*(b[0] for b in boxes)))) if boxes else None
             hi = tuple(map(max, zip(*(b[1] for b in boxes)))) if boxes else None
-            out = Escape(lo, hi, planes, soft)
+            out = Escape(lo, hi, planes, above)
     scene._escape = out
     return out
 
@@ -174,7 +171,7 @@ def ray_limits(eye, dirs, escape, eps: float, tmax: float) -> np.ndarray:
     distance is at least its box distance, so no step there can count as a hit), and for each
     top-level plane the ray moves towards, where it crosses it;
     tmax where the eye is within m of a plane. (A plane the ray moves away from, or along, adds
-    nothing: its height stays above m >= eps*max(t, 1).) Only with `escape.soft`."""
+    nothing: its height stays above m >= eps*max(t, 1).) Only with `escape.above`."""
     n = len(dirs)
     lo, hi, planes, _ = escape
     m = eps * max(tmax, 1.0)

@@ -378,7 +378,7 @@ def test_soft_shadow_rays_stop_where_no_step_can_darken_them(src):
 
     scene = sdflang.load(ROOT / "examples" / "showcase.sdf") if src == "showcase" else sdflang.load(src)
     esc = shadow_escape(scene)
-    assert esc is not None and esc.soft
+    assert esc is not None and esc.above
     rng = np.random.default_rng(5)
     field = trace.Field(scene.param_values(), tracing=True)  # what the tracer marches
     p = rng.uniform(-3, 3, (4000, 3)) * (1, 0.5, 1)
@@ -404,20 +404,18 @@ def test_soft_shadow_rays_stop_where_no_step_can_darken_them(src):
 def test_soft_shadow_exit_needs_every_top_level_shape_at_least_its_box_distance():
     from sdflang import bvh
     from sdflang.bounds import info
+    from sdflang.ir import bare
     from sdflang.shading import shadow_escape
 
     scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
     kids = scene.root.children
     for k in kids:
-        bare = k
-        while bare.op == "material":
-            bare = bare.children[0]
-        assert info(k).exact or bare.op == "bound" or info(k).box is None, k.op
+        assert info(k).exact or bare(k).op == "bound" or info(k).box is None, k.op
     assert any(k.op == "bound" and not info(k.children[0]).exact for k in kids)
     # an infinite repetition of a bound has no finite box to stand behind: no soft exit
     src = "plane((0, 1, 0), -1); repeat((3, 0, 3)) smooth_union(0.3) { sphere(1); translate(1, 0, 0) sphere(0.5); }"
     esc = shadow_escape(sdflang.load(src))
-    assert esc is not None and not esc.soft
+    assert esc is not None and not esc.above
     assert bvh.group(None, None) is None
 
 
@@ -427,7 +425,7 @@ def test_kernel_soft_shadow_exit_keeps_the_image(device, monkeypatch):
 
     scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
     on = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
-    monkeypatch.setattr(program, "shadow_escape", lambda s: shadow_escape(s)._replace(soft=False))
+    monkeypatch.setattr(program, "shadow_escape", lambda s: shadow_escape(s)._replace(above=False))
     off = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
     assert np.abs(on - off).max() < 1e-4
 
@@ -468,7 +466,7 @@ def test_primary_rays_end_where_nothing_can_be_hit(src):
 
     scene = sdflang.load(ROOT / "examples" / f"{src}.sdf") if len(src) < 12 else sdflang.load(src)
     esc = shadow_escape(scene)
-    assert esc is not None and esc.soft
+    assert esc is not None and esc.above
     eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 160, 90)
     field = trace.Field(scene.param_values(), tracing=True)
     st = scene.settings.render

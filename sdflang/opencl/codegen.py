@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..bounds import info
-from ..bvh import GROUPS, SHIFTED, passes, reaches_group, shift
+from ..bvh import GROUPS, SHIFTED, loose, passes, reaches_group, shift, subtracted
 from ..ir import Node, Sym, regular_polygon_unit
 from ..values import sop
 
@@ -119,7 +118,7 @@ class _Emitter:
     def raise_to(node: Node, d: str, bd: str) -> str:
         """A `bound` node's distance from its child's d and its box distance bd (bvh.py); a
         group that is only a bound keeps d in the eval kernels (U[U_CONTRACT])."""
-        if info(node.children[0]).exact:
+        if not loose(node):
             return f"op_bound({d}, {bd})"
         return f"op_bound_loose({d}, {bd}, U[U_CONTRACT] != 0.0f)"
 
@@ -166,7 +165,7 @@ class _Emitter:
         a group (bvh.py), else none."""
         if passes(op, i):
             return tau
-        if op == "difference" and self.has_bound(child):
+        if subtracted(op, i) and self.has_bound(child):
             return self.tmp(f"-{d}")
         return None
 
@@ -181,8 +180,8 @@ class _Emitter:
             return self.tmp(self.raise_to(node, d, bd)), mm
         e = self.tmp(bd)
         mb = m and tuple(self.tmp(x) for x in m)
-        loose = "" if info(child).exact else " || U[U_CONTRACT] != 0.0f"
-        self.open_block(f"VANY(VM({bd} < {tau}) | VM({bd} <= 0.0f)){loose}")
+        contract = " || U[U_CONTRACT] != 0.0f" if loose(node) else ""
+        self.open_block(f"VANY(VM({bd} < {tau}) | VM({bd} <= 0.0f)){contract}")
         if m is None:
             c = self.dist(child, p, tau)
         else:

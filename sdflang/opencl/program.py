@@ -182,8 +182,8 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
         u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb
     escape = shadow_escape(scene) if scene.dim == 3 else None
     if escape is not None:  # shadow rays' early exit (shading.shadow_escape)
-        lo, hi, planes, soft = escape
-        u[ESC_BASE], u[ESC_BASE + 33] = 1.0, float(soft)
+        lo, hi, planes, above = escape
+        u[ESC_BASE], u[ESC_BASE + 33] = 1.0, float(above)
         if lo is not None:
             u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
         u[ESC_BASE + 8] = len(planes)
@@ -220,7 +220,8 @@ def standalone_source(scene) -> str:
 //   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional,
 //   1 point), xyz (unit vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
 //   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
-//   plane i's normal and offset, [129] soft shadow rays too;
+//   plane i's normal and offset, [129] 1 where the top-level shapes' distances are at least
+//   their boxes' (soft shadow rays may stop too, and primary rays end where nothing is left);
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

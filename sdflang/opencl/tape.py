@@ -40,8 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..bounds import info
-from ..bvh import GROUPS, SHIFTED, passes, reaches_group, shift
+from ..bvh import GROUPS, SHIFTED, loose, passes, reaches_group, shift, subtracted
 from ..ir import Node, Sym, eval_sym, regular_polygon_unit
 from ..values import sop
 from .codegen import segment_operands
@@ -190,7 +189,7 @@ class _Encoder:
             for i, child in enumerate(n.children):
                 if tau and passes(op, i):
                     self.node(child, True)
-                elif op == "difference" and i and self.has_bound(child):
+                elif subtracted(op, i) and self.has_bound(child):
                     self.emit("SAVE_NEG")  # BEST = -(the difference so far), see bvh.py
                     self.grow("b", 1)
                     self.node(child, True)
@@ -236,12 +235,12 @@ class _Encoder:
             if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
                 centre, half = centre + [0.0], half + [1e30]
             shape, start, end = centre + half, "GROUP", "GROUP_END"
-        loose = 0.0 if info(n.children[0]).exact else 1.0
-        self.emit(start, *shape, 0.0, loose)
+        flag = float(loose(n))
+        self.emit(start, *shape, 0.0, flag)
         at = len(self.out) - 2  # the skip target, patched below
         self.skips.append(at)
         self.node(n.children[0], tau)
-        self.emit(end, *shape, loose)
+        self.emit(end, *shape, flag)
         self.out[at] = float(len(self.out))
 
     def point_op(self, n: Node, tau: bool):

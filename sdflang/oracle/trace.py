@@ -111,7 +111,7 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         if mode == 1 and escape is not None:
             live = go[act[go]]
             act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
-        elif mode == 2 and escape is not None and escape.soft:
+        elif mode == 2 and escape is not None and escape.above:
             live = go[act[go]]
             act[live[settled(s0[live] + L[live] * st[live, None], L[live], st[live], vis[live],
                              eps, softness, escape)]] = False
@@ -128,7 +128,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     eps, tmax = float(render["epsilon"]), float(render["max_distance"])
     eye, dirs = primary_rays(st, params, width, height)
     escape = shadow_escape(scene)
-    limit = ray_limits(eye, dirs, escape, eps, tmax) if escape is not None and escape.soft else None
+    limit = ray_limits(eye, dirs, escape, eps, tmax) if escape is not None and escape.above else None
     t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax,
                           limit=limit)
     top, bottom = (vec(c, params) for c in st.background)
