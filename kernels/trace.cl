@@ -6,7 +6,7 @@
 // (2D scenes take (x, y) and have no tracer).
 //
 // Everything that may change between frames lives in the uniform buffer U (layout below, kept
-// identical in sdflang/opencl/layout.py), so a new camera, light or param never rebuilds.
+// identical in sdflang/opencl/program.py, uniforms), so a new camera, light or param never rebuilds.
 // A work-item traces PACKETS packets of TX x TY pixels, interleaved step by step so that the
 // core always has independent work (PERFORMANCE.md, findings 1 and 2).
 
@@ -28,7 +28,9 @@
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
 #define U_ESC 96
-#define U_ABOVE 129  // the top-level shapes are never nearer than their boxes (Escape.above)
+#define U_ABOVE 129  // soft shadow rays may stop: the top-level shapes are never nearer than
+                     // their boxes (Escape.above)
+#define U_SPANS 130  // primary rays march only their spans (the same condition)
 
 #ifndef TX
 #define TX 8
@@ -99,42 +101,53 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     return lb;
 }
 
-// primary rays' reach (sdflang/shading.py, ray_limits): beyond it nothing can be hit. The exit
-// from the top-level shapes' box grown by m = eps*max(tmax, 1), and for each top-level plane
-// the ray moves towards where it crosses it; tmax where the eye is within m of one
-FN VT ray_limit(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT dz, float eps,
-                float tmax) {
+// where primary rays march (sdflang/shading.py, ray_spans): only inside the top-level shapes'
+// box grown by m = eps*max(tmax, 1), from *start to the returned limit; outside it only a
+// top-level plane can be hit, first where the height of a plane it moves towards falls below
+// the hit threshold eps*max(1, t) (*land, INFINITY for none before tmax). With the eye within
+// m of a plane: everywhere.
+FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT dz, float eps,
+               float tmax, VT *start, VT *land) {
     constant float *E = U + U_ESC;
     const float m = eps * fmax(tmax, 1.0f);
-    VT lim = (VT)(0.0f);
-    if (E[1] != 0.0f) {
-        VT t0 = (VT)(0.0f), t1 = (VT)(tmax);
-#define SLAB(e, d, LO, HI)                                                                 \
-        {                                                                                  \
-            const float l = (LO) - m, h = (HI) + m;                                        \
-            const int inside = e >= l && e <= h;                                           \
-            VI z = VM(d == 0.0f);                                                          \
-            VT dd = VSEL(d, (VT)(1.0f), z);                                                \
-            VT ta = (l - e) / dd, tb = (h - e) / dd;                                       \
-            t0 = vmax(t0, VSEL(vmin(ta, tb), (VT)(inside ? -INFINITY : INFINITY), z));      \
-            t1 = vmin(t1, VSEL(vmax(ta, tb), (VT)(inside ? INFINITY : -INFINITY), z));      \
-        }
-        SLAB(ex, dx, E[2], E[5])
-        SLAB(ey, dy, E[3], E[6])
-        SLAB(ez, dz, E[4], E[7])
-#undef SLAB
-        lim = VSEL((VT)(0.0f), t1, VM(t0 <= t1));
-    }
+    *start = (VT)(0.0f);
+    *land = (VT)(INFINITY);
     const int np = (int)E[8];
+    VT l = (VT)(INFINITY);
     for (int i = 0; i < np; i++) {
         constant float *P = E + 9 + 4 * i;
         const float h0 = ex * P[0] + ey * P[1] + ez * P[2] - P[3];
         if (h0 <= m)
             return (VT)(tmax);
-        VT c = dx * P[0] + dy * P[1] + dz * P[2];  // moving away or along: its height stays > m
-        lim = vmax(lim, VSEL((VT)(0.0f), h0 / VSEL((VT)(1.0f), -c, VM(c < 0.0f)), VM(c < 0.0f)));
+        VT c = dx * P[0] + dy * P[1] + dz * P[2];
+        VI down = VM(c < 0.0f);
+        VT dc = VSEL((VT)(1.0f), -c, down);
+        VT far = h0 / (eps + dc);  // where h0 + c*t falls below eps*max(1, t)
+        VT first = VSEL((h0 - eps) / dc, far, VM(far >= 1.0f));
+        l = vmin(l, VSEL((VT)(INFINITY), first, down));
     }
-    return vmin(lim, (VT)(tmax));
+    *land = VSEL((VT)(INFINITY), l, VM(l < tmax));
+    *start = (VT)(tmax);
+    if (E[1] == 0.0f)
+        return (VT)(tmax);
+    VT t0 = (VT)(0.0f), t1 = (VT)(tmax);
+#define SLAB(e, d, LO, HI)                                                                     \
+    {                                                                                          \
+        const float lo = (LO) - m, hi = (HI) + m;                                              \
+        const int inside = e >= lo && e <= hi;                                                 \
+        VI z = VM(d == 0.0f);                                                                  \
+        VT dd = VSEL(d, (VT)(1.0f), z);                                                        \
+        VT ta = (lo - e) / dd, tb = (hi - e) / dd;                                             \
+        t0 = vmax(t0, VSEL(vmin(ta, tb), (VT)(inside ? -INFINITY : INFINITY), z));              \
+        t1 = vmin(t1, VSEL(vmax(ta, tb), (VT)(inside ? INFINITY : -INFINITY), z));              \
+    }
+    SLAB(ex, dx, E[2], E[5])
+    SLAB(ey, dy, E[3], E[6])
+    SLAB(ez, dz, E[4], E[7])
+#undef SLAB
+    VI crossed = VM(t0 <= t1);
+    *start = VSEL((VT)(tmax), t0, crossed);
+    return VSEL((VT)(tmax), t1, crossed);
 }
 
 // the normal step: float32 needs it to grow with the distance from the origin
@@ -268,8 +281,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 
     VT dx[PACKETS], dy[PACKETS], dz[PACKETS], t[PACKETS];
     VT w[PACKETS], prev[PACKETS], stp[PACKETS];  // over-relaxation: factor, |d| before, step
-    VT tl[PACKETS];  // how far each ray can still hit anything (ray_limit)
-    const int limited = U[U_ESC] != 0.0f && U[U_ABOVE] != 0.0f;
+    VT tl[PACKETS], land[PACKETS];  // the end of each ray's march, its plane beyond (ray_span)
+    const int limited = U[U_ESC] != 0.0f && U[U_SPANS] != 0.0f;
     VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
 #define SETUP(k)                                                                           \
@@ -277,11 +290,13 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);                          \
         act[k] = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);                    \
         ray_dir(U, W, H, lx, ly, &dx[k], &dy[k], &dz[k]);                                  \
-        tl[k] = limited ? ray_limit(U, ex, ey, ez, dx[k], dy[k], dz[k], eps, tmax)         \
-                        : (VT)(tmax);                                                      \
-        t[k] = (VT)(0.0f);                                                                 \
+        t[k] = (VT)(0.0f); land[k] = (VT)(INFINITY); tl[k] = (VT)(tmax);                   \
+        if (limited)                                                                       \
+            tl[k] = ray_span(U, ex, ey, ez, dx[k], dy[k], dz[k], eps, tmax, &t[k], &land[k]); \
+        hit[k] = act[k] & VM(land[k] <= t[k]);  /* on a plane before the box */            \
+        t[k] = VSEL(t[k], land[k], hit[k]);                                                \
+        act[k] &= ~hit[k] & VM(t[k] < tmax);                                               \
         w[k] = (VT)(OMEGA); prev[k] = (VT)(0.0f); stp[k] = (VT)(0.0f);                     \
-        hit[k] = (VI)(0);                                                                  \
         steps[k] = (VI)(0);                                                                \
     }
     FOR_PACKETS(SETUP)
@@ -298,9 +313,11 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         w[k] = VSEL(w[k], (VT)(1.0f), fail);                                               \
         prev[k] = r;                                                                       \
         VI h = ~fail & (d < eps * vmax(t[k], (VT)(1.0f))) & act[k];                        \
-        hit[k] |= h;                                                                       \
-        act[k] &= ~h & ~(~fail & VM(t[k] >= tl[k]));                                       \
-        t[k] = VSEL(t[k], t[k] + stp[k], act[k]);                                          \
+        VI past = ~fail & ~h & VM(t[k] >= tl[k]) & act[k]; /* only its plane can be hit */  \
+        VI lands = past & VM(land[k] < INFINITY);                                          \
+        hit[k] |= h | lands;                                                               \
+        act[k] &= ~h & ~past;                                                              \
+        t[k] = VSEL(VSEL(t[k], land[k], lands), t[k] + stp[k], act[k]);                    \
         act[k] &= (t[k] < tmax);                                                           \
         any_active |= act[k];                                                              \
     }

@@ -33,7 +33,7 @@ class Info:
     lipschitz: float = 1.0
     # outside its box the distance the tracer sees is at least the distance to the box (true
     # of exact distances; kept by unions, a difference's first child, bvh's groups, moves,
-    # uniform scaling, repetitions and round): what the shadow exits and ray limits rely on
+    # uniform scaling, repetitions and round): what the shadow exits and the ray spans rely on
     above: bool = False
 
 

@@ -31,10 +31,19 @@ def merged_settings(scene, **overrides) -> dict:
 
 
 def _downsample(img: np.ndarray, n: int) -> np.ndarray:
+    """The mean of each n x n block, summed in row-major order of the block (a strided add per
+    sample: several times faster than a mean over two axes)."""
     if n == 1:
         return img
     h, w, c = img.shape
-    return img.reshape(h // n, n, w // n, n, c).mean(axis=(1, 3))
+    blocks = img.reshape(h // n, n, w // n, n, c)
+    out = blocks[:, 0, :, 0].copy()
+    for i in range(n):
+        for j in range(n):
+            if i or j:
+                out += blocks[:, i, :, j]
+    out *= 1.0 / (n * n)
+    return out
 
 
 VIEWS = ("beauty", "normals", "depth", "steps", "material")

@@ -27,6 +27,10 @@ SHADOW_OFFSET_REL = 4.0  # the shadow ray starts 4*epsilon*max(1, t) + 1e-3 abov
 SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
 AO_TAPS = 5  # Quilez's occlusion: h_i = 0.01 + 0.12*i/4, weights 0.95^i, ao = clamp(1 - 3*occ)
 MAX_LIGHTS = 8
+# both back ends' exact short cuts, each a setting so that a test can compare a picture with and
+# without it: soft shadow rays stop once settled, primary rays march only their spans
+SOFT_EXIT = True
+RAY_SPANS = True
 
 
 def tone(rgb: np.ndarray, exposure: float, tonemap: str) -> np.ndarray:
@@ -164,21 +168,48 @@ def settled(p, L, s, vis, eps, softness, escape):
     return (s >= 1e-3) & (lb >= eps) & (lb * s >= eps) & (softness * lb >= vis)
 
 
-def ray_limits(eye, dirs, escape, eps: float, tmax: float) -> np.ndarray:
-    """numpy: how far each primary ray from `eye` along `dirs` (N, 3) can still hit anything
-    (see kernels/trace.cl, ray_limit): the exit from the top-level shapes' box grown by
-    m = eps*max(tmax, 1) (beyond it every point is at least m from every bounded shape, whose
-    distance is at least its box distance, so no step there can count as a hit), and for each
-    top-level plane the ray moves towards, where it crosses it;
-    tmax where the eye is within m of a plane. (A plane the ray moves away from, or along, adds
-    nothing: its height stays above m >= eps*max(t, 1).) Only with `escape.above`."""
+class Spans(NamedTuple):
+    """Where each primary ray marches (shading.ray_spans): from `start` to its checked points
+    short of `limit`; a ray not stopped by then ends on a top-level plane at `land` (inf: it
+    misses). A ray whose `land` is at or before its `start` hits there without a step."""
+    start: np.ndarray
+    limit: np.ndarray
+    land: np.ndarray
+
+
+def ray_spans(eye, dirs, escape, eps: float, tmax: float) -> Spans:
+    """numpy: the part of each primary ray from `eye` along `dirs` (N, 3) that needs marching
+    (see kernels/trace.cl, ray_span). Outside the top-level shapes' box grown by
+    m = eps*max(tmax, 1), every point is at least m from every bounded shape (each of which is
+    never nearer than its box), so no step there can count as a hit except on a top-level
+    plane; a plane is an exact distance, so the first such hit is the first point where the
+    height of a plane the ray moves towards falls below the hit threshold eps*max(1, t) (one it
+    moves away from or along keeps its height above m).
+    So a ray marches only inside the grown box — from where it enters it to where it leaves it —
+    and lands on a plane analytically before or after that, or misses. With the eye within m
+    of a plane, every ray marches all the way (start 0, limit tmax, no landing).
+    Only with `escape.above`."""
     n = len(dirs)
     lo, hi, planes, _ = escape
     m = eps * max(tmax, 1.0)
     eye = np.asarray(eye, np.float64)
-    lim = np.zeros(n)
+    everywhere = Spans(np.zeros(n), np.full(n, float(tmax)), np.full(n, np.inf))
+    land = np.full(n, np.inf)
+    for nrm, o in planes:
+        h0 = float(eye @ np.asarray(nrm)) - o
+        if h0 <= m:
+            return everywhere
+        c = dirs @ np.asarray(nrm)
+        down = np.where(c < 0, -c, 1.0)
+        # the first t where the height h0 + c*t is below eps*max(1, t): the hit rule's own
+        # crossing (for t >= 1 h0/(eps - c), before that (h0 - eps)/(-c))
+        far = h0 / (eps + down)
+        first = np.where(far >= 1.0, far, (h0 - eps) / down)
+        land = np.minimum(land, np.where(c < 0, first, np.inf))
+    land = np.where(land < tmax, land, np.inf)
+    start, limit = np.full(n, float(tmax)), np.full(n, float(tmax))
     if lo is not None:
-        t0, t1 = np.zeros(n), np.full(n, tmax)
+        t0, t1 = np.zeros(n), np.full(n, float(tmax))
         for a in range(3):
             l, h, e, d = lo[a] - m, hi[a] + m, eye[a], dirs[:, a]
             zero = d == 0
@@ -187,11 +218,7 @@ def ray_limits(eye, dirs, escape, eps: float, tmax: float) -> np.ndarray:
             inside = l <= e <= h
             t0 = np.maximum(t0, np.where(zero, -np.inf if inside else np.inf, np.minimum(ta, tb)))
             t1 = np.minimum(t1, np.where(zero, np.inf if inside else -np.inf, np.maximum(ta, tb)))
-        lim = np.where(t0 <= t1, t1, 0.0)
-    for nrm, o in planes:
-        h0 = float(eye @ np.asarray(nrm)) - o
-        if h0 <= m:
-            return np.full(n, tmax)
-        c = dirs @ np.asarray(nrm)
-        lim = np.maximum(lim, np.where(c < 0, h0 / np.where(c < 0, -c, 1.0), 0.0))
-    return np.minimum(lim, tmax)
+        crossed = t0 <= t1
+        start = np.where(crossed, t0, tmax)
+        limit = np.where(crossed, t1, tmax)
+    return Spans(start, limit, land)

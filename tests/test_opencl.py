@@ -236,6 +236,14 @@ def test_beauty_with_everything_on_and_supersampling_agrees(device):
     _compare_renders(sdflang.load(FEATURES.format(ao="true", fog=0.05, spec=0.8)), aa=2)
 
 
+@pytest.mark.parametrize("n", [2, 3])
+def test_supersampling_is_the_mean_of_each_block_of_the_bigger_image(device, n):
+    scene = sdflang.load(FEATURES.format(ao="true", fog=0.05, spec=0.8))
+    small = render(scene, width=40, height=24, aa=n).rgba
+    big = render(scene, width=40 * n, height=24 * n, aa=1).rgba.astype(np.float64)
+    np.testing.assert_allclose(small, big.reshape(24, n, 40, n, 4).mean(axis=(1, 3)), atol=1e-6)
+
+
 def _img(ao="false", fog=0, spec=0):
     return render(sdflang.load(FEATURES.format(ao=ao, fog=fog, spec=spec)), width=96, height=54,
                   backend="opencl", engine="compiled").rgba
@@ -318,13 +326,6 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
     t1, hit1, steps1 = trace.march(*args, omega=1.0)
     tw, hitw, stepsw = trace.march(*args)
-    # the kernel also ends rays that can no longer hit anything (shading.ray_limits)
-    from sdflang.shading import ray_limits, shadow_escape
-
-    limit = ray_limits(eye, dirs, shadow_escape(scene), st["epsilon"], st["max_distance"])
-    tl, hitl, stepsl = trace.march(*args, limit=limit)
-    np.testing.assert_array_equal(hitl, hitw)
-    assert stepsl.sum() < 0.97 * stepsw.sum()  # sky rays stop at once
     assert stepsw.sum() < 0.95 * steps1.sum()
     # a ray whose hit changes is one that plain steps could not finish within max_steps (rays
     # grazing the floor near the horizon): over-relaxation ends more of them, on the floor
@@ -332,9 +333,16 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     assert np.all(steps1[changed] == int(st["max_steps"])) and np.all(hitw[changed])
     both = hit1 & hitw
     assert np.all(np.abs(t1[both] - tw[both]) <= 2 * st["epsilon"] * (1 + t1[both]))
+    # the kernel marches only the rays' spans (shading.ray_spans), like the oracle's render
+    from sdflang.shading import ray_spans, shadow_escape
+
+    spans = ray_spans(eye, dirs, shadow_escape(scene), st["epsilon"], st["max_distance"])
+    ts, hits, stepss = trace.march(*args, spans=spans)
+    assert stepss.sum() < 0.5 * stepsw.sum()
+    assert np.all(hits[hitw])
     k = render(scene, width=96, height=54, aa=1, aov=True)
-    np.testing.assert_array_equal(k.aov[..., 4].ravel() > 0, True)
-    assert abs(k.aov[..., 4].mean() - stepsl.mean()) < 0.02 * stepsl.mean()
+    np.testing.assert_array_equal(k.rgba[..., 3].ravel() > 0.5, hits)
+    assert abs(k.aov[..., 4].mean() - stepss.mean()) < 0.02 * stepss.mean()
 
 
 def test_hard_shadow_rays_stop_where_nothing_can_block_them():
@@ -420,12 +428,11 @@ def test_soft_shadow_exit_needs_every_top_level_shape_at_least_its_box_distance(
 
 
 def test_kernel_soft_shadow_exit_keeps_the_image(device, monkeypatch):
-    from sdflang.opencl import program
-    from sdflang.shading import shadow_escape
+    from sdflang import shading
 
     scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
     on = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
-    monkeypatch.setattr(program, "shadow_escape", lambda s: shadow_escape(s)._replace(above=False))
+    monkeypatch.setattr(shading, "SOFT_EXIT", False)
     off = render(scene, width=160, height=90, aa=1, engine="compiled").rgba
     assert np.abs(on - off).max() < 1e-4
 
@@ -461,8 +468,9 @@ RAY_LIMIT_SCENES = [
 
 
 @pytest.mark.parametrize("src", RAY_LIMIT_SCENES, ids=lambda s: s if len(s) < 12 else s[:30])
-def test_primary_rays_end_where_nothing_can_be_hit(src):
-    from sdflang.shading import ray_limits, shadow_escape
+def test_primary_rays_march_only_their_spans(src):
+    from sdflang.ir import bare
+    from sdflang.shading import ray_spans, shadow_escape
 
     scene = sdflang.load(ROOT / "examples" / f"{src}.sdf") if len(src) < 12 else sdflang.load(src)
     esc = shadow_escape(scene)
@@ -470,30 +478,48 @@ def test_primary_rays_end_where_nothing_can_be_hit(src):
     eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 160, 90)
     field = trace.Field(scene.param_values(), tracing=True)
     st = scene.settings.render
-    args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
-    limit = ray_limits(eye, dirs, esc, st["epsilon"], st["max_distance"])
+    eps, tmax, max_steps = st["epsilon"], st["max_distance"], int(st["max_steps"])
+    args = (field, scene.root, eye, dirs, max_steps, eps, tmax)
+    spans = ray_spans(eye, dirs, esc, eps, tmax)
     t0, hit0, steps0 = trace.march(*args)
-    t1, hit1, steps1 = trace.march(*args, limit=limit)
-    np.testing.assert_array_equal(hit1, hit0)
-    np.testing.assert_array_equal(t1[hit1], t0[hit0])
-    assert np.all(steps1 <= steps0)
-    if "-0.99995" in src:  # the eye is within the hit threshold of the floor: no limits
-        assert np.all(limit == st["max_distance"])
+    t1, hit1, steps1 = trace.march(*args, spans=spans)
+    if "-0.99995" in src:  # the eye is within the hit threshold of the floor: every ray marches
+        assert np.all(spans.start == 0) and np.all(spans.limit == tmax)
+        assert np.all(spans.land == np.inf)
+        np.testing.assert_array_equal(t1, t0)
         return
-    assert steps1.sum() < steps0.sum()
-    # the claim itself: past the limit of a ray that crosses no plane, no point is within the
-    # hit threshold of anything
-    eps, tmax = st["epsilon"], st["max_distance"]
-    free = limit < tmax
-    for nrm, _ in esc.planes:
-        free &= dirs @ np.asarray(nrm) >= 0
-    assert free.sum() > 20
-    u = np.linspace(0.0, 3.0, 61)
-    ts = np.minimum(limit[free, None] + u[None, :], tmax)
-    pts = eye + dirs[free, None, :] * ts[..., None]
-    d = field.distance(scene.root, pts.reshape(-1, 3)).reshape(ts.shape)
-    assert np.all(d >= eps * np.maximum(ts, 1.0))
-    if "8, 8, 0.1" in src:  # the kernel's limits (kernels/trace.cl, ray_limit) keep the wall
+    # no hit is lost; a hit is gained only where marching from t = 0 ran out of steps or
+    # stepped past max_distance
+    assert np.all(hit1[hit0])
+    gained = hit1 & ~hit0
+    assert np.all((steps0[gained] == max_steps) | (t0[gained] >= tmax))
+    assert steps1.sum() < 0.7 * steps0.sum()
+    # every hit is one by the contract's rule (a landed ray is where a plane's height meets
+    # the threshold), and where both hit, the same surface
+    p1 = eye + dirs[hit1] * t1[hit1, None]
+    d1 = field.distance(scene.root, p1)
+    assert np.all(d1 <= eps * np.maximum(t1[hit1], 1.0) * (1 + 1e-9))
+    both = hit0 & hit1
+    assert np.all(np.abs(t1[both] - t0[both]) < 0.01 * t0[both])
+    # the claim itself: outside the spans no point is within the hit threshold of anything
+    # (of a shape that is not a top-level plane, or of a plane before the landing point)
+    kids = bare(scene.root).children if bare(scene.root).op == "union" else (scene.root,)
+    solids = [k for k in kids if bare(k).op != "plane"]
+    u = np.linspace(0.0, 1.0, 41)
+    ahead = np.minimum(spans.land, tmax)  # the landing point, where there is one
+    marched = spans.land > spans.start
+    for lo, hi in ((np.zeros(len(dirs)), np.minimum(spans.start, ahead)),
+                   (np.where(marched, spans.limit, tmax), ahead)):
+        free = hi > lo
+        assert free.sum() > 20
+        ts = lo[free, None] + (hi - lo)[free, None] * u[None, :]
+        pts = (eye + dirs[free, None, :] * ts[..., None]).reshape(-1, 3)
+        d = np.min([field.distance(k, pts) for k in solids], axis=0).reshape(ts.shape)
+        assert np.all(d >= eps * np.maximum(ts, 1.0))
+        for nrm, o in esc.planes:
+            h = (pts @ np.asarray(nrm) - o).reshape(ts.shape)
+            assert np.all(h[:, :-1] >= eps * np.maximum(ts[:, :-1], 1.0))
+    if "8, 8, 0.1" in src:  # the kernel's spans (kernels/trace.cl, ray_span) keep the wall
         _compare_renders(scene, 64, 36)
         k = render(scene, width=64, height=36, aa=1, aov=True, engine="compiled")
         assert (k.rgba[..., 3] > 0.5).mean() > 0.3

@@ -10,6 +10,7 @@ import numpy as np
 from ..cachedir import cache_dir
 from ..ir import eval_sym
 from ..resources import read_text
+from .. import shading
 from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, shadow_escape, vec
 from .codegen import SCENE_BASE, Emitted, emit_scene
 from .tape import DEPTH, Tape, TooDeep, defines, encode
@@ -183,7 +184,9 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
     escape = shadow_escape(scene) if scene.dim == 3 else None
     if escape is not None:  # shadow rays' early exit (shading.shadow_escape)
         lo, hi, planes, above = escape
-        u[ESC_BASE], u[ESC_BASE + 33] = 1.0, float(above)
+        u[ESC_BASE] = 1.0
+        u[ESC_BASE + 33] = float(above and shading.SOFT_EXIT)
+        u[ESC_BASE + 34] = float(above and shading.RAY_SPANS)
         if lo is not None:
             u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
         u[ESC_BASE + 8] = len(planes)
@@ -220,8 +223,9 @@ def standalone_source(scene) -> str:
 //   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional,
 //   1 point), xyz (unit vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
 //   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
-//   plane i's normal and offset, [129] 1 where the top-level shapes' distances are at least
-//   their boxes' (soft shadow rays may stop too, and primary rays end where nothing is left);
+//   plane i's normal and offset, [129] 1: soft shadow rays may stop too, [130] 1: primary
+//   rays march only inside the box and land on the planes (both need the top-level shapes'
+//   distances to be at least their boxes');
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

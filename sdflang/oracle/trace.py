@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import shading
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, escaped, lights, ray_limits, settled, shadow_escape, vec)
+                       camera_basis, escaped, lights, ray_spans, settled, shadow_escape, vec)
 from .field import Field, default_material
 
 
@@ -25,15 +26,23 @@ def primary_rays(settings, params, width: int, height: int):
     return eye, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA, limit=None):
+def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA, spans=None):
     """Over-relaxed sphere tracing of every ray: (t, hit mask, steps). A step is omega*d
     while the unbounding spheres of consecutive points overlap (|d| + |d_prev| >= the last
-    step); where they do not, the step is undone to a safe point and omega becomes 1. A ray
-    whose checked point is at or beyond its `limit` (shading.ray_limits) is a miss."""
+    step); where they do not, the step is undone to a safe point and omega becomes 1. With
+    `spans` (shading.ray_spans) a ray starts at its span's start, and one whose checked point
+    (not one reached by a failed step) is at or beyond its limit ends: on its landing plane,
+    or as a miss."""
     n = len(dirs)
     t = np.zeros(n)
     hit = np.zeros(n, bool)
     active = np.ones(n, bool)
+    if spans is not None:
+        t = spans.start.copy()
+        landed = spans.land <= spans.start
+        t[landed] = spans.land[landed]
+        hit[landed] = True
+        active = ~landed & (t < tmax)
     steps = np.zeros(n, np.int64)
     w = np.full(n, float(omega))
     prev = np.zeros(n)
@@ -52,8 +61,12 @@ def march(field: Field, root, origins, dirs, max_steps, eps, tmax, omega=OMEGA, 
         prev[idx] = r
         h = ~fail & (d < eps * np.maximum(t[idx], 1.0))
         hit[idx[h]] = True
-        if limit is not None:  # nothing can be hit beyond a checked point past the limit
-            h = h | (~fail & (t[idx] >= limit[idx]))
+        if spans is not None:  # past the limit only a landing plane can be hit
+            past = ~h & ~fail & (t[idx] >= spans.limit[idx])
+            lands = idx[past][spans.land[idx[past]] < np.inf]
+            t[lands] = spans.land[lands]
+            hit[lands] = True
+            h = h | past
         go = idx[~h]
         t[go] += step[go]
         active[idx[h]] = False
@@ -111,7 +124,7 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         if mode == 1 and escape is not None:
             live = go[act[go]]
             act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
-        elif mode == 2 and escape is not None and escape.above:
+        elif mode == 2 and escape is not None and escape.above and shading.SOFT_EXIT:
             live = go[act[go]]
             act[live[settled(s0[live] + L[live] * st[live, None], L[live], st[live], vis[live],
                              eps, softness, escape)]] = False
@@ -128,9 +141,10 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     eps, tmax = float(render["epsilon"]), float(render["max_distance"])
     eye, dirs = primary_rays(st, params, width, height)
     escape = shadow_escape(scene)
-    limit = ray_limits(eye, dirs, escape, eps, tmax) if escape is not None and escape.above else None
+    spans = (ray_spans(eye, dirs, escape, eps, tmax)
+             if escape is not None and escape.above and shading.RAY_SPANS else None)
     t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax,
-                          limit=limit)
+                          spans=spans)
     top, bottom = (vec(c, params) for c in st.background)
     s = 0.5 * (dirs[:, 1:2] + 1)
     rgb = bottom + (top - bottom) * s
