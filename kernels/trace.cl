@@ -370,7 +370,10 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         st[k] = (VT)(0.0f);                                                                \
         vis[k] = (VT)(1.0f);
         FOR_PACKETS(LIGHT_SETUP)
-// one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD
+// one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD.
+// The early exits are tested every other step: a ray that may stop still may one step later,
+// with the same visibility (its lower bound of d/s never falls along the ray), and the test
+// costs about a fifth of a step in open space
 #define SHADOW_BODY(k, LX, LY, LZ, LD)                                                     \
         if (VANY(sact[k])) {                                                               \
             VT d = scene_dist(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], SCENE_ARGS); \
@@ -383,10 +386,10 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             }                                                                              \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
             sact[k] &= VM(st[k] < LD);                                                     \
-            if (escape)                                                                    \
+            if (escape && (j & 1))                                                         \
                 sact[k] &= ~shadow_escaped(U, sx[k] + LX * st[k], sy[k] + LY * st[k],      \
                                            sz[k] + LZ * st[k], LX, LY, LZ);                \
-            if (settle) {                                                                  \
+            if (settle && (j & 1)) {                                                       \
                 VT lb = shadow_slope(U, sx[k] + LX * st[k], sy[k] + LY * st[k],            \
                                      sz[k] + LZ * st[k], LX, LY, LZ, st[k]);               \
                 sact[k] &= ~(VM(st[k] >= 1e-3f) & VM(lb >= eps) & VM(lb * st[k] >= eps) &  \

@@ -1,4 +1,5 @@
-"""sdflang's own cache directory: PoCL's compiled kernels and the parser's tables."""
+"""sdflang's own cache directory: PoCL's compiled kernels, the parser's tables and the parsed
+scene files (syntax/reader.py)."""
 from __future__ import annotations
 
 import os

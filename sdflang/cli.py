@@ -255,12 +255,12 @@ def devices(device):
 
 @cli.group()
 def cache():
-    """sdflang's kernel cache (PoCL binaries)."""
+    """sdflang's cache (PoCL binaries, parser tables, parsed scene files)."""
 
 
 @cache.command("clear")
 def cache_clear():
-    """Delete the cached kernel binaries."""
+    """Delete the cache directory."""
     from .opencl import runtime
 
     click.echo(f"removed {runtime.clear_cache()}")

@@ -21,7 +21,7 @@ from .scene import ParamInfo, Scene
 from .settings import Settings
 from .shading import MAX_LIGHTS
 from .syntax import ast
-from .syntax.parser import decode, parse
+from .syntax.reader import decode, parse
 from .values import (APPLICABLE, BoolV, ChainV, Fault, ListV, MaterialV, ModifierV, Num, OperatorV,
                      ShapeV, call_function, describe, elementwise, sop)
 
@@ -231,7 +231,7 @@ class Elaborator:
                 raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
             try:
                 src = decode(data, _display_path(ctx.source.name, st.path))
-                prog = parse(src)
+                prog = parse(src, cached=True)
             except dg.SdfError as e:
                 for d in e.diagnostics:
                     self.report(d)

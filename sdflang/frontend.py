@@ -9,7 +9,7 @@ from . import diagnostics as dg
 from .deep import TooDeep, run_deep
 from .elaborate import Elaborator, FileCtx
 from .scene import Scene
-from .syntax.parser import check_text, decode, parse
+from .syntax.reader import check_text, decode, parse
 
 
 def _source_of(src: str | os.PathLike, name: str | None):
@@ -26,7 +26,7 @@ def _source_of(src: str | os.PathLike, name: str | None):
 
 
 def _front(source: dg.Source, path: Path | None) -> Scene:
-    prog = parse(source)
+    prog = parse(source, cached=path is not None)
     return Elaborator().program(prog, FileCtx(source, path))
 
 

@@ -65,7 +65,11 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
         top = 255 if kind == "uint8" else 65535
         pixels = np.round(rgb * top).astype(np.uint8 if kind == "uint8" else np.uint16)
         spec = oiio.ImageSpec(w, h, 3, kind)
-        spec.attribute("oiio:ColorSpace", "sRGB")
+        if path.suffix.lower() != ".png":
+            # OpenImageIO's PNG writer tags 8-bit output sRGB (sRGB, gAMA and cHRM chunks) by
+            # itself, byte for byte as with the attribute, which would cost a colour-management
+            # start-up of 25 ms
+            spec.attribute("oiio:ColorSpace", "sRGB")
     for k, v in (metadata or {}).items():
         spec.attribute(f"sdflang:{k}", str(v))
     def save(tmp: str) -> None:

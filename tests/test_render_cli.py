@@ -38,6 +38,23 @@ def test_render_png_with_default_name_and_size(work, capsys):
     assert rc == 0 and image.read(work / "big.jpg")[0].shape == (40, 80, 3)
 
 
+@pytest.mark.parametrize("ext", ["png", "jpg", "tif"])
+def test_8_and_16_bit_files_are_tagged_srgb(work, capsys, ext):
+    import OpenImageIO as oiio
+
+    assert run(capsys, "render", "scene.sdf", "-o", f"c.{ext}")[0] == 0
+    data = (work / f"c.{ext}").read_bytes()
+    if ext == "png":  # an sRGB chunk (OpenImageIO writes it by itself for 8-bit PNG)
+        chunks, i = [], 8
+        while i < len(data):
+            chunks.append(data[i + 4:i + 8])
+            i += 12 + int.from_bytes(data[i:i + 4], "big")
+        assert b"sRGB" in chunks and chunks[-1] == b"IEND"
+    inp = oiio.ImageInput.open(str(work / f"c.{ext}"))
+    assert "srgb" in inp.spec().get_string_attribute("oiio:ColorSpace").lower()
+    inp.close()
+
+
 def test_render_exr_with_aovs(work, capsys):
     rc, _, err = run(capsys, "render", "scene.sdf", "-o", "out.exr", "--aov", "depth,normal,steps")
     assert rc == 0, err

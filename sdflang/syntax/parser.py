@@ -18,6 +18,7 @@ from ..diagnostics import Source, Span
 from ..cachedir import cache_dir
 from ..resources import read_text
 from . import ast
+from .reader import check_text
 
 MAX_ERRORS = 20
 KEYWORDS = ("let", "param", "def", "for", "in", "import", "true", "false")
@@ -411,33 +412,9 @@ def _label(exc: UnexpectedInput) -> str | None:
 
 
 # --------------------------------------------------------------------------- entry points
-def decode(data: bytes, name: str) -> Source:
-    """Bytes of a file -> Source, or SdfError for input that is not a program."""
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        ok = data[: e.start].decode("utf-8")
-        src = Source(name, ok)
-        sp = dg.span_at(src, len(ok), len(ok))
-        raise dg.SdfError([dg.InputError(
-            sp, f"the file is not valid UTF-8 (byte 0x{data[e.start]:02x} at offset {e.start})")])
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    return check_text(Source(name, text))
-
-
-def check_text(source: Source) -> Source:
-    if source.text.startswith("\ufeff"):  # a byte-order mark is not part of the program
-        source = Source(source.name, source.text[1:])
-    nul = source.text.find("\0")
-    if nul >= 0:
-        raise dg.SdfError([dg.InputError(dg.span_at(source, nul, nul + 1),
-                                         "the file contains a NUL byte")])
-    return source
-
-
 def parse(source: Source) -> ast.Program:
-    """Parse one source; raises SdfError with every syntax error found (up to MAX_ERRORS)."""
+    """Parse one source; raises SdfError with every syntax error found (up to MAX_ERRORS).
+    (reader.parse is the entry point that keeps parsed files.)"""
     check_text(source)
     text = source.text
     try:
