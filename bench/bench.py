@@ -167,6 +167,33 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: s
     }
 
 
+def evaluations_per_pixel(scene, width: int, height: int) -> float:
+    """Distance evaluations per pixel of the picture (primary steps, normals, occlusion taps,
+    shadow steps; the material at the hit not counted), counted on the oracle, which traces
+    the same way as the kernels, at `width` x `height`."""
+    from sdflang.deep import run_deep
+    from sdflang.oracle import field, trace
+
+    count, depth, real = [0], [0], field.Field.distance
+
+    def counting(self, node, p):
+        if depth[0] == 0:  # the scene's own calls, not the nodes' inner ones
+            count[0] += len(p)
+        depth[0] += 1
+        try:
+            return real(self, node, p)
+        finally:
+            depth[0] -= 1
+
+    field.Field.distance = counting
+    try:
+        st = merged_settings(scene, width=width, height=height, aa=1)
+        run_deep(trace.render, scene, width, height, scene.param_values(), st)
+    finally:
+        field.Field.distance = real
+    return count[0] / (width * height)
+
+
 def yardstick(scene: str, reps: int) -> dict | None:
     ref = SHARED / "ref" / "run_ref.py"
     if not ref.exists():
@@ -199,13 +226,16 @@ COLUMNS = (("scene", "{:<14}"), ("engine", "{:<8}"), ("load_s", "{:6.2f}"), ("bu
            ("steps_px", "{:6.1f}"), ("cold_first_pixel_s", "{:6.2f}"),
            ("compile_first_frame_s", "{:6.2f}"), ("warm_first_pixel_s", "{:6.2f}"),
            ("warm_process_s", "{:6.2f}"), ("rebuilds", "{:>4}"), ("yardstick_render_s", "{:9.4f}"),
-           ("ratio", "{:6.2f}"), ("fp_issue_fraction", "{:6.2f}"))
+           ("ratio", "{:6.2f}"), ("evals_px", "{:6.1f}"), ("fp_issue_fraction", "{:6.2f}"))
 HEADS = ("scene", "engine", "load", "build", "first", "render s", "Mray/s", "steps", "cold", "c+f",
-         "warm", "proc", "rb", "yard s", "ratio", "FP-bnd")
+         "warm", "proc", "rb", "yard s", "ratio", "evals", "FP-bnd")
 
-# scene A: 62 flops / 63 FP instructions per SDF evaluation and 48.6 evaluations per pixel in
-# the yardstick's algorithm (../shared/PERFORMANCE.md): 13.8 ms at the FP-issue bound
-FP_ISSUE_BOUND_A_S = 0.0138
+# scene A (../shared/PERFORMANCE.md): 62 flops / 63 FP instructions per SDF evaluation, a peak
+# of 392 GFLOP/s; the yardstick's algorithm makes 48.6 evaluations per pixel (13.8 ms at the
+# FP-issue bound). sdflang's own count (evals_px) is what its fraction is taken of.
+FP_OPS_PER_EVAL_A = 63
+PEAK_FLOPS = 392e9
+EVALS_SIZE = (320, 180)  # where the oracle counts the evaluations
 
 
 def print_row(row: dict) -> None:
@@ -229,6 +259,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cli", action="store_true",
                     help="also time `sdflang render examples/showcase.sdf` at 640x360, whole process")
     args = ap.parse_args(argv)
+    # byte-compile the package as `pip install` does, so that the processes timed below do not
+    # compile it again (where PYTHONDONTWRITEBYTECODE is set, nothing else writes the .pyc files)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "sdflang")], check=True)
     rt = runtime.get_runtime()
     print(f"# device: {rt.describe()}; PoCL cache cold in {runtime.cache_dir()}")
     print(" ".join(f"{h:>{len(f.format(0.0))}}" for (_, f), h in zip(COLUMNS, HEADS)))
@@ -239,8 +272,11 @@ def main(argv=None) -> int:
         with_ref = not args.no_ref and path.parent == SHARED / "scenes"
         for engine in engines:
             row = measure(path, args.width, args.height, args.reps, with_ref, engine)
-            if row["scene"] == "a" and row.get("render_median_s"):
-                row["fp_issue_fraction"] = round(FP_ISSUE_BOUND_A_S / row["render_median_s"], 2)
+            if with_ref:
+                row["evals_px"] = round(evaluations_per_pixel(sdflang.load(path), *EVALS_SIZE), 2)
+            if row["scene"] == "a" and row.get("render_median_s") and with_ref:
+                ops = row["evals_px"] * args.width * args.height * FP_OPS_PER_EVAL_A
+                row["fp_issue_fraction"] = round(ops / row["render_median_s"] / PEAK_FLOPS, 2)
             rows.append(row)
             print_row(row)
     if "large" in args.scenes.split(","):

@@ -169,6 +169,42 @@ def test_params_and_camera_change_without_rebuilding(device):
     assert device.builds == builds
 
 
+def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device, tmp_path,
+                                                                        monkeypatch):
+    import pyopencl as cl
+
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))
+    made = []
+    real = cl.Program
+
+    def spy(ctx, *args):
+        made.append("source" if isinstance(args[0], str) else "binary")
+        return real(ctx, *args)
+
+    monkeypatch.setattr(cl, "Program", spy)
+    scene = sdflang.load("camera(eye = (0, 1, 5)); box(1.2, 0.1); plane((0, 1, 0), -1);")
+    pts = np.random.default_rng(3).uniform(-2, 2, (64, 3))
+
+    def fresh():  # a runtime of its own: what a new process starts with
+        ctx = cl.Context([device.device])
+        return runtime.Runtime(device.ident, device.platform, device.device, ctx,
+                               cl.CommandQueue(ctx))
+
+    monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
+    first = scene.eval(pts, backend="opencl", engine="compiled")
+    (binary,) = (tmp_path / "binaries").glob("*.bin")
+    monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
+    again = scene.eval(pts, backend="opencl", engine="compiled")
+    assert made == ["source", "binary"]
+    np.testing.assert_array_equal(again, first)
+    # a binary the device refuses is built again from the source, and replaced
+    binary.write_bytes(b"not a program")
+    monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
+    np.testing.assert_array_equal(scene.eval(pts, backend="opencl", engine="compiled"), first)
+    assert made == ["source", "binary", "binary", "source"]
+    assert binary.stat().st_size > 1000
+
+
 def test_standalone_compile_output_runs_on_a_plain_host(device, tmp_path):
     import pyopencl as cl
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import shading
+from ..atomic import write_atomic
 from ..cachedir import cache_dir
 from .program import (PACKET, U_CONTRACT, compiled_source, engine_for, mark_compiled_built,
                       tape_source, tape_values, uniforms)
@@ -151,13 +152,39 @@ class Runtime:
         key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
-            cl = _cl()
-            prog = cl.Program(self.ctx, source).build(options=self.build_options(lanes))
+            prog = self._build(source, digest, self.build_options(lanes))
             self.builds += 1
             kernels = {k.function_name: k for k in prog.all_kernels()}
             self.programs[key] = prog = (prog, kernels)
             if engine == "compiled":
                 mark_compiled_built(scene)
+        return prog
+
+
+    def _build(self, source: str, digest: str, options: list[str]):
+        """The built program: from the binary this device made of the same source and options
+        before (kept in the cache directory: loading it takes a few ms, where PoCL's own
+        cache needs some 40 ms to find and read the same program), else from the source."""
+        cl = _cl()
+        ident = "\0".join((digest, *options, self.device.name, self.device.driver_version,
+                           self.platform.version, cl.VERSION_TEXT))
+        path = cache_dir() / "binaries" / (hashlib.sha256(ident.encode()).hexdigest()[:40] + ".bin")
+        try:
+            binary = path.read_bytes()
+        except OSError:
+            binary = None
+        if binary:
+            try:
+                return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
+            except cl.Error:
+                pass  # not a program this device takes any more: build it again
+        prog = cl.Program(self.ctx, source).build(options=options)
+        try:
+            (built,) = prog.get_info(cl.program_info.BINARIES)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_atomic(path, lambda tmp: Path(tmp).write_bytes(built))
+        except (OSError, ValueError, cl.Error):
+            pass  # the cache is an optimisation
         return prog
 
 
