@@ -207,17 +207,23 @@ def yardstick(scene: str, reps: int) -> dict | None:
 
 
 def cli_seconds(path: Path, width: int, height: int) -> float:
-    """Wall time of a whole `sdflang render` process (the second of two: caches warm)."""
+    """Wall time of a whole `sdflang render` process, warm: the best of two after a first run
+    and the background build of the scene's compiled program that it may start
+    (sdflang/opencl/prebuild.py) are over."""
     out = Path(tempfile.mkdtemp(prefix="sdflang-bench-")) / "out.png"
     cmd = [sys.executable, "-m", "sdflang", "render", str(path), "--width", str(width),
            "--height", str(height), "-o", str(out)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run(cmd, capture_output=True, env=env, check=True)
+    building = runtime.cache_dir() / "compiled"
+    deadline = time.time() + 120
+    while list(building.glob("*.building")) and time.time() < deadline:
+        time.sleep(0.1)
     best = float("inf")
-    for i in range(3):
+    for _ in range(2):
         t0 = time.perf_counter()
         subprocess.run(cmd, capture_output=True, env=env, check=True)
-        if i:
-            best = min(best, time.perf_counter() - t0)
+        best = min(best, time.perf_counter() - t0)
     return best
 
 

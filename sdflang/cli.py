@@ -190,6 +190,10 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     h, w = r.rgba.shape[:2]
     on = f"{r.device}, {r.engine} engine" if r.engine else r.device
     click.echo(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}", err=True)
+    if r.engine == "tape" and engine == "auto":
+        from .opencl import prebuild
+
+        prebuild.start(s, scene, device)  # the scene's own program, for its next render
     return 0
 
 

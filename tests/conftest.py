@@ -1,11 +1,15 @@
 """Shared test configuration: `--bless` regenerates golden files instead of comparing."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+# no background builds of compiled programs after the command line's renders (opencl/prebuild.py;
+# tests/test_prebuild.py turns them on where it tests them)
+os.environ["SDFLANG_BACKGROUND_BUILD"] = "0"
 EXAMPLES = sorted((ROOT / "examples").glob("*.sdf"))
 
 
