@@ -10,7 +10,7 @@ import time
 import pytest
 
 from sdflang.cli import main
-from sdflang.opencl import prebuild, program
+from sdflang.opencl import prebuild
 
 from conftest import ROOT
 
