@@ -31,6 +31,7 @@
 #define U_ABOVE 129  // soft shadow rays may stop: the top-level shapes are never nearer than
                      // their boxes (Escape.above)
 #define U_SPANS 130  // primary rays march only their spans (the same condition)
+#define U_FLOOR 131  // shadow rays take the floor's steps in one go (shading.floor_steps_apply)
 
 #ifndef TX
 #define TX 8
@@ -99,6 +100,47 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
                            lx * P[0] + ly * P[1] + lz * P[2]));
     }
     return lb;
+}
+
+// the floor's own steps of shadow rays (sdflang/shading.py, floor_steps), for rays at
+// (x, y, z), s along them, moving along (lx, ly, lz) towards a light at ld with `used` steps
+// taken: how many of the next samples are steps by the one top-level plane's height (every
+// other shape, never nearer than the box, is farther), *last the last of them and *hl the
+// plane's height there. The samples follow s' = s + h0 + c*s.
+FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s, VT ld,
+                  VI used, float eps, VT *last, VT *hl) {
+    constant float *E = U + U_ESC;
+    constant float *P = E + 9;
+    VT h = x * P[0] + y * P[1] + z * P[2] - P[3];
+    VT c = lx * P[0] + ly * P[1] + lz * P[2];
+    VT h0 = h - c * s;
+    VT qx = vmax(vmax(E[2] - x, x - E[5]), (VT)(0.0f));
+    VT qy = vmax(vmax(E[3] - y, y - E[6]), (VT)(0.0f));
+    VT qz = vmax(vmax(E[4] - z, z - E[7]), (VT)(0.0f));
+    VT b = vlen3(qx, qy, qz);
+    VT g = (qx * VSEL(-lx, lx, VM(x > E[5])) + qy * VSEL(-ly, ly, VM(y > E[6])) +
+            qz * VSEL(-lz, lz, VM(z > E[7]))) / vmax(b, (VT)(1e-30f));
+    VI ok = VM(b > h) & VM(c >= eps) & VM(h0 >= eps) & VM(s >= 1e-3f) & (used < SHADOW_STEPS);
+    *last = s;
+    *hl = h;
+    if (!VANY(ok))
+        return (VI)(0);
+    VI ahead = VM(g < c);  // the box's lower bound meets the plane's height at s + reach
+    VT reach = VSEL((VT)(INFINITY), 0.999f * (b - h) / VSEL((VT)(1.0f), c - g, ahead), ahead);
+    VT end = s + reach;
+    // the samples s, s + h(s), ... up to end and short of the light, one multiply-add each
+    // (s' = s*(1 + c) + h0)
+    VT c1 = 1.0f + c, cur = s;
+    VI m = (VI)(0), go = ok;
+    for (int i = 0; i < SHADOW_STEPS && VANY(go); i++) {
+        *last = VSEL(*last, cur, go);
+        m -= go;
+        VT next = cur * c1 + h0;
+        go &= VM(next <= end) & VM(next < ld) & (used + m < SHADOW_STEPS);
+        cur = VSEL(cur, next, go);
+    }
+    *hl = h0 + c * *last;
+    return m;
 }
 
 // where primary rays march (sdflang/shading.py, ray_spans): only inside the top-level shapes'
@@ -344,12 +386,13 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     const int escape = shadows == 1 && U[U_ESC] != 0.0f;
     const int settle = shadows == 2 && U[U_ESC] != 0.0f && U[U_ABOVE] != 0.0f;
     const float soft = U[U_SOFT];
+    const int on_floor = shadows != 0 && U[U_ESC] != 0.0f && U[U_FLOOR] != 0.0f;
     for (int l = 0; l < nl; l++) {
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
         const int point = L[0] != 0.0f;
         VT Lx[PACKETS], Ly[PACKETS], Lz[PACKETS], ldist[PACKETS], lam[PACKETS];
         VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS];
-        VI sact[PACKETS];
+        VI sact[PACKETS], sused[PACKETS];  // active; steps taken, evaluated or the floor's
 #define LIGHT_SETUP(k)                                                                     \
         if (point) {                                                                       \
             VT qx = L[1] - px[k], qy = L[2] - py[k], qz = L[3] - pz[k];                    \
@@ -367,7 +410,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             sx[k] = px[k] + nx[k] * off; sy[k] = py[k] + ny[k] * off;                      \
             sz[k] = pz[k] + nz[k] * off;                                                   \
         }                                                                                  \
-        st[k] = (VT)(0.0f);                                                                \
+        st[k] = (VT)(0.0f); sused[k] = (VI)(0);                                            \
         vis[k] = (VT)(1.0f);
         FOR_PACKETS(LIGHT_SETUP)
 // one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD.
@@ -385,7 +428,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                 vis[k] = VSEL(vis[k], vmin(vis[k], pen), sact[k]);                         \
             }                                                                              \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
-            sact[k] &= VM(st[k] < LD);                                                     \
+            sused[k] -= sact[k];                                                           \
+            sact[k] &= VM(st[k] < LD) & (sused[k] < SHADOW_STEPS);                         \
             if (escape && (j & 1))                                                         \
                 sact[k] &= ~shadow_escaped(U, sx[k] + LX * st[k], sy[k] + LY * st[k],      \
                                            sz[k] + LZ * st[k], LX, LY, LZ);                \
@@ -394,6 +438,19 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                                      sz[k] + LZ * st[k], LX, LY, LZ, st[k]);               \
                 sact[k] &= ~(VM(st[k] >= 1e-3f) & VM(lb >= eps) & VM(lb * st[k] >= eps) &  \
                              VM(soft * lb >= vis[k]));                                     \
+            }                                                                              \
+            if (on_floor && (j & 1) && VANY(sact[k])) {                                    \
+                VT last, hl;                                                               \
+                VI m = floor_steps(U, sx[k] + LX * st[k], sy[k] + LY * st[k],              \
+                                   sz[k] + LZ * st[k], LX, LY, LZ, st[k], LD, sused[k],    \
+                                   eps, &last, &hl);                                       \
+                VI jl = sact[k] & (m > 0);                                                 \
+                if (shadows == 2)                                                          \
+                    vis[k] = VSEL(vis[k], vmin(vis[k], vclamp(soft * hl / vmax(last,       \
+                                  (VT)(1e-3f)), 0.0f, 1.0f)), jl);                         \
+                st[k] = VSEL(st[k], last + hl, jl);                                        \
+                sused[k] = VSEL(sused[k], sused[k] + m, jl);                               \
+                sact[k] &= ~(jl & (VM(st[k] >= LD) | (sused[k] >= SHADOW_STEPS)));         \
             }                                                                              \
             any_active |= sact[k];                                                         \
         }

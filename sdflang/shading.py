@@ -31,6 +31,7 @@ MAX_LIGHTS = 8
 # without it: soft shadow rays stop once settled, primary rays march only their spans
 SOFT_EXIT = True
 RAY_SPANS = True
+FLOOR_STEPS = True  # shadow rays take a floor's analytic steps in one go (floor_steps)
 
 
 def tone(rgb: np.ndarray, exposure: float, tonemap: str) -> np.ndarray:
@@ -175,6 +176,46 @@ class Spans(NamedTuple):
     start: np.ndarray
     limit: np.ndarray
     land: np.ndarray
+
+
+def floor_steps_apply(escape) -> bool:
+    """Whether shadow rays may take a floor's steps in one go: one top-level plane, the other
+    top-level shapes in a box, each never nearer than its box."""
+    return (FLOOR_STEPS and escape is not None and escape.above and escape.lo is not None
+            and len(escape.planes) == 1)
+
+
+def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
+    """numpy: how many of the next samples of shadow rays at p (N, 3), s along them, moving
+    along L towards a light at ld, with `used` steps taken, are the floor's own (see
+    kernels/trace.cl, floor_steps): (m, the last such sample, the floor's height there).
+
+    While every top-level shape but the plane is farther than the plane, a step is the plane's
+    height h(s) = h0 + c*s (c > 0 for a ray leaving it), so the samples follow
+    s' = s + h0 + c*s, i.e. s_j + A = (s + A)(1 + c)^j with A = h0/c — no evaluation needed.
+    The others are never nearer than their box, whose distance B is convex along the ray, so
+    B(s + u) >= B + g*u (g its derivative); so the plane is the nearest for every sample up to
+    s + u* with u* = (B - h)/(c - g) (all of them when g >= c). None of those samples can count
+    as a hit (h0 >= eps and c >= eps keep h >= eps*max(1, s)), and their penumbra terms
+    k*h/s = k*(h0/s + c) fall with s, so only the last counts. m is 0 where this does not
+    apply; it never takes a ray past its light or its max_steps."""
+    lo, hi, ((nrm, off),), _ = escape
+    lo, hi, nrm = np.asarray(lo), np.asarray(hi), np.asarray(nrm)
+    h = p @ nrm - off
+    c = L @ nrm
+    h0 = h - c * s
+    q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    b = np.sqrt(np.sum(q * q, axis=1))
+    g = np.sum(q * np.where(p > hi, L, -L), axis=1) / np.maximum(b, 1e-30)
+    ok = (b > h) & (c >= eps) & (h0 >= eps) & (s >= 1e-3)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        reach = np.where(g >= c, np.inf, 0.999 * (b - h) / np.where(g >= c, 1.0, c - g))
+        a = h0 / np.where(ok, c, 1.0)
+        end = np.minimum(s + reach, ld)
+        j = np.floor(np.log((end + a) / (s + a)) / np.log1p(np.where(ok, c, 1.0)))
+        m = np.where(ok & (j >= 0), np.minimum(j + 1, max_steps - used), 0).astype(np.int64)
+        last = (s + a) * np.power(1.0 + c, np.maximum(m - 1, 0)) - a
+    return m, last, h0 + c * last
 
 
 def ray_spans(eye, dirs, escape, eps: float, tmax: float) -> Spans:

@@ -473,6 +473,51 @@ def test_kernel_soft_shadow_exit_keeps_the_image(device, monkeypatch):
     assert np.abs(on - off).max() < 1e-4
 
 
+FLOOR_SCENES = ["lights", "showcase", "primitives"]
+
+
+@pytest.mark.parametrize("name", FLOOR_SCENES)
+def test_shadow_rays_take_the_floors_steps_in_one_go_with_the_same_visibility(name, monkeypatch):
+    # the oracle: the same visibility with fewer evaluations (shading.floor_steps)
+    from sdflang import shading
+    from sdflang.deep import run_deep
+
+    scene = sdflang.load(ROOT / "examples" / f"{name}.sdf")
+    assert shading.floor_steps_apply(shading.shadow_escape(scene))
+    calls = []
+    real = trace.Field.distance
+
+    def counting(self, node, p):
+        if node is scene.root:
+            calls.append(len(p))
+        return real(self, node, p)
+
+    monkeypatch.setattr(trace.Field, "distance", counting)
+    st = scene.settings.render
+    images = []
+    for on in (True, False):
+        monkeypatch.setattr(shading, "FLOOR_STEPS", on)
+        calls.clear()
+        images.append(run_deep(trace.render, scene, 96, 54, scene.param_values(), st)[0])
+        images.append(sum(calls))
+    (with_, n_with, without, n_without) = images
+    assert np.abs(with_ - without).max() < 1e-9
+    assert n_with < 0.97 * n_without
+
+
+@pytest.mark.parametrize("engine", ["compiled", "tape"])
+def test_kernel_floor_steps_keep_the_image(device, monkeypatch, engine):
+    from sdflang import shading
+
+    for name in ("lights", "showcase"):
+        scene = sdflang.load(ROOT / "examples" / f"{name}.sdf")
+        on = render(scene, width=160, height=90, aa=1, engine=engine).rgba
+        monkeypatch.setattr(shading, "FLOOR_STEPS", False)
+        off = render(scene, width=160, height=90, aa=1, engine=engine).rgba
+        monkeypatch.setattr(shading, "FLOOR_STEPS", True)
+        assert np.abs(on - off).max() < 1e-5
+
+
 def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, monkeypatch):
     # 1280 x 720: a first band of 36 rows (about FIRST_TILE_PIXELS), then 390-row tiles
     scene = sdflang.load(ROOT / "examples" / "primitives.sdf")

@@ -187,6 +187,7 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
         u[ESC_BASE] = 1.0
         u[ESC_BASE + 33] = float(above and shading.SOFT_EXIT)
         u[ESC_BASE + 34] = float(above and shading.RAY_SPANS)
+        u[ESC_BASE + 35] = float(shading.floor_steps_apply(escape))
         if lo is not None:
             u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
         u[ESC_BASE + 8] = len(planes)
@@ -225,7 +226,8 @@ def standalone_source(scene) -> str:
 //   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
 //   plane i's normal and offset, [129] 1: soft shadow rays may stop too, [130] 1: primary
 //   rays march only inside the box and land on the planes (both need the top-level shapes'
-//   distances to be at least their boxes');
+//   distances to be at least their boxes'), [131] 1: shadow rays take the one plane's steps
+//   in one go;
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

@@ -10,7 +10,8 @@ import numpy as np
 
 from .. import shading
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, escaped, lights, ray_spans, settled, shadow_escape, vec)
+                       camera_basis, escaped, floor_steps, lights, ray_spans, settled, shadow_escape,
+                       vec)
 from .field import Field, default_material
 
 
@@ -99,7 +100,8 @@ def occlusion(field: Field, root, p, n):
 def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None):
     """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows. A
     hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops,
-    and so does a soft one that no later step can darken (shading.settled)."""
+    and so does a soft one that no later step can darken (shading.settled); the floor's own
+    steps are taken in one go (shading.floor_steps)."""
     vis = np.ones(len(p))
     if mode == 0:
         return vis
@@ -107,11 +109,14 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
     s0 = p + n * off[:, None]
     st = np.zeros(len(p))
     act = np.ones(len(p), bool)
-    for _ in range(SHADOW_STEPS):
+    used = np.zeros(len(p), np.int64)  # steps taken, evaluated or the floor's
+    floor = shading.floor_steps_apply(escape)
+    while True:
         idx = np.nonzero(act)[0]
         if len(idx) == 0:
             break
         d = field.distance(root, s0[idx] + L[idx] * st[idx, None])
+        used[idx] += 1
         blocked = d < eps * np.maximum(st[idx], 1.0)
         vis[idx[blocked]] = 0.0
         go, dg = idx[~blocked], d[~blocked]
@@ -120,14 +125,24 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
             vis[go] = np.minimum(vis[go], pen)
         st[go] += dg
         act[idx[blocked]] = False
-        act[go[st[go] >= ldist[go]]] = False
+        act[go[(st[go] >= ldist[go]) | (used[go] >= SHADOW_STEPS)]] = False
+        live = go[act[go]]
         if mode == 1 and escape is not None:
-            live = go[act[go]]
             act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
         elif mode == 2 and escape is not None and escape.above and shading.SOFT_EXIT:
-            live = go[act[go]]
             act[live[settled(s0[live] + L[live] * st[live, None], L[live], st[live], vis[live],
                              eps, softness, escape)]] = False
+        if floor:
+            live = live[act[live]]
+            m, last, h = floor_steps(s0[live] + L[live] * st[live, None], L[live], st[live],
+                                     ldist[live], used[live], eps, escape, SHADOW_STEPS)
+            jl, m, last, h = live[m > 0], m[m > 0], last[m > 0], h[m > 0]
+            if mode == 2:
+                vis[jl] = np.minimum(vis[jl], np.clip(softness * h / np.maximum(last, 1e-3),
+                                                      0.0, 1.0))
+            st[jl] = last + h
+            used[jl] += m
+            act[jl[(st[jl] >= ldist[jl]) | (used[jl] >= SHADOW_STEPS)]] = False
     return vis
 
 
