@@ -66,14 +66,59 @@ FN VT p_repeat_limited(VT x, float c, float n) {
     return x - c * (i - mid);
 }
 
+// atan2 by a minimax-like polynomial of atan on [0, 1] (|error| < 2e-7 rad in float32, as good
+// as the vector library's atan2 and several times cheaper); 0 at the origin
+FN VT poly_atan2(VT y, VT x) {
+    VT ax = fabs(x), ay = fabs(y);
+    VT hi = vmax(ax, ay), lo = vmin(ax, ay);
+    VT t = lo / VSEL(hi, (VT)(1.0f), VM(hi == 0.0f));
+    VT q = t * t;
+    VT p = 0.0024681310f;
+    p = p * q - 0.014458239f;
+    p = p * q + 0.039898820f;
+    p = p * q - 0.072478876f;
+    p = p * q + 0.105072893f;
+    p = p * q - 0.141643256f;
+    p = p * q + 0.199865356f;
+    p = p * q - 0.333326578f;
+    p = p * q + 0.999999881f;
+    VT a = t * p;
+    a = VSEL(a, 1.57079632679f - a, VM(ay > ax));
+    a = VSEL(a, 3.14159265359f - a, VM(x < 0.0f));
+    return VSEL(a, -a, VM(y < 0.0f));
+}
+
+// sin(a), and cos(a) in *c, for |a| <= pi by polynomials (|error| < 6e-7 in float32)
+FN VT poly_sincos(VT a, VT *c) {
+    VT q = a * a;
+    VT sn = -6.5495352e-13f;
+    sn = sn * q + 1.5874069e-10f;
+    sn = sn * q - 2.5035366e-08f;
+    sn = sn * q + 2.7556453e-06f;
+    sn = sn * q - 1.9841245e-04f;
+    sn = sn * q + 8.3333328e-03f;
+    sn = sn * q - 1.6666667e-01f;
+    sn = sn * q + 1.0f;
+    VT cs = -9.7226133e-12f;
+    cs = cs * q + 2.0603583e-09f;
+    cs = cs * q - 2.7534799e-07f;
+    cs = cs * q + 2.4800553e-05f;
+    cs = cs * q - 1.3888862e-03f;
+    cs = cs * q + 4.1666664e-02f;
+    cs = cs * q - 0.5f;
+    cs = cs * q + 1.0f;
+    *c = cs;
+    return a * sn;
+}
+
 // n copies around an axis: (u, v) is the plane around it (xz in 3D, xy in 2D), the copy at
 // angle 0 on +u; s = tau/n
 FN void p_repeat_polar(VT *u, VT *v, float s) {
     VT r = vlen2(*u, *v);
-    VT a = atan2(*v, *u);
+    VT a = poly_atan2(*v, *u);
     a = vmod(a + 0.5f * s, s) - 0.5f * s;
     VT c;
-    VT sn = sincos(a, &c);
+    VT sn = poly_sincos(a, &c);
     *u = r * c;
     *v = r * sn;
 }

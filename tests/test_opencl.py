@@ -108,6 +108,26 @@ def test_shadow_modes_agree(shadows, device):
     _compare_renders(scene, shadows=shadows)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 12, 64])
+def test_polar_folds_agree_near_the_axis_the_sector_edges_and_far_out(n, device):
+    # the kernels fold by polynomials for atan2 and sin/cos (kernels/ops.cl, poly_atan2): a
+    # child with no symmetry of its own, at points a milliradian either side of every sector
+    # edge, near the axis and up to 50 away
+    scene = sdflang.load(f"repeat_polar({n}) translate(2, 0.1, 0.3) box((0.4, 0.3, 0.2));")
+    rng = np.random.default_rng(n)
+    s = 2 * np.pi / n
+    edges = (np.arange(n) + 0.5) * s
+    angle = np.concatenate([edges - 1e-3, edges + 1e-3, rng.uniform(-np.pi, np.pi, 2000)])
+    radius = np.concatenate([rng.uniform(1e-4, 4, len(angle) - 500), rng.uniform(4, 50, 500)])
+    rng.shuffle(radius)
+    pts = np.stack([radius * np.cos(angle), rng.uniform(-1, 1, len(angle)),
+                    radius * np.sin(angle)], axis=1)
+    for engine in ("compiled", "tape"):
+        d = scene.eval(pts, backend="opencl", engine=engine)
+        err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+        assert err.max() <= 2e-6
+
+
 # ---------------------------------------------------------------- generated scenes
 _C_WORDS = ["kernel", "float3", "int", "sqrt", "main", "__kernel", "NAN", "half", "global",
             "x", "U", "d", "v1", "return"]
