@@ -3,8 +3,9 @@
 `auto` renders a scene whose compiled program this machine has not built on the tape at once
 (program.engine_for). After such a render the command line starts this module as a detached,
 low-priority process (`python -m sdflang.opencl.prebuild SCENE`), as `git gc --auto` does its
-work, so that the next render of the scene finds its compiled program built and uses it: an
-interpreter first, the scene's own code from then on. One build per program at a time: a lock
+work, so that the next render of the scene finds its compiled program built — and its kernels
+launched once, which is when PoCL makes their machine code — and uses it: an interpreter first,
+the scene's own code from then on. One build per program at a time: a lock
 file beside the program's marker (program.mark_compiled_built) says one is running.
 Set SDFLANG_BACKGROUND_BUILD=0 to never start one.
 """
@@ -15,6 +16,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from ..cachedir import cache_dir
 from .program import TAPE_FROM_NODES, compiled_is_built, compiled_source, ir_size
@@ -62,8 +65,9 @@ def start(scene, path: str | os.PathLike, device: str | None = None) -> bool:
 
 
 def build(path: str, digest: str, device: str | None = None) -> bool:
-    """Load the scene at `path` and build its compiled program, if it is still the program
-    with source hash `digest` (the file may have changed since); True if built."""
+    """Load the scene at `path` and build its compiled program, and launch its kernels once,
+    if it is still the program with source hash `digest` (the file may have changed since);
+    True if built."""
     from .. import frontend
     from . import runtime
 
@@ -72,6 +76,13 @@ def build(path: str, digest: str, device: str | None = None) -> bool:
         if compiled_source(scene)[1] != digest:
             return False
         runtime.get_runtime(device).program(scene, 16, "compiled")
+        # PoCL makes a kernel's machine code at its first launch (and keeps it): launch each
+        # once, on one work-item's worth, so that the next render starts at full speed
+        params = scene.param_values()
+        runtime.render(scene, 8, 6, params, dict(scene.settings.render), device, aov=False,
+                       engine="compiled")
+        runtime.evaluate(scene, np.zeros((16, scene.dim)), params, device=device,
+                         engine="compiled")
         return True
     finally:
         _lock(digest).unlink(missing_ok=True)
