@@ -405,12 +405,26 @@ class Elaborator:
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
         fast = _FAST_ARITH.get(op)
-        if fast is not None and type(a) is Num and type(b) is Num and len(a.c) == 1 == len(b.c):
-            x, y = a.c[0], b.c[0]
-            if type(x) is float and type(y) is float and (y != 0.0 or op in "+-*"):
-                r = fast(x, y)
-                if math.isfinite(r):
-                    return Num((r,))
+        if fast is not None and type(a) is Num and type(b) is Num:
+            ac, bc = a.c, b.c
+            if len(ac) == 1 == len(bc):
+                x, y = ac[0], bc[0]
+                if type(x) is float and type(y) is float and (y != 0.0 or op in "+-*"):
+                    r = fast(x, y)
+                    if math.isfinite(r):
+                        return Num((r,))
+            elif (len(ac) == len(bc) or len(ac) == 1 or len(bc) == 1) and \
+                    all(type(x) is float for x in ac) and all(type(y) is float for y in bc) and \
+                    (op in "+-*" or 0.0 not in bc):
+                # vectors of numbers known now: one pass (elementwise folds them the same way)
+                if len(ac) == 1:
+                    r = tuple(fast(ac[0], y) for y in bc)
+                elif len(bc) == 1:
+                    r = tuple(fast(x, bc[0]) for x in ac)
+                else:
+                    r = tuple(map(fast, ac, bc))
+                if all(map(math.isfinite, r)):
+                    return Num(r)
         if not isinstance(a, Num) or not isinstance(b, Num):
             bad = e.left if not isinstance(a, Num) else e.right
             raise Bail(dg.TypeErr(bad.span, f"`{op}` works on numbers and vectors, not on "
