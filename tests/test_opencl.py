@@ -212,16 +212,19 @@ def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device,
 
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
     first = scene.eval(pts, backend="opencl", engine="compiled")
+    assert not (tmp_path / "binaries").exists()  # a render or eval never waits for a binary
+    monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
+    runtime.get_runtime().program(scene, 16, "compiled", keep=True)  # what prebuild.py does
     (binary,) = (tmp_path / "binaries").glob("*.bin")
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
     again = scene.eval(pts, backend="opencl", engine="compiled")
-    assert made == ["source", "binary"]
+    assert made == ["source", "source", "binary"]
     np.testing.assert_array_equal(again, first)
     # a binary the device refuses is built again from the source, and replaced
     binary.write_bytes(b"not a program")
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
-    np.testing.assert_array_equal(scene.eval(pts, backend="opencl", engine="compiled"), first)
-    assert made == ["source", "binary", "binary", "source"]
+    runtime.get_runtime().program(scene, 16, "compiled", keep=True)
+    assert made == ["source", "source", "binary", "binary", "source"]
     assert binary.stat().st_size > 1000
 
 

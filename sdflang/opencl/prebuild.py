@@ -65,9 +65,10 @@ def start(scene, path: str | os.PathLike, device: str | None = None) -> bool:
 
 
 def build(path: str, digest: str, device: str | None = None) -> bool:
-    """Load the scene at `path` and build its compiled program, and launch its kernels once,
-    if it is still the program with source hash `digest` (the file may have changed since);
-    True if built."""
+    """Load the scene at `path` and build its compiled program, keep it and the tape
+    interpreter as binaries (runtime.Runtime._build), and launch its kernels once, if it is
+    still the program with source hash `digest` (the file may have changed since); True if
+    built."""
     from .. import frontend
     from . import runtime
 
@@ -75,7 +76,9 @@ def build(path: str, digest: str, device: str | None = None) -> bool:
         scene = frontend.load(Path(path))
         if compiled_source(scene)[1] != digest:
             return False
-        runtime.get_runtime(device).program(scene, 16, "compiled")
+        rt = runtime.get_runtime(device)
+        rt.program(scene, 16, "tape", keep=True)  # the binary of the interpreter just used
+        rt.program(scene, 16, "compiled", keep=True)
         # PoCL makes a kernel's machine code at its first launch (and keeps it): launch each
         # once, on one work-item's worth, so that the next render starts at full speed
         params = scene.param_values()

@@ -138,9 +138,10 @@ class Runtime:
             opts.append("-DSDF_TARGET_FIX")
         return opts
 
-    def program(self, scene, lanes: int = 16, engine: str = "compiled"):
+    def program(self, scene, lanes: int = 16, engine: str = "compiled", keep: bool = False):
         """The built program of a scene (one per distinct source and lane count): its own
-        straight-line code, or the tape interpreter shared by every scene of its dimension."""
+        straight-line code, or the tape interpreter shared by every scene of its dimension.
+        With `keep`, a program built from its source is also kept as a binary (see _build)."""
         if engine == "tape":
             cached = _TAPE_SOURCES.get(scene.dim)
             if cached is None:
@@ -152,7 +153,7 @@ class Runtime:
         key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
-            prog = self._build(source, digest, self.build_options(lanes))
+            prog = self._build(source, digest, self.build_options(lanes), keep)
             self.builds += 1
             kernels = {k.function_name: k for k in prog.all_kernels()}
             self.programs[key] = prog = (prog, kernels)
@@ -161,10 +162,13 @@ class Runtime:
         return prog
 
 
-    def _build(self, source: str, digest: str, options: list[str]):
+    def _build(self, source: str, digest: str, options: list[str], keep: bool = False):
         """The built program: from the binary this device made of the same source and options
-        before (kept in the cache directory: loading it takes a few ms, where PoCL's own
-        cache needs some 40 ms to find and read the same program), else from the source."""
+        before (kept in the cache directory: loading it takes a few ms, where PoCL's own cache
+        needs some 40 ms to find and read the same program), else from the source — and then,
+        with `keep`, kept as that binary. Asking PoCL for a program's binary makes it generate
+        every kernel's machine code, a second and more: only the background build
+        (prebuild.py) keeps binaries, so that no render waits for it."""
         cl = _cl()
         ident = "\0".join((digest, *options, self.device.name, self.device.driver_version,
                            self.platform.version, cl.VERSION_TEXT))
@@ -179,12 +183,13 @@ class Runtime:
             except cl.Error:
                 pass  # not a program this device takes any more: build it again
         prog = cl.Program(self.ctx, source).build(options=options)
-        try:
-            (built,) = prog.get_info(cl.program_info.BINARIES)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_atomic(path, lambda tmp: Path(tmp).write_bytes(built))
-        except (OSError, ValueError, cl.Error):
-            pass  # the cache is an optimisation
+        if keep:
+            try:
+                (built,) = prog.get_info(cl.program_info.BINARIES)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_atomic(path, lambda tmp: Path(tmp).write_bytes(built))
+            except (OSError, ValueError, cl.Error):
+                pass  # the cache is an optimisation
         return prog
 
 
