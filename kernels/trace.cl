@@ -78,6 +78,18 @@ FN VI shadow_escaped(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz) {
     return gone;
 }
 
+// the distance b from points (x, y, z) to the top-level shapes' box (E: the escape uniforms),
+// and in *g its derivative along (lx, ly, lz) (0 inside the box)
+FN VT box_distance_along(constant float *E, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT *g) {
+    VT qx = vmax(vmax(E[2] - x, x - E[5]), (VT)(0.0f));
+    VT qy = vmax(vmax(E[3] - y, y - E[6]), (VT)(0.0f));
+    VT qz = vmax(vmax(E[4] - z, z - E[7]), (VT)(0.0f));
+    VT b = vlen3(qx, qy, qz);
+    *g = (qx * VSEL(-lx, lx, VM(x > E[5])) + qy * VSEL(-ly, ly, VM(y > E[6])) +
+          qz * VSEL(-lz, lz, VM(z > E[7]))) / vmax(b, (VT)(1e-30f));
+    return b;
+}
+
 // soft shadow rays' early exit (sdflang/shading.py, slope and settled): a lower bound, for every
 // later point of rays now at (x, y, z), s along them and moving along (lx, ly, lz), of the
 // scene's distance there over the distance along the ray (0 where none is known)
@@ -85,13 +97,9 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     constant float *E = U + U_ESC;
     VT lb = (VT)(INFINITY);
     if (E[1] != 0.0f) {
-        VT qx = vmax(vmax(E[2] - x, x - E[5]), (VT)(0.0f));
-        VT qy = vmax(vmax(E[3] - y, y - E[6]), (VT)(0.0f));
-        VT qz = vmax(vmax(E[4] - z, z - E[7]), (VT)(0.0f));
-        VT b = vlen3(qx, qy, qz);
-        VT g = qx * VSEL(-lx, lx, VM(x > E[5])) + qy * VSEL(-ly, ly, VM(y > E[6])) +
-               qz * VSEL(-lz, lz, VM(z > E[7]));
-        lb = vmin(b / s, g / vmax(b, (VT)(1e-30f)));
+        VT g;
+        VT b = box_distance_along(E, x, y, z, lx, ly, lz, &g);
+        lb = vmin(b / s, g);
     }
     const int np = (int)E[8];
     for (int i = 0; i < np; i++) {
@@ -114,12 +122,8 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
     VT h = x * P[0] + y * P[1] + z * P[2] - P[3];
     VT c = lx * P[0] + ly * P[1] + lz * P[2];
     VT h0 = h - c * s;
-    VT qx = vmax(vmax(E[2] - x, x - E[5]), (VT)(0.0f));
-    VT qy = vmax(vmax(E[3] - y, y - E[6]), (VT)(0.0f));
-    VT qz = vmax(vmax(E[4] - z, z - E[7]), (VT)(0.0f));
-    VT b = vlen3(qx, qy, qz);
-    VT g = (qx * VSEL(-lx, lx, VM(x > E[5])) + qy * VSEL(-ly, ly, VM(y > E[6])) +
-            qz * VSEL(-lz, lz, VM(z > E[7]))) / vmax(b, (VT)(1e-30f));
+    VT g;
+    VT b = box_distance_along(E, x, y, z, lx, ly, lz, &g);
     VI ok = VM(b > h) & VM(c >= eps) & VM(h0 >= eps) & VM(s >= 1e-3f) & (used < SHADOW_STEPS);
     *last = s;
     *hl = h;

@@ -139,6 +139,15 @@ def escaped(p, L, escape):
     return gone
 
 
+def box_distance_along(p, L, lo, hi):
+    """numpy: the distance b from points p (N, 3) to the box [lo, hi], and its derivative g
+    along the unit directions L (0 inside the box)."""
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    b = np.sqrt(np.sum(q * q, axis=1))
+    return b, np.sum(q * np.where(p > hi, L, -L), axis=1) / np.maximum(b, 1e-30)
+
+
 def slope(p, L, s, escape):
     """numpy: a lower bound, for every later point p + L*u (u >= 0) of shadow rays now at
     distance s along them, of the scene's distance there divided by s + u; 0 where none is
@@ -148,10 +157,7 @@ def slope(p, L, s, escape):
     lo, hi, planes, _ = escape
     lb = np.full(len(p), np.inf)
     if lo is not None:
-        lo, hi = np.asarray(lo), np.asarray(hi)
-        q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
-        b = np.sqrt(np.sum(q * q, axis=1))
-        g = np.sum(q * np.where(p > hi, L, -L), axis=1) / np.maximum(b, 1e-30)
+        b, g = box_distance_along(p, L, lo, hi)
         lb = np.minimum(lb, np.minimum(b / s, g))
     for n, o in planes:
         n = np.asarray(n)
@@ -200,13 +206,11 @@ def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
     k*h/s = k*(h0/s + c) fall with s, so only the last counts. m is 0 where this does not
     apply; it never takes a ray past its light or its max_steps."""
     lo, hi, ((nrm, off),), _ = escape
-    lo, hi, nrm = np.asarray(lo), np.asarray(hi), np.asarray(nrm)
+    nrm = np.asarray(nrm)
     h = p @ nrm - off
     c = L @ nrm
     h0 = h - c * s
-    q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
-    b = np.sqrt(np.sum(q * q, axis=1))
-    g = np.sum(q * np.where(p > hi, L, -L), axis=1) / np.maximum(b, 1e-30)
+    b, g = box_distance_along(p, L, lo, hi)
     ok = (b > h) & (c >= eps) & (h0 >= eps) & (s >= 1e-3)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         reach = np.where(g >= c, np.inf, 0.999 * (b - h) / np.where(g >= c, 1.0, c - g))

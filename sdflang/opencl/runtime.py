@@ -161,7 +161,6 @@ class Runtime:
                 mark_compiled_built(scene)
         return prog
 
-
     def _build(self, source: str, digest: str, options: list[str], keep: bool = False):
         """The built program: from the binary this device made of the same source and options
         before (kept in the cache directory: loading it takes a few ms, where PoCL's own cache
