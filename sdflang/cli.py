@@ -5,6 +5,7 @@ Exit status: 0 ok, 1 an error in the scene, 2 a usage error. No traceback reache
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 import time
 from pathlib import Path
@@ -308,5 +309,18 @@ def main(argv=None) -> int:
         return 1
 
 
+def run() -> None:
+    """The `sdflang` command: main(), then, once every output is flushed, the end of the
+    process without Python's and OpenCL's teardown (some 45 ms of releasing what the system
+    takes back anyway: contexts, programs, buffers, every module)."""
+    status = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can be said there
+            pass
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

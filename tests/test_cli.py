@@ -76,6 +76,21 @@ def test_sub_version(tmp_path):
     assert p.stderr == ""
 
 
+def test_sub_output_is_whole_although_the_process_skips_its_teardown(work):
+    # cli.run ends the process with os._exit once stdout and stderr are flushed (buffered
+    # here: PYTHONUNBUFFERED would hide a missing flush)
+    np.save(work / "many.npy", np.random.default_rng(1).uniform(-2, 2, (5000, 3)))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    env["PYTHONPATH"] = str(ROOT)
+    for cmd in (["eval", "scene.sdf", "--points", "many.npy"], ["check", "bad.sdf", "scene.sdf"]):
+        p = subprocess.run([sys.executable, "-m", "sdflang", *cmd], cwd=work, env=env,
+                           capture_output=True, text=True, timeout=120)
+        if cmd[0] == "eval":
+            assert p.returncode == 0 and len(p.stdout.splitlines()) == 5000
+        else:
+            assert p.returncode == 1 and "scene.sdf: ok" in p.stdout and "bad.sdf:2:" in p.stderr
+
+
 def test_sub_unknown_option_is_a_usage_error(tmp_path):
     p = run("check", "--frobnicate", "x.sdf", cwd=tmp_path)
     assert p.returncode == 2
