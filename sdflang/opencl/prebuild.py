@@ -5,9 +5,9 @@
 low-priority process (`python -m sdflang.opencl.prebuild SCENE`), as `git gc --auto` does its
 work, so that the next render of the scene finds its compiled program built — and its kernels
 launched once, which is when PoCL makes their machine code — and uses it: an interpreter first,
-the scene's own code from then on. One build per program at a time: a lock
-file beside the program's marker (program.mark_compiled_built) says one is running.
-Set SDFLANG_BACKGROUND_BUILD=0 to never start one.
+the scene's own code from then on. One build per program at a time: a lock file beside the
+program's marker (program.mark_compiled_built) says one is running. Set
+SDFLANG_BACKGROUND_BUILD=0 to never start one.
 """
 from __future__ import annotations
 
