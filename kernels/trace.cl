@@ -6,7 +6,8 @@
 // (2D scenes take (x, y) and have no tracer).
 //
 // Everything that may change between frames lives in the uniform buffer U (layout below, kept
-// identical in sdflang/opencl/program.py, uniforms), so a new camera, light or param never rebuilds.
+// identical in sdflang/opencl/program.py, uniforms), so a new camera, light or param never
+// rebuilds.
 // A work-item traces PACKETS packets of TX x TY pixels, interleaved step by step so that the
 // core always has independent work (PERFORMANCE.md, findings 1 and 2).
 
@@ -109,6 +110,9 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     }
     return lb;
 }
+
+// Quilez's penumbra term of a soft shadow ray's sample: k*d/s clamped to [0, 1] (s at least 1e-3)
+FN VT penumbra(float k, VT d, VT s) { return vclamp(k * d / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f); }
 
 // the floor's own steps of shadow rays (sdflang/shading.py, floor_steps), for rays at
 // (x, y, z), s along them, moving along (lx, ly, lz) towards a light at ld with `used` steps
@@ -427,34 +431,31 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
-            if (shadows == 2) {                                                            \
-                VT pen = vclamp(soft * d / vmax(st[k], (VT)(1e-3f)), 0.0f, 1.0f);          \
-                vis[k] = VSEL(vis[k], vmin(vis[k], pen), sact[k]);                         \
-            }                                                                              \
+            if (shadows == 2)                                                              \
+                vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, d, st[k])), sact[k]);    \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
             sused[k] -= sact[k];                                                           \
             sact[k] &= VM(st[k] < LD) & (sused[k] < SHADOW_STEPS);                         \
-            if (escape && (j & 1))                                                         \
-                sact[k] &= ~shadow_escaped(U, sx[k] + LX * st[k], sy[k] + LY * st[k],      \
-                                           sz[k] + LZ * st[k], LX, LY, LZ);                \
-            if (settle && (j & 1)) {                                                       \
-                VT lb = shadow_slope(U, sx[k] + LX * st[k], sy[k] + LY * st[k],            \
-                                     sz[k] + LZ * st[k], LX, LY, LZ, st[k]);               \
-                sact[k] &= ~(VM(st[k] >= 1e-3f) & VM(lb >= eps) & VM(lb * st[k] >= eps) &  \
-                             VM(soft * lb >= vis[k]));                                     \
-            }                                                                              \
-            if (on_floor && (j & 1) && VANY(sact[k])) {                                    \
-                VT last, hl;                                                               \
-                VI m = floor_steps(U, sx[k] + LX * st[k], sy[k] + LY * st[k],              \
-                                   sz[k] + LZ * st[k], LX, LY, LZ, st[k], LD, sused[k],    \
-                                   eps, &last, &hl);                                       \
-                VI jl = sact[k] & (m > 0);                                                 \
-                if (shadows == 2)                                                          \
-                    vis[k] = VSEL(vis[k], vmin(vis[k], vclamp(soft * hl / vmax(last,       \
-                                  (VT)(1e-3f)), 0.0f, 1.0f)), jl);                         \
-                st[k] = VSEL(st[k], last + hl, jl);                                        \
-                sused[k] = VSEL(sused[k], sused[k] + m, jl);                               \
-                sact[k] &= ~(jl & (VM(st[k] >= LD) | (sused[k] >= SHADOW_STEPS)));         \
+            if (j & 1) {  /* the next sample's point, for the exits and the floor */     \
+                VT qx = sx[k] + LX * st[k], qy = sy[k] + LY * st[k], qz = sz[k] + LZ * st[k]; \
+                if (escape)                                                                \
+                    sact[k] &= ~shadow_escaped(U, qx, qy, qz, LX, LY, LZ);                 \
+                if (settle) {                                                              \
+                    VT lb = shadow_slope(U, qx, qy, qz, LX, LY, LZ, st[k]);                \
+                    sact[k] &= ~(VM(st[k] >= 1e-3f) & VM(lb >= eps) & VM(lb * st[k] >= eps) & \
+                                 VM(soft * lb >= vis[k]));                                 \
+                }                                                                          \
+                if (on_floor && VANY(sact[k])) {                                           \
+                    VT last, hl;                                                           \
+                    VI m = floor_steps(U, qx, qy, qz, LX, LY, LZ, st[k], LD, sused[k], eps, \
+                                       &last, &hl);                                        \
+                    VI jl = sact[k] & (m > 0);                                             \
+                    if (shadows == 2)                                                      \
+                        vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, hl, last)), jl); \
+                    st[k] = VSEL(st[k], last + hl, jl);                                    \
+                    sused[k] = VSEL(sused[k], sused[k] + m, jl);                           \
+                    sact[k] &= ~(jl & (VM(st[k] >= LD) | (sused[k] >= SHADOW_STEPS)));     \
+                }                                                                          \
             }                                                                              \
             any_active |= sact[k];                                                         \
         }

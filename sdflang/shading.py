@@ -28,10 +28,11 @@ SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2}
 AO_TAPS = 5  # Quilez's occlusion: h_i = 0.01 + 0.12*i/4, weights 0.95^i, ao = clamp(1 - 3*occ)
 MAX_LIGHTS = 8
 # both back ends' exact short cuts, each a setting so that a test can compare a picture with and
-# without it: soft shadow rays stop once settled, primary rays march only their spans
+# without it: soft shadow rays stop once settled, primary rays march only their spans, shadow
+# rays take a floor's own steps in one go (floor_steps)
 SOFT_EXIT = True
 RAY_SPANS = True
-FLOOR_STEPS = True  # shadow rays take a floor's analytic steps in one go (floor_steps)
+FLOOR_STEPS = True
 
 
 def tone(rgb: np.ndarray, exposure: float, tonemap: str) -> np.ndarray:
@@ -165,6 +166,12 @@ def slope(p, L, s, escape):
     return lb
 
 
+def penumbra(k: float, d, s):
+    """Quilez's penumbra term of a soft shadow ray's sample d at s along it: k*d/s clamped to
+    [0, 1] (s at least 1e-3)."""
+    return np.clip(k * d / np.maximum(s, 1e-3), 0.0, 1.0)
+
+
 def settled(p, L, s, vis, eps, softness, escape):
     """numpy: which soft shadow rays, at p moving along L with s travelled and visibility vis
     so far, can neither be blocked nor darkened by a later step: the later penumbra terms
@@ -173,15 +180,6 @@ def settled(p, L, s, vis, eps, softness, escape):
     with np.errstate(divide="ignore", invalid="ignore"):
         lb = slope(p, L, s, escape)
     return (s >= 1e-3) & (lb >= eps) & (lb * s >= eps) & (softness * lb >= vis)
-
-
-class Spans(NamedTuple):
-    """Where each primary ray marches (shading.ray_spans): from `start` to its checked points
-    short of `limit`; a ray not stopped by then ends on a top-level plane at `land` (inf: it
-    misses). A ray whose `land` is at or before its `start` hits there without a step."""
-    start: np.ndarray
-    limit: np.ndarray
-    land: np.ndarray
 
 
 def floor_steps_apply(escape) -> bool:
@@ -198,7 +196,7 @@ def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
 
     While every top-level shape but the plane is farther than the plane, a step is the plane's
     height h(s) = h0 + c*s (c > 0 for a ray leaving it), so the samples follow
-    s' = s + h0 + c*s, i.e. s_j + A = (s + A)(1 + c)^j with A = h0/c — no evaluation needed.
+    s' = s + h0 + c*s — no evaluation needed, one multiply-add a sample.
     The others are never nearer than their box, whose distance B is convex along the ray, so
     B(s + u) >= B + g*u (g its derivative); so the plane is the nearest for every sample up to
     s + u* with u* = (B - h)/(c - g) (all of them when g >= c). None of those samples can count
@@ -211,15 +209,31 @@ def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
     c = L @ nrm
     h0 = h - c * s
     b, g = box_distance_along(p, L, lo, hi)
-    ok = (b > h) & (c >= eps) & (h0 >= eps) & (s >= 1e-3)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        reach = np.where(g >= c, np.inf, 0.999 * (b - h) / np.where(g >= c, 1.0, c - g))
-        a = h0 / np.where(ok, c, 1.0)
-        end = np.minimum(s + reach, ld)
-        j = np.floor(np.log((end + a) / (s + a)) / np.log1p(np.where(ok, c, 1.0)))
-        m = np.where(ok & (j >= 0), np.minimum(j + 1, max_steps - used), 0).astype(np.int64)
-        last = (s + a) * np.power(1.0 + c, np.maximum(m - 1, 0)) - a
+    ok = (b > h) & (c >= eps) & (h0 >= eps) & (s >= 1e-3) & (used < max_steps)
+    ahead = g < c  # the box's lower bound meets the plane's height at s + reach
+    with np.errstate(divide="ignore", invalid="ignore"):
+        end = s + np.where(ahead, 0.999 * (b - h) / np.where(ahead, c - g, 1.0), np.inf)
+    # the samples s, s + h(s), ... up to end and short of the light: s' = s*(1 + c) + h0
+    m = np.zeros(len(p), np.int64)
+    last, cur, go = s.copy(), s.copy(), ok
+    for _ in range(max_steps):
+        if not go.any():
+            break
+        last = np.where(go, cur, last)
+        m += go
+        nxt = cur * (1.0 + c) + h0
+        go = go & (nxt <= end) & (nxt < ld) & (used + m < max_steps)
+        cur = np.where(go, nxt, cur)
     return m, last, h0 + c * last
+
+
+class Spans(NamedTuple):
+    """Where each primary ray marches (shading.ray_spans): from `start` to its checked points
+    short of `limit`; a ray not stopped by then ends on a top-level plane at `land` (inf: it
+    misses). A ray whose `land` is at or before its `start` hits there without a step."""
+    start: np.ndarray
+    limit: np.ndarray
+    land: np.ndarray
 
 
 def ray_spans(eye, dirs, escape, eps: float, tmax: float) -> Spans:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cachedir import cache_dir
-from .program import TAPE_FROM_NODES, compiled_is_built, compiled_source, ir_size
+from .program import compiled_is_built, compiled_source, small_enough
 
 ENV = "SDFLANG_BACKGROUND_BUILD"
 STALE_S = 600  # a lock older than this belongs to a build that died
@@ -34,7 +34,7 @@ def _lock(digest: str) -> Path:
 def worth_it(scene) -> bool:
     """A build auto would use next time: not built yet, small enough for the compiled engine."""
     return (os.environ.get(ENV, "1") != "0" and scene.dim in (2, 3)
-            and ir_size(scene) < TAPE_FROM_NODES and not compiled_is_built(scene))
+            and small_enough(scene) and not compiled_is_built(scene))
 
 
 def start(scene, path: str | os.PathLike, device: str | None = None) -> bool:

@@ -57,6 +57,11 @@ def ir_size(scene) -> int:
     return cached
 
 
+def small_enough(scene) -> bool:
+    """Whether `auto` may take the compiled engine for the scene at all (TAPE_FROM_NODES)."""
+    return ir_size(scene) < TAPE_FROM_NODES
+
+
 def engine_for(scene, requested: str | None = None, work: float | None = None) -> str:
     """`compiled` or `tape`: the request, else (auto) by the scene's size, whether its compiled
     program is built already, and the `work` of the job at hand (see COMPILE_FROM_WORK)."""
@@ -64,9 +69,8 @@ def engine_for(scene, requested: str | None = None, work: float | None = None) -
     if requested not in ENGINES:
         raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
     if requested == "auto":
-        size = ir_size(scene)
-        if size < TAPE_FROM_NODES and (compiled_is_built(scene) or
-                                       (work is not None and work * size >= COMPILE_FROM_WORK)):
+        if small_enough(scene) and (compiled_is_built(scene) or (
+                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)):
             return "compiled"
         try:
             scene_tape(scene)

@@ -319,8 +319,6 @@ def bound(s, b):
     return np.where((b > s) & (b > 0), b, s)
 
 
-
-
 # --------------------------------------------------------------------------- evaluation
 class Field:
     """Evaluates one scene's IR on a batch of points: the contract's distances, or with

@@ -10,8 +10,8 @@ import numpy as np
 
 from .. import shading
 from ..shading import (AMBIENT, AO_TAPS, OMEGA, SHADOW_MODES, SHADOW_OFFSET_REL, SHADOW_STEPS,
-                       camera_basis, escaped, floor_steps, lights, ray_spans, settled, shadow_escape,
-                       vec)
+                       camera_basis, escaped, floor_steps, lights, penumbra, ray_spans, settled,
+                       shadow_escape, vec)
 from .field import Field, default_material
 
 
@@ -121,25 +121,26 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         vis[idx[blocked]] = 0.0
         go, dg = idx[~blocked], d[~blocked]
         if mode == 2:
-            pen = np.clip(softness * dg / np.maximum(st[go], 1e-3), 0.0, 1.0)
-            vis[go] = np.minimum(vis[go], pen)
+            vis[go] = np.minimum(vis[go], penumbra(softness, dg, st[go]))
         st[go] += dg
         act[idx[blocked]] = False
         act[go[(st[go] >= ldist[go]) | (used[go] >= SHADOW_STEPS)]] = False
         live = go[act[go]]
+        q = s0[live] + L[live] * st[live, None]  # the next samples' points
         if mode == 1 and escape is not None:
-            act[live[escaped(s0[live] + L[live] * st[live, None], L[live], escape)]] = False
+            gone = escaped(q, L[live], escape)
         elif mode == 2 and escape is not None and escape.above and shading.SOFT_EXIT:
-            act[live[settled(s0[live] + L[live] * st[live, None], L[live], st[live], vis[live],
-                             eps, softness, escape)]] = False
+            gone = settled(q, L[live], st[live], vis[live], eps, softness, escape)
+        else:
+            gone = np.zeros(len(live), bool)
+        act[live[gone]] = False
         if floor:
-            live = live[act[live]]
-            m, last, h = floor_steps(s0[live] + L[live] * st[live, None], L[live], st[live],
-                                     ldist[live], used[live], eps, escape, SHADOW_STEPS)
+            live, q = live[~gone], q[~gone]
+            m, last, h = floor_steps(q, L[live], st[live], ldist[live], used[live], eps, escape,
+                                     SHADOW_STEPS)
             jl, m, last, h = live[m > 0], m[m > 0], last[m > 0], h[m > 0]
             if mode == 2:
-                vis[jl] = np.minimum(vis[jl], np.clip(softness * h / np.maximum(last, 1e-3),
-                                                      0.0, 1.0))
+                vis[jl] = np.minimum(vis[jl], penumbra(softness, h, last))
             st[jl] = last + h
             used[jl] += m
             act[jl[(st[jl] >= ldist[jl]) | (used[jl] >= SHADOW_STEPS)]] = False
@@ -187,7 +188,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
                                       ldist[lit], mode, eps, float(render["shadow_softness"]),
-                                      shadow_escape(scene))
+                                      escape)
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
             h = L - dirs[idx]
