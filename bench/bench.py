@@ -115,7 +115,7 @@ def measure(path: Path, width: int, height: int, reps: int, ref: bool, engine: s
     params = scene.param_values()
     t0 = time.perf_counter()
     engine = engine_for(scene, engine, runtime.render_work(scene, width, height, params, st))
-    rt.program(scene, 16, engine)
+    rt.program(scene, engine=engine)
     if engine == "tape":
         scene_tape(scene)  # the encoding is this engine's compile
     build = time.perf_counter() - t0

@@ -6,8 +6,10 @@
 // *exact* or *bound* where it returns a distance.
 //
 // Build options (set by sdflang/opencl/runtime.py):
-//   LANES      1 or 16: the lane type VT is float or float16; scene code is written once
-//              against VT, so the same source serves the packet tracer and the evaluator.
+//   LANES      1, 8 or 16: the lane type VT is float, float8 or float16; scene code is written
+//              once against VT, so the same source serves the packet tracer and the evaluator.
+//              The runtime takes the device's native float vector width (16 with AVX-512, 8
+//              with AVX2): wider vectors than the registers are passed to builtins in memory.
 //   SDF_TARGET_FIX  on x86-64 PoCL: give our functions the target feature of PoCL's builtin
 //              library so that sqrt/fma/floor... inline instead of becoming calls.
 
@@ -41,11 +43,31 @@ typedef uint VU;
 #define VCONVI(x) ((int)(x))
 #define VASU(x) as_uint(x)
 #else
+#if LANES == 16
 typedef float16 VT;
 typedef int16 VI;
 typedef uint16 VU;
+#define VIOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#define VCONVF(x) convert_float16(x)
+#define VCONVI(x) convert_int16(x)
+#define VASU(x) as_uint16(x)
+#define VLOADN(p) vload16(0, (p))
+#define VSTOREN(v, p) vstore16((v), 0, (p))
+#elif LANES == 8
+typedef float8 VT;
+typedef int8 VI;
+typedef uint8 VU;
+#define VIOTA ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
+#define VCONVF(x) convert_float8(x)
+#define VCONVI(x) convert_int8(x)
+#define VASU(x) as_uint8(x)
+#define VLOADN(p) vload8(0, (p))
+#define VSTOREN(v, p) vstore8((v), 0, (p))
+#else
+#error "LANES is 1, 8 or 16"
+#endif
 #define VM(c) (c)
-// select(a, b, m): b where m (all bits set), else a; one blend instruction on AVX-512
+// select(a, b, m): b where m (all bits set), else a; one blend instruction
 #define VSEL(a, b, m) select((a), (b), (m))
 #if defined(__has_builtin)
 #if __has_builtin(__builtin_reduce_or)
@@ -55,9 +77,6 @@ typedef uint16 VU;
 #ifndef VANY
 #define VANY(m) any(m)
 #endif
-#define VCONVF(x) convert_float16(x)
-#define VCONVI(x) convert_int16(x)
-#define VASU(x) as_uint16(x)
 #endif
 
 // min/max as comparisons: one instruction, no NaN bookkeeping (fmin/fmax keep it)

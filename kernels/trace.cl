@@ -1,6 +1,6 @@
-// sdflang tracer: camera, sphere tracing in 16-lane packets, normals, shading, and the
-// evaluation kernels. Concatenated after prelude.cl, sdf.cl, ops.cl and the generated scene,
-// which defines
+// sdflang tracer: camera, sphere tracing in packets of LANES (8 or 16) pixels, normals,
+// shading, and the evaluation kernels. Concatenated after prelude.cl, sdf.cl, ops.cl and the
+// generated scene, which defines
 //     VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS)
 //     VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh)
 // (2D scenes take (x, y) and have no tracer).
@@ -57,8 +57,8 @@
 #define OMEGA 1.2f
 #endif
 
-#if defined(SCENE_3D) && LANES == 16
-#define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#if defined(SCENE_3D) && LANES > 1
+#define IOTA VIOTA
 
 // hard shadow rays' early exit (sdflang/shading.py, shadow_escape): lanes whose point (x, y, z),
 // moving along (lx, ly, lz), is out of the bounded shapes' box moving away from it, and above
@@ -265,12 +265,12 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
     VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
     VT stp = VCONVF(steps);
     const VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
-    float fr[16], fg[16], fb[16], fa[16], fd[16], fx[16], fy[16], fz[16], fs[16];
-    int in[16], lx0[16], ly0[16];
-    vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
-    vstore16(depth, 0, fd); vstore16(nx, 0, fx); vstore16(ny, 0, fy); vstore16(nz, 0, fz);
-    vstore16(stp, 0, fs); vstore16(inside, 0, in); vstore16(lx, 0, lx0); vstore16(ly, 0, ly0);
-    for (int l = 0; l < 16; l++) {
+    float fr[LANES], fg[LANES], fb[LANES], fa[LANES], fd[LANES], fx[LANES], fy[LANES], fz[LANES], fs[LANES];
+    int in[LANES], lx0[LANES], ly0[LANES];
+    VSTOREN(r, fr); VSTOREN(g, fg); VSTOREN(b, fb); VSTOREN(alpha, fa);
+    VSTOREN(depth, fd); VSTOREN(nx, fx); VSTOREN(ny, fy); VSTOREN(nz, fz);
+    VSTOREN(stp, fs); VSTOREN(inside, in); VSTOREN(lx, lx0); VSTOREN(ly, ly0);
+    for (int l = 0; l < LANES; l++) {
         if (!in[l]) continue;
         const int pix = ly0[l] * W + lx0[l];
         vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
@@ -500,8 +500,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 
 #endif
 
-#if defined(SCENE_2D) && LANES == 16
-#define IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#if defined(SCENE_2D) && LANES > 1
+#define IOTA VIOTA
 
 // a 2D scene seen through the camera: each ray meets the plane z = 0, where the shape shows
 // its material colour (unlit); elsewhere the background. Same arguments as the 3D render.
@@ -537,11 +537,11 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         VT nz = VSEL((VT)(0.0f), (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f), hit);
         VT depth = VSEL((VT)(INFINITY), t, hit);
         VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
-        float fr[16], fg[16], fb[16], fa[16], fd[16], fz[16];
-        int in[16];
-        vstore16(r, 0, fr); vstore16(g, 0, fg); vstore16(b, 0, fb); vstore16(alpha, 0, fa);
-        vstore16(depth, 0, fd); vstore16(nz, 0, fz); vstore16(inside, 0, in);
-        for (int l = 0; l < 16; l++) {
+        float fr[LANES], fg[LANES], fb[LANES], fa[LANES], fd[LANES], fz[LANES];
+        int in[LANES];
+        VSTOREN(r, fr); VSTOREN(g, fg); VSTOREN(b, fb); VSTOREN(alpha, fa);
+        VSTOREN(depth, fd); VSTOREN(nz, fz); VSTOREN(inside, in);
+        for (int l = 0; l < LANES; l++) {
             if (!in[l]) continue;
             const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
             vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
@@ -564,8 +564,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #define VLOAD(p, i) ((p)[i])
 #define VSTORE(v, p, i) ((p)[i] = (v))
 #else
-#define VLOAD(p, i) vload16(0, (p) + (i))
-#define VSTORE(v, p, i) vstore16((v), 0, (p) + (i))
+#define VLOAD(p, i) VLOADN((p) + (i))
+#define VSTORE(v, p, i) VSTOREN((v), (p) + (i))
 #endif
 #ifdef SCENE_3D
 #define AT_POINT x, y, z

@@ -214,7 +214,7 @@ def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device,
     first = scene.eval(pts, backend="opencl", engine="compiled")
     assert not (tmp_path / "binaries").exists()  # a render or eval never waits for a binary
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
-    runtime.get_runtime().program(scene, 16, "compiled", keep=True)  # what prebuild.py does
+    runtime.get_runtime().program(scene, engine="compiled", keep=True)  # what prebuild.py does
     (binary,) = (tmp_path / "binaries").glob("*.bin")
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
     again = scene.eval(pts, backend="opencl", engine="compiled")
@@ -223,7 +223,7 @@ def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device,
     # a binary the device refuses is built again from the source, and replaced
     binary.write_bytes(b"not a program")
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
-    runtime.get_runtime().program(scene, 16, "compiled", keep=True)
+    runtime.get_runtime().program(scene, engine="compiled", keep=True)
     assert made == ["source", "source", "binary", "binary", "source"]
     assert binary.stat().st_size > 1000
 
@@ -257,6 +257,32 @@ def test_one_lane_evaluator_agrees(device):
     d1 = runtime.evaluate(scene, pts, scene.param_values(), lanes=1)
     d16 = runtime.evaluate(scene, pts, scene.param_values(), lanes=16)
     np.testing.assert_allclose(d1, d16, atol=1e-5, rtol=1e-5)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "tape"])
+def test_packets_of_8_and_16_lanes_make_the_same_frame(engine, device, monkeypatch):
+    # the packet width follows the device (16 lanes with AVX-512, 8 with AVX2): both widths
+    # trace the same rays, pixel for pixel, and evaluate the same distances
+    scene = sdflang.load(ROOT / "examples" / "showcase.sdf")
+    params = scene.param_values()
+    pts = sample_points(scene, 500, seed=11)
+    frames, dists = {}, {}
+    for lanes in ("8", "16"):
+        monkeypatch.setenv(runtime.ENV_LANES, lanes)
+        assert runtime.get_runtime().lanes == int(lanes)
+        frames[lanes] = runtime.render(scene, 61, 37, params, scene.settings.render,
+                                       engine=engine)
+        dists[lanes] = runtime.evaluate(scene, pts, params, engine=engine)
+    a, b = frames["8"], frames["16"]
+    np.testing.assert_array_equal(a.aov[..., 0] < np.inf, b.aov[..., 0] < np.inf)
+    np.testing.assert_allclose(a.rgba, b.rgba, atol=2e-3)
+    np.testing.assert_allclose(dists["8"], dists["16"], atol=1e-5, rtol=1e-5)
+
+
+def test_the_packet_width_is_the_devices_own(device, monkeypatch):
+    monkeypatch.delenv(runtime.ENV_LANES, raising=False)
+    native = int(device.device.native_vector_width_float)
+    assert device.lanes == (16 if native >= 16 else 8)
 
 
 def test_oracle_trace_is_vectorised_and_matches_kernel_camera():

@@ -77,8 +77,8 @@ def build(path: str, digest: str, device: str | None = None) -> bool:
         if compiled_source(scene)[1] != digest:
             return False
         rt = runtime.get_runtime(device)
-        rt.program(scene, 16, "tape", keep=True)  # the binary of the interpreter just used
-        rt.program(scene, 16, "compiled", keep=True)
+        rt.program(scene, engine="tape", keep=True)  # the binary of the interpreter just used
+        rt.program(scene, engine="compiled", keep=True)
         # PoCL makes a kernel's machine code at its first launch (and keeps it): launch each
         # once, on one work-item's worth, so that the next render starts at full speed
         params = scene.param_values()

@@ -21,7 +21,10 @@ INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
 U_CONTRACT = 27  # 1: the contract's distances (eval kernels), 0: the tracer's (kernels/prelude.cl)
 ESC_BASE = 96  # U[96:136]: where shadow rays may stop (kernels/trace.cl, U_ESC)
-PACKET = (8, 2, 3)  # TX, TY, packets per work-item (PERFORMANCE.md)
+# lanes -> (TX, TY, PACKETS): a work-item traces PACKETS packets of TX x TY pixels, one pixel a
+# lane: 8 x 2 with 16 lanes (AVX-512), 8 x 1 with 8 (AVX2); three packets interleaved step by step
+# keep the core busy (docs/rendering.md, "Packets")
+PACKET_SHAPES = {16: (8, 2, 3), 8: (8, 1, 3)}
 
 ENGINES = ("auto", "compiled", "tape")
 # `auto` (docs/rendering.md, "Engines"): the tape when the straight-line code would be this big
@@ -218,7 +221,8 @@ def standalone_source(scene) -> str:
 //          (n a multiple of LANES)
 //   eval_color(float *x, float *y, float *z, float *rgb_planes, constant float *U, float *T, int n)
 // T is not read by this (straight-line) program: pass any buffer of one float.
-// Build options (all optional): -DLANES=16|1 -DTX=8 -DTY=2 -DPACKETS=3, and -DSDF_TARGET_FIX
+// Build options (all optional): -DLANES=16|8|1 -DTX=8 -DTY=2|1 -DPACKETS=3 (TX*TY = LANES:
+// 16 lanes for AVX-512 CPUs, 8 for AVX2), and -DSDF_TARGET_FIX
 // on x86-64 PoCL (restores inlining of builtins there).
 // The uniform buffer U (floats): [0:3] eye, [3:6] forward, [6:9] right, [9:12] up,
 //   [12] tan(fov/2), [13] epsilon, [14] max distance, [15] shadows (0 none, 1 hard, 2 soft),

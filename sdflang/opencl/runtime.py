@@ -13,6 +13,7 @@ import os
 import platform
 import shutil
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,10 +22,11 @@ import numpy as np
 from .. import shading
 from ..atomic import write_atomic
 from ..cachedir import cache_dir
-from .program import (PACKET, U_CONTRACT, compiled_source, engine_for, mark_compiled_built,
+from .program import (PACKET_SHAPES, U_CONTRACT, compiled_source, engine_for, mark_compiled_built,
                       tape_source, tape_values, uniforms)
 
 ENV_DEVICE = "SDFLANG_DEVICE"
+ENV_LANES = "SDFLANG_LANES"  # 8 or 16: the packet width instead of the device's own
 LOCAL_SIZE = (1, 1)
 # a launch covers whole rows, about this many pixels: few enough launches that the cores do not
 # wait at each one's end, enough that progress shows and Ctrl-C stops soon
@@ -128,20 +130,40 @@ class Runtime:
     def describe(self) -> str:
         return f"{self.device.name.strip()} ({self.platform.name.strip()}, {self.ident})"
 
+    @property
+    def lanes(self) -> int:
+        """The lanes of a packet: the device's native float vector width, 16 (AVX-512) or 8
+        (AVX2 and narrower: a float16 there lives in memory whenever it is passed to a builtin,
+        which makes PoCL's code six times slower to generate and twice as slow to run);
+        $SDFLANG_LANES overrides it."""
+        forced = os.environ.get(ENV_LANES, "")
+        if forced in ("8", "16"):
+            return int(forced)
+        try:
+            width = int(self.device.native_vector_width_float)
+        except Exception:  # noqa: BLE001 - a device that does not say: the widest
+            width = 16
+        return 16 if width >= 16 else 8
+
     def build_options(self, lanes: int) -> list[str]:
-        tx, ty, packets = PACKET
+        tx, ty, packets = PACKET_SHAPES.get(lanes, PACKET_SHAPES[16])
         opts = [f"-DLANES={lanes}", f"-DTX={tx}", f"-DTY={ty}", f"-DPACKETS={packets}",
                 f"-DSHADOW_STEPS={shading.SHADOW_STEPS}",
                 f"-DSHADOW_OFFSET_REL={shading.SHADOW_OFFSET_REL!r}f",
-                f"-DAO_TAPS={shading.AO_TAPS}", f"-DOMEGA={shading.OMEGA!r}f", "-cl-mad-enable", "-cl-unsafe-math-optimizations"]
+                f"-DAO_TAPS={shading.AO_TAPS}", f"-DOMEGA={shading.OMEGA!r}f", "-cl-mad-enable",
+                "-cl-unsafe-math-optimizations",
+                "-w"]  # the compiler's warnings are ours to read, never a user's
         if self.is_pocl_x86:
             opts.append("-DSDF_TARGET_FIX")
         return opts
 
-    def program(self, scene, lanes: int = 16, engine: str = "compiled", keep: bool = False):
+    def program(self, scene, lanes: int | None = None, engine: str = "compiled",
+                keep: bool = False):
         """The built program of a scene (one per distinct source and lane count): its own
         straight-line code, or the tape interpreter shared by every scene of its dimension.
-        With `keep`, a program built from its source is also kept as a binary (see _build)."""
+        With `keep`, a program built from its source is also kept as a binary (see _build).
+        `lanes`: 1, or by default the device's packet width (Runtime.lanes)."""
+        lanes = lanes or self.lanes
         if engine == "tape":
             cached = _TAPE_SOURCES.get(scene.dim)
             if cached is None:
@@ -181,7 +203,9 @@ class Runtime:
                 return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
             except cl.Error:
                 pass  # not a program this device takes any more: build it again
-        prog = cl.Program(self.ctx, source).build(options=options)
+        with warnings.catch_warnings():  # pyopencl's note that the build log is not empty
+            warnings.simplefilter("ignore", cl.CompilerWarning)
+            prog = cl.Program(self.ctx, source).build(options=options)
         if keep:
             try:
                 (built,) = prog.get_info(cl.program_info.BINARIES)
@@ -216,11 +240,13 @@ def get_runtime(spec: str | None = None) -> Runtime:
 
 # ------------------------------------------------------------------ evaluation
 def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
-             device: str | None = None, lanes: int = 16, engine: str | None = None) -> np.ndarray:
+             device: str | None = None, lanes: int | None = None,
+             engine: str | None = None) -> np.ndarray:
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
     cl = _cl()
     rt = get_runtime(device)
     engine = engine_for(scene, engine, work=len(points))
+    lanes = lanes or rt.lanes
     _, kernels = rt.program(scene, lanes, engine)
     n = len(points)
     npad = max(lanes, -(-n // lanes) * lanes)
@@ -273,7 +299,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     rt = get_runtime(device)
     engine = engine_for(scene, engine, work=render_work(scene, width, height, params,
                                                        render_settings))
-    _, kernels = rt.program(scene, 16, engine)
+    _, kernels = rt.program(scene, rt.lanes, engine)
     k = kernels["render"]
     mf = cl.mem_flags
     u = uniforms(scene, params, render_settings, engine)
@@ -283,7 +309,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
     aovs = np.empty((height, width, 5) if aov else (1, 1, 5), dtype=np.float32)
     rbuf = rt.buffer("rgba", rgba.nbytes)
     abuf = rt.buffer("aov", aovs.nbytes)
-    tx, ty, packets = PACKET
+    tx, ty, packets = PACKET_SHAPES[rt.lanes]
     rows_step = ty * packets
 
     def whole(pixels):  # rows for about this many pixels, in whole work-items
