@@ -15,6 +15,7 @@ import numpy as np
 
 from . import __version__, diagnostics as dg
 from .atomic import write_atomic
+from .console import Console, Progress
 from .frontend import load
 from .opencl.program import EngineError
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
@@ -27,8 +28,9 @@ class _SceneFailed(Exception):
 
 
 def _report(diags) -> int:
+    console = Console()
     for d in diags:
-        click.echo(dg.render(d), err=True)
+        console.diagnostic(d)
     usage_only = all(isinstance(d, dg.UsageErr) for d in diags)
     return 2 if usage_only else 1
 
@@ -41,15 +43,19 @@ def _load(path: str):
 
 
 def parse_set(values) -> dict:
-    """`NAME=VALUE` options -> {name: float or tuple}; a vector VALUE is written `1,2,3`."""
+    """`NAME=VALUE` options -> {name: float or tuple}; a vector VALUE is written `1,2,3` or
+    `(1,2,3)`."""
     out = {}
     for item in values:
         name, eq, raw = item.partition("=")
         name = name.strip()
         if not eq or not name:
             raise click.UsageError(f"--set takes NAME=VALUE, not `{item}`")
+        text = raw.strip()
+        if text.startswith("(") and text.endswith(")"):
+            text = text[1:-1]
         try:
-            nums = tuple(float(x) for x in raw.split(","))
+            nums = tuple(float(x) for x in text.split(","))
         except ValueError:
             raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3") from None
         out[name] = nums[0] if len(nums) == 1 else nums
@@ -130,25 +136,43 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     return 0
 
 
-@cli.command()
+_RENDER_EPILOG = """\b
+Background builds: after a render on the interpreter (the tape engine), `auto` builds the
+scene's own compiled program in a detached, low-priority process for its next render (and
+after a machine's first render, which compiles the scene, it builds the interpreter for the
+next new scene). That process reads no input, writes nothing to this terminal and runs in /.
+SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI is set).
+"""
+
+
+@cli.command(epilog=_RENDER_EPILOG)
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help="png, jpg, tif or exr by the extension (default: SCENE's stem + .png)")
-@click.option("--width", type=click.IntRange(1, 16384))
-@click.option("--height", type=click.IntRange(1, 16384))
-@click.option("--aa", type=click.IntRange(1, 16), help="N×N samples per pixel")
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
+              help="png, jpg, tif or exr by the extension  [default: SCENE's stem + .png]")
+@click.option("--width", type=click.IntRange(1, 16384),
+              help="pixels; alone, the height follows the scene's aspect ratio  "
+                   "[default: the scene's render(width), 640]")
+@click.option("--height", type=click.IntRange(1, 16384),
+              help="pixels; alone, the width follows the scene's aspect ratio  "
+                   "[default: the scene's render(height), 360]")
+@click.option("--aa", type=click.IntRange(1, 16),
+              help="N×N samples per pixel  [default: the scene's render(aa), 1]")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="set a param (a vector as 1,2,3 or (1,2,3)); repeatable")
 @click.option("--aov", "aov_list", default="", metavar="LIST",
-              help="EXR only: depth,normal,steps as extra float channels")
+              help="EXR only: depth,normal,steps as extra float channels  [default: none]")
 @click.option("--backend", type=click.Choice(["opencl", "python"]), default="opencl",
-              show_default=True)
-@click.option("--device", help="OpenCL device: P:D or part of its name")
+              show_default=True, help="the OpenCL kernels, or the numpy float64 oracle")
+@click.option("--device", help="OpenCL device: P:D or part of its name  [default: "
+              "$SDFLANG_DEVICE, else the first CPU]")
 @click.option("--view", type=click.Choice(["beauty", "normals", "depth", "steps", "material"]),
               default="beauty", show_default=True, help="a debug view instead of the picture")
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
-def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine):
+@click.option("-q", "--quiet", is_flag=True, help="nothing on stderr but errors and warnings")
+def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
+           quiet):
     """Render SCENE to an image."""
     from . import image
     from .render import render as do_render
@@ -168,7 +192,8 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     s = _load(scene)
     if s.root is None:
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to render")])
-    progress = _Progress()
+    console = Console(quiet)
+    progress = Progress(console)
     try:
         r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
                       aov=bool(aovs), device=device, progress=progress, view=view,
@@ -190,33 +215,12 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         raise click.UsageError(str(e)) from None
     h, w = r.rgba.shape[:2]
     on = f"{r.device}, {r.engine} engine" if r.engine else r.device
-    click.echo(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}", err=True)
-    if r.engine == "tape" and engine == "auto":
+    console.note(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}")
+    if r.engine and engine == "auto":
         from .opencl import prebuild
 
-        prebuild.start(s, scene, device)  # the scene's own program, for its next render
+        prebuild.start(s, scene, device, r.engine)  # what the next render will want
     return 0
-
-
-class _Progress:
-    """A progress line on stderr, shown only once a render has taken a second."""
-
-    def __init__(self):
-        self.start = time.perf_counter()
-        self.shown = False
-
-    def __call__(self, done: int, total: int) -> None:
-        if time.perf_counter() - self.start < 1.0 or not sys.stderr.isatty():
-            return
-        self.shown = True
-        width = 30
-        filled = int(width * done / total)
-        sys.stderr.write(f"\rrendering [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
 
 
 @cli.command()
@@ -286,6 +290,24 @@ def _save_npy(tmp: str, arr) -> None:
         np.save(f, arr)
 
 
+def _usage_error(e: click.ClickException) -> None:
+    """click's errors in the form of every other diagnostic: `sdflang: error[E030]: …`, a
+    suggestion as `= help:`, else where the options are listed."""
+    text = e.format_message().strip()
+    message, _, hint = text.partition(" Did you mean ")
+    message = message.rstrip(".")
+    if message[:1].isupper() and message[1:2].islower():
+        message = message[0].lower() + message[1:]
+    ctx = getattr(e, "ctx", None)
+    if hint:
+        help = f"did you mean {hint}"
+    elif ctx is not None:
+        help = f"`{ctx.command_path} --help` lists what it takes"
+    else:
+        help = None
+    Console().usage_error(message, help)
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
     try:
@@ -296,7 +318,7 @@ def main(argv=None) -> int:
     except click.exceptions.Exit as e:
         return e.exit_code
     except click.ClickException as e:
-        e.show()
+        _usage_error(e)
         return 2
     except click.exceptions.Abort:  # click's form of Ctrl-C
         click.echo("interrupted", err=True)

@@ -23,7 +23,14 @@ class Rendered:
 
 
 def merged_settings(scene, **overrides) -> dict:
+    """The scene's render settings with the `overrides` that are not None. A width given
+    without a height (or a height without a width) keeps the scene's aspect ratio."""
     st = dict(scene.settings.render)
+    w, h = overrides.get("width"), overrides.get("height")
+    if w is not None and h is None:
+        overrides["height"] = max(1, round(w * st["height"] / st["width"]))
+    elif h is not None and w is None:
+        overrides["width"] = max(1, round(h * st["width"] / st["height"]))
     for k, v in overrides.items():
         if v is not None:
             st[k] = v

@@ -132,8 +132,15 @@ def test_the_engines_make_the_same_image(device):
 
 
 def test_auto_picks_by_size_work_and_what_is_built(device, tmp_path, monkeypatch):
-    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))  # no compiled program built yet
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))  # nothing built on this "machine"
     small = sdflang.load("sphere(1);")
+    big = sdflang.load(big_scene(200), "big.sdf")
+    # a machine's first scene: its own program costs what the interpreter would, so compile
+    assert not program.tape_is_built(3)
+    assert program.engine_for(small) == "compiled"
+    assert program.engine_for(big) == "tape"  # too big to compile at all
+    assert program.tape_is_built(3) is False
+    program.mark_built(program.tape_program(3)[1])  # the interpreter is built from now on
     assert program.engine_for(small) == "tape"  # a new scene, a small job: no compile
     assert program.engine_for(small, work=1e3) == "tape"
     assert program.engine_for(small, work=program.COMPILE_FROM_WORK) == "compiled"

@@ -575,12 +575,15 @@ def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, mo
     calls = []
     banded = runtime.render(scene, 1280, 720, params, st, progress=lambda d, t: calls.append((d, t)),
                             aov=False, engine="compiled").rgba
-    assert calls == [(1, 3), (2, 3), (3, 3)]
+    # (pixels done, pixels): whole rows of work-items of TY * PACKETS rows each
+    _, ty, packets = runtime.PACKET_SHAPES[device.lanes]
+    assert len(calls) == 3 and calls[-1] == (1280 * 720, 1280 * 720)
+    assert 0 <= calls[0][0] - runtime.FIRST_TILE_PIXELS < 1280 * ty * packets
     monkeypatch.setattr(runtime, "FIRST_TILE_PIXELS", runtime.TILE_PIXELS)
     calls.clear()
     whole = runtime.render(scene, 1280, 720, params, st, progress=lambda d, t: calls.append((d, t)),
                            aov=False, engine="compiled").rgba
-    assert calls[-1] == (2, 2)
+    assert len(calls) == 2 and calls[-1] == (1280 * 720, 1280 * 720)
     np.testing.assert_array_equal(banded, whole)
 
 

@@ -9,8 +9,9 @@ import time
 
 import pytest
 
+import sdflang
 from sdflang.cli import main
-from sdflang.opencl import prebuild
+from sdflang.opencl import prebuild, program
 
 from conftest import ROOT
 
@@ -19,12 +20,25 @@ SCENE = ("camera(eye = (0, 1, 4)); render(width = 48, height = 27);"
 
 
 @pytest.fixture
-def work(tmp_path, monkeypatch, device):
+def fresh(tmp_path, monkeypatch, device):
+    """A machine that has built nothing: an empty cache, background builds on."""
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv(prebuild.ENV, "1")
     (tmp_path / "scene.sdf").write_text(SCENE)
     return tmp_path
+
+
+@pytest.fixture
+def work(fresh):
+    """A machine whose interpreter is built (so a new scene renders on the tape)."""
+    program.mark_built(program.tape_program(3)[1])
+    return fresh
+
+
+def _compiled_marker(work):
+    scene = sdflang.load(work / "scene.sdf")
+    return work / "cache" / "compiled" / program.compiled_source(scene)[1][:40]
 
 
 @pytest.fixture
@@ -69,7 +83,9 @@ def test_a_changed_file_is_not_built_for_the_old_program(work, capsys, spawned):
     cmd, _ = spawned[0]
     (work / "scene.sdf").write_text(SCENE.replace("0.8", "0.7"))
     assert prebuild.main(cmd[3:]) == 1
-    assert not list((work / "cache" / "compiled").glob("*"))  # neither marker nor lock
+    assert not list((work / "cache" / "compiled").glob("*.building"))  # no lock left
+    (work / "scene.sdf").write_text(SCENE)
+    assert not _compiled_marker(work).exists()  # and the old program was not built
 
 
 def test_a_stale_lock_does_not_stop_builds_for_ever(work, capsys, spawned):
@@ -86,10 +102,39 @@ def test_the_background_process_really_builds_it(work, capsys):
     _render(capsys)  # a real detached process this time
     marker_dir = work / "cache" / "compiled"
     for _ in range(600):
-        if list(marker_dir.glob("*")) and not list(marker_dir.glob("*.building")):
+        if _compiled_marker(work).exists() and not list(marker_dir.glob("*.building")):
             break
         time.sleep(0.1)
-    assert list(marker_dir.glob("*")) and not list(marker_dir.glob("*.building"))
+    assert _compiled_marker(work).exists() and not list(marker_dir.glob("*.building"))
     out = subprocess.run([sys.executable, "-m", "sdflang", "render", "scene.sdf", "-o", "b.png"],
                          env=env, capture_output=True, text=True, check=True)
     assert "compiled engine" in out.stderr
+
+
+def test_a_machines_first_render_compiles_and_then_builds_the_interpreter(fresh, capsys,
+                                                                          spawned):
+    (fresh / "scene.sdf").write_text(SCENE.replace("0.8", "0.81"))  # built by no earlier test
+    err = _render(capsys)
+    assert "compiled engine" in err
+    assert "compiling the scene for this machine" in err  # said before the build starts
+    (cmd, kw), = spawned
+    assert cmd[3:5] == ["--interpreter", "3"] and kw["cwd"] == "/"
+    assert kw["stdout"] is subprocess.DEVNULL and kw["stderr"] is subprocess.DEVNULL
+    assert prebuild.main(cmd[3:]) == 0  # what the background process does
+    assert program.tape_is_built(3)
+    other = fresh / "other.sdf"
+    other.write_text(SCENE.replace("0.8", "0.6"))
+    rc = main(["render", "other.sdf", "-o", "other.png"])
+    err = capsys.readouterr().err
+    assert rc == 0 and "tape engine" in err  # a new scene starts at once on the interpreter
+    assert "building" not in err and "compiling" not in err
+
+
+def test_no_background_build_under_ci_unless_asked(fresh, capsys, spawned, monkeypatch):
+    monkeypatch.delenv(prebuild.ENV)
+    monkeypatch.setenv("CI", "true")
+    _render(capsys)
+    assert spawned == []
+    monkeypatch.setenv(prebuild.ENV, "1")
+    _render(capsys, "--width", "40")
+    assert len(spawned) == 1

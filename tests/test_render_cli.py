@@ -160,7 +160,7 @@ def test_interrupted_render_writes_nothing(work, capsys, monkeypatch):
     assert [p.name for p in work.iterdir() if p.name.startswith(".")] == []
 
 
-def test_progress_is_reported_per_launch(work):
+def test_progress_counts_pixels_after_each_launch(work):
     import sdflang
     from sdflang.opencl import runtime
 
@@ -168,8 +168,10 @@ def test_progress_is_reported_per_launch(work):
     calls = []
     runtime.render(scene, 1000, 1200, scene.param_values(), scene.settings.render,
                    progress=lambda done, total: calls.append((done, total)))
-    total = calls[-1][1]
-    assert total >= 2 and calls == [(i, total) for i in range(1, total + 1)]
+    assert len(calls) >= 3 and {t for _, t in calls} == {1000 * 1200}
+    done = [d for d, _ in calls]
+    assert done == sorted(set(done)) and done[-1] == 1000 * 1200
+    assert all(d % 1000 == 0 for d in done)  # whole rows
 
 
 @pytest.mark.parametrize("view", ["normals", "depth", "steps", "material"])

@@ -1,13 +1,19 @@
-"""Building a scene's compiled program in the background, for the next render of it.
+"""Building a program in the background, for the next render.
 
 `auto` renders a scene whose compiled program this machine has not built on the tape at once
 (program.engine_for). After such a render the command line starts this module as a detached,
-low-priority process (`python -m sdflang.opencl.prebuild SCENE`), as `git gc --auto` does its
-work, so that the next render of the scene finds its compiled program built — and its kernels
-launched once, which is when PoCL makes their machine code — and uses it: an interpreter first,
-the scene's own code from then on. One build per program at a time: a lock file beside the
-program's marker (program.mark_compiled_built) says one is running. Set
-SDFLANG_BACKGROUND_BUILD=0 to never start one.
+low-priority process (`python -m sdflang.opencl.prebuild SCENE DIGEST`), as `git gc --auto`
+does its work, so that the next render of the scene finds its compiled program built — and its
+kernels launched once, which is when PoCL makes their machine code — and uses it: an
+interpreter first, the scene's own code from then on. On a machine that has not built the
+interpreter yet, `auto` compiles the scene instead (it costs the same and renders faster), and
+the interpreter is what is built in the background then (`... prebuild --interpreter DIM
+DIGEST`), so that the next new scene starts at once.
+
+One build per program at a time: a lock file beside the program's marker (program.mark_built)
+says one is running. The process holds none of the caller's files: its input and outputs are
+/dev/null and its working directory is /. None is started when $SDFLANG_BACKGROUND_BUILD is 0,
+nor under CI ($CI set) unless it is 1.
 """
 from __future__ import annotations
 
@@ -20,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..cachedir import cache_dir
-from .program import compiled_is_built, compiled_source, small_enough
+from .program import (compiled_is_built, compiled_source, mark_built, small_enough, source_of,
+                      tape_is_built, tape_program)
 
 ENV = "SDFLANG_BACKGROUND_BUILD"
 STALE_S = 600  # a lock older than this belongs to a build that died
@@ -31,18 +38,45 @@ def _lock(digest: str) -> Path:
     return cache_dir() / "compiled" / f"{digest[:40]}.building"
 
 
+def allowed() -> bool:
+    """Background builds are on unless $SDFLANG_BACKGROUND_BUILD is 0; under CI ($CI set) only
+    when it is 1."""
+    setting = os.environ.get(ENV, "")
+    if setting:
+        return setting != "0"
+    return not os.environ.get("CI")
+
+
 def worth_it(scene) -> bool:
-    """A build auto would use next time: not built yet, small enough for the compiled engine."""
-    return (os.environ.get(ENV, "1") != "0" and scene.dim in (2, 3)
-            and small_enough(scene) and not compiled_is_built(scene))
+    """A compiled build auto would use next time: not built yet, small enough for it."""
+    return (allowed() and scene.dim in (2, 3) and small_enough(scene)
+            and not compiled_is_built(scene))
 
 
-def start(scene, path: str | os.PathLike, device: str | None = None) -> bool:
-    """Start the background build of `scene` (loaded from the file `path`) unless one is
-    running; True if one was started."""
-    if not worth_it(scene):
+def next_build(scene, engine: str) -> str | None:
+    """What to build in the background after a render of `scene` on `engine` under auto: its
+    compiled program after the tape, the interpreter after a machine's first compiled render,
+    else nothing."""
+    if engine == "tape" and worth_it(scene):
+        return "compiled"
+    if engine == "compiled" and allowed() and scene.dim in (2, 3) and not tape_is_built(scene.dim):
+        return "tape"
+    return None
+
+
+def start(scene, path: str | os.PathLike, device: str | None = None,
+          engine: str = "tape") -> bool:
+    """Start the background build that follows a render of `scene` (loaded from the file
+    `path`) on `engine` (next_build) unless one is running; True if one was started."""
+    what = next_build(scene, engine)
+    if what is None:
         return False
-    digest = compiled_source(scene)[1]
+    if what == "compiled":
+        digest = compiled_source(scene)[1]
+        args = [str(Path(path).resolve()), digest]
+    else:
+        digest = tape_program(scene.dim)[1]
+        args = ["--interpreter", str(scene.dim), digest]
     lock = _lock(digest)
     try:
         lock.parent.mkdir(parents=True, exist_ok=True)
@@ -52,40 +86,61 @@ def start(scene, path: str | os.PathLike, device: str | None = None) -> bool:
         os.close(fd)
     except OSError:
         return False  # one is running (or the cache cannot be written: nothing to keep then)
-    cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", str(Path(path).resolve()), digest]
+    cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", *args]
     if device:
         cmd += ["--device", device]
     try:
         subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
+                         stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True,
+                         cwd="/")
     except OSError:
         lock.unlink(missing_ok=True)
         return False
     return True
 
 
+def _warm(scene, engine: str, device: str | None) -> None:
+    """Build `scene`'s program on `engine` and keep it as a binary (runtime.Runtime._build),
+    with the tape interpreter's too, then launch its kernels once on one work-item's worth:
+    PoCL makes a kernel's machine code at its first launch (and keeps it), so the next render
+    starts at full speed."""
+    from . import runtime
+
+    rt = runtime.get_runtime(device)
+    rt.program(scene, engine="tape", keep=True)  # the interpreter: kept whichever is built
+    rt.program(scene, engine=engine, keep=True)
+    params = scene.param_values()
+    runtime.render(scene, 8, 6, params, dict(scene.settings.render), device, aov=False,
+                   engine=engine)
+    runtime.evaluate(scene, np.zeros((16, scene.dim)), params, device=device, engine=engine)
+    mark_built(source_of(scene, engine)[1])  # (the build marks it; so does a program in memory)
+
+
 def build(path: str, digest: str, device: str | None = None) -> bool:
-    """Load the scene at `path` and build its compiled program, keep it and the tape
-    interpreter as binaries (runtime.Runtime._build), and launch its kernels once, if it is
+    """Load the scene at `path` and build and warm its compiled program (_warm), if it is
     still the program with source hash `digest` (the file may have changed since); True if
     built."""
     from .. import frontend
-    from . import runtime
 
     try:
         scene = frontend.load(Path(path))
         if compiled_source(scene)[1] != digest:
             return False
-        rt = runtime.get_runtime(device)
-        rt.program(scene, engine="tape", keep=True)  # the binary of the interpreter just used
-        rt.program(scene, engine="compiled", keep=True)
-        # PoCL makes a kernel's machine code at its first launch (and keeps it): launch each
-        # once, on one work-item's worth, so that the next render starts at full speed
-        params = scene.param_values()
-        runtime.render(scene, 8, 6, params, dict(scene.settings.render), device, aov=False,
-                       engine="compiled")
-        runtime.evaluate(scene, np.zeros((16, scene.dim)), params, device=device,
-                         engine="compiled")
+        _warm(scene, "compiled", device)
+        return True
+    finally:
+        _lock(digest).unlink(missing_ok=True)
+
+
+def build_interpreter(dim: int, digest: str, device: str | None = None) -> bool:
+    """Build and warm the tape interpreter for `dim` (_warm), if it is still the program with
+    source hash `digest`; True if built."""
+    from .. import frontend
+
+    try:
+        if tape_program(dim)[1] != digest:
+            return False
+        _warm(frontend.load("sphere(1);" if dim == 3 else "circle(1);"), "tape", device)
         return True
     finally:
         _lock(digest).unlink(missing_ok=True)
@@ -96,10 +151,14 @@ def main(argv: list[str]) -> int:
         os.nice(10)
     except OSError:
         pass
-    path, digest = argv[0], argv[1]
-    device = argv[3] if len(argv) > 3 and argv[2] == "--device" else None
+    device = None
+    if "--device" in argv:
+        i = argv.index("--device")
+        device, argv = argv[i + 1], argv[:i] + argv[i + 2:]
     try:
-        return 0 if build(path, digest, device) else 1
+        if argv[0] == "--interpreter":
+            return 0 if build_interpreter(int(argv[1]), argv[2], device) else 1
+        return 0 if build(argv[0], argv[1], device) else 1
     except Exception:  # noqa: BLE001 - nobody is watching: the next render simply uses the tape
         return 1
 

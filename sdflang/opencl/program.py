@@ -67,13 +67,18 @@ def small_enough(scene) -> bool:
 
 def engine_for(scene, requested: str | None = None, work: float | None = None) -> str:
     """`compiled` or `tape`: the request, else (auto) by the scene's size, whether its compiled
-    program is built already, and the `work` of the job at hand (see COMPILE_FROM_WORK)."""
+    program is built already, the `work` of the job at hand (see COMPILE_FROM_WORK), and
+    whether the interpreter is built yet: on a machine that has built neither, the scene's own
+    program costs about as much to build as the interpreter and renders twice as fast, so a
+    machine's first render takes it (and the command line builds the interpreter afterwards,
+    in the background: opencl/prebuild.py)."""
     requested = requested or "auto"
     if requested not in ENGINES:
         raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
     if requested == "auto":
         if small_enough(scene) and (compiled_is_built(scene) or (
-                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)):
+                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)
+                or not tape_is_built(scene.dim)):
             return "compiled"
         try:
             scene_tape(scene)
@@ -98,25 +103,52 @@ def compiled_source(scene) -> tuple[str, str]:
     return cached
 
 
-def _built_marker(scene) -> Path:
-    return cache_dir() / "compiled" / compiled_source(scene)[1][:40]
+_TAPE_SOURCES: dict = {}  # dim -> (text, sha256)
 
 
-def compiled_is_built(scene) -> bool:
-    """Whether this machine built the scene's compiled program before (so PoCL has it)."""
+def tape_program(dim: int) -> tuple[str, str]:
+    """The tape interpreter's program text for scenes of dimension `dim` and its sha256."""
+    cached = _TAPE_SOURCES.get(dim)
+    if cached is None:
+        text = tape_source(dim)
+        cached = _TAPE_SOURCES[dim] = (text, hashlib.sha256(text.encode()).hexdigest())
+    return cached
+
+
+def source_of(scene, engine: str) -> tuple[str, str]:
+    """The program text (and its sha256) that runs `scene` on `engine`."""
+    return tape_program(scene.dim) if engine == "tape" else compiled_source(scene)
+
+
+def _marker(digest: str) -> Path:
+    return cache_dir() / "compiled" / digest[:40]
+
+
+def is_built(digest: str) -> bool:
+    """Whether this machine built the program of this source before (so PoCL has it)."""
     try:
-        return _built_marker(scene).exists()
+        return _marker(digest).exists()
     except OSError:
         return False
 
 
-def mark_compiled_built(scene) -> None:
+def mark_built(digest: str) -> None:
     try:
-        marker = _built_marker(scene)
+        marker = _marker(digest)
         marker.parent.mkdir(parents=True, exist_ok=True)
         marker.touch()
     except OSError:
         pass
+
+
+def compiled_is_built(scene) -> bool:
+    """Whether this machine built the scene's compiled program before."""
+    return is_built(compiled_source(scene)[1])
+
+
+def tape_is_built(dim: int) -> bool:
+    """Whether this machine built the tape interpreter for `dim` before."""
+    return is_built(tape_program(dim)[1])
 
 
 def scene_code(scene) -> Emitted:

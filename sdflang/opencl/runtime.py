@@ -22,8 +22,8 @@ import numpy as np
 from .. import shading
 from ..atomic import write_atomic
 from ..cachedir import cache_dir
-from .program import (PACKET_SHAPES, U_CONTRACT, compiled_source, engine_for, mark_compiled_built,
-                      tape_source, tape_values, uniforms)
+from .program import (PACKET_SHAPES, U_CONTRACT, engine_for, is_built, mark_built, source_of,
+                      tape_values, uniforms)
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_LANES = "SDFLANG_LANES"  # 8 or 16: the packet width instead of the device's own
@@ -158,29 +158,24 @@ class Runtime:
         return opts
 
     def program(self, scene, lanes: int | None = None, engine: str = "compiled",
-                keep: bool = False):
+                keep: bool = False, announce=None):
         """The built program of a scene (one per distinct source and lane count): its own
         straight-line code, or the tape interpreter shared by every scene of its dimension.
         With `keep`, a program built from its source is also kept as a binary (see _build).
-        `lanes`: 1, or by default the device's packet width (Runtime.lanes)."""
+        `lanes`: 1, or by default the device's packet width (Runtime.lanes). `announce(text)`
+        is told before a build this machine has not made before (BUILD_NOTES)."""
         lanes = lanes or self.lanes
-        if engine == "tape":
-            cached = _TAPE_SOURCES.get(scene.dim)
-            if cached is None:
-                text = tape_source(scene.dim)
-                cached = _TAPE_SOURCES[scene.dim] = (text, hashlib.sha256(text.encode()).hexdigest())
-        else:
-            cached = compiled_source(scene)
-        source, digest = cached
+        source, digest = source_of(scene, engine)
         key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
+            if announce is not None and not is_built(digest):
+                announce(BUILD_NOTES[engine])
             prog = self._build(source, digest, self.build_options(lanes), keep)
             self.builds += 1
             kernels = {k.function_name: k for k in prog.all_kernels()}
             self.programs[key] = prog = (prog, kernels)
-            if engine == "compiled":
-                mark_compiled_built(scene)
+            mark_built(digest)
         return prog
 
     def _build(self, source: str, digest: str, options: list[str], keep: bool = False):
@@ -217,7 +212,12 @@ class Runtime:
 
 
 _RUNTIMES: dict = {}
-_TAPE_SOURCES: dict = {}  # dim -> (text, sha256)
+# what a build this machine has not made before is, said before it starts (it and the first
+# launch take seconds)
+BUILD_NOTES = {
+    "tape": "building the OpenCL interpreter for this machine (once per machine, a few seconds)",
+    "compiled": "compiling the scene for this machine (once per scene, a few seconds)",
+}
 
 
 def tape_buffer(rt: "Runtime", scene, params: dict, engine: str):
@@ -293,13 +293,15 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
            device: str | None = None, progress=None, aov: bool = True,
            engine: str | None = None) -> Frame:
     """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
-    after each tile. Ctrl-C stops between tiles (KeyboardInterrupt propagates). Without `aov`
+    with pixel counts after each tile, and `progress.building(text)`, where it exists, before
+    a build this machine has not made before. Ctrl-C stops between tiles (KeyboardInterrupt propagates). Without `aov`
     the AOVs are not written (Frame.aov is None)."""
     cl = _cl()
     rt = get_runtime(device)
     engine = engine_for(scene, engine, work=render_work(scene, width, height, params,
                                                        render_settings))
-    _, kernels = rt.program(scene, rt.lanes, engine)
+    _, kernels = rt.program(scene, rt.lanes, engine,
+                            announce=getattr(progress, "building", None))
     k = kernels["render"]
     mf = cl.mem_flags
     u = uniforms(scene, params, render_settings, engine)
@@ -320,6 +322,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
                                       for y in range(first, height, rows)]
     t0 = time.perf_counter()
     pending: list = []
+    done = 0
 
     def launch(tile):
         ox, oy, tw, th = tile
@@ -340,7 +343,8 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
             if i + IN_FLIGHT < len(tiles):
                 launch(tiles[i + IN_FLIGHT])
             if progress is not None:
-                progress(i + 1, len(tiles))
+                done += tiles[i][2] * tiles[i][3]
+                progress(done, width * height)
     finally:
         rt.queue.finish()
     cl.enqueue_copy(rt.queue, rgba, rbuf)
