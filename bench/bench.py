@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """sdflang's benchmark: build, first launch and render times of scenes, beside the hand-written
-yardstick tracer (../shared/bench/ref/run_ref.py) run in the same invocation.
+yardstick tracer (looked for at ../shared/bench/ref/run_ref.py beside the checkout) run in the
+same invocation.
 
     python bench/bench.py                      # the yardstick scenes a, b, c and every example
     python bench/bench.py --scenes a,b,c       # just the yardstick scenes
@@ -236,7 +237,7 @@ COLUMNS = (("scene", "{:<14}"), ("engine", "{:<8}"), ("load_s", "{:6.2f}"), ("bu
 HEADS = ("scene", "engine", "load", "build", "first", "render s", "Mray/s", "steps", "cold", "c+f",
          "warm", "proc", "rb", "yard s", "ratio", "evals", "FP-bnd")
 
-# scene A (../shared/PERFORMANCE.md): 62 flops / 63 FP instructions per SDF evaluation, a peak
+# scene A: 62 flops / 63 FP instructions per SDF evaluation, a peak
 # of 392 GFLOP/s; the yardstick's algorithm makes 48.6 evaluations per pixel (13.8 ms at the
 # FP-issue bound). sdflang's own count (evals_px) is what its fraction is taken of.
 FP_OPS_PER_EVAL_A = 63

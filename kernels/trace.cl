@@ -9,7 +9,8 @@
 // identical in sdflang/opencl/program.py, uniforms), so a new camera, light or param never
 // rebuilds.
 // A work-item traces PACKETS packets of TX x TY pixels, interleaved step by step so that the
-// core always has independent work (PERFORMANCE.md, findings 1 and 2).
+// core always has independent work (PoCL does not vectorise across work-items of a kernel with
+// a data-dependent loop; one evaluation is a long dependency chain: docs/rendering.md, Packets).
 
 #define U_EYE 0
 #define U_FWD 3
@@ -284,7 +285,7 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
     }
 }
 
-// the unit direction of the ray through pixel (lx, ly), LANGUAGE.md §8:
+// the unit direction of the ray through pixel (lx, ly) (docs/rendering.md, Camera):
 // u = (2*(i+0.5)/W - 1) * (W/H) * tan(fov/2), v = (1 - 2*(j+0.5)/H) * tan(fov/2)
 FN void ray_dir(constant float *U, int W, int H, VI lx, VI ly, VT *dx, VT *dy, VT *dz) {
     const float tan_half = U[U_TAN], aspect = (float)W / (float)H;

@@ -1,7 +1,7 @@
 """Images out through OpenImageIO, written whole or not at all.
 
 8-bit formats (png, jpg) and tif get sRGB-encoded colour; EXR keeps linear float RGBA and can
-carry the AOV channels `Z`, `N.X N.Y N.Z`, `steps` (LANGUAGE.md §9).
+carry the AOV channels `Z`, `N.X N.Y N.Z`, `steps` (docs/language.md, The command line).
 """
 from __future__ import annotations
 

@@ -52,7 +52,7 @@ def vec(v, params: dict, memo: dict | None = None) -> np.ndarray:
 
 
 def camera_basis(settings, params: dict):
-    """eye, forward, right, up' and tan(fov/2) of LANGUAGE.md §8, as float64."""
+    """eye, forward, right, up' and tan(fov/2) of the camera (docs/rendering.md), as float64."""
     memo: dict = {}
     cam = settings.camera
     eye, target, up = (vec(cam[k], params, memo) for k in ("eye", "target", "up"))

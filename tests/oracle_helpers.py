@@ -1,7 +1,7 @@
 """Shared helpers for the tests of the numpy float64 oracle (``scene.eval`` / ``scene.color``).
 
-The expected values in ``test_oracle_*.py`` are computed by hand from /work/shared/LANGUAGE.md
-(§4-7).  The few formula functions below (``su``, ``si``, ``sd``, ``box3``, ``rot``) are small
+The expected values in ``test_oracle_*.py`` are computed by hand from the formulas of
+docs/language.md (Reference: primitives, booleans, modifiers).  The few formula functions below (``su``, ``si``, ``sd``, ``box3``, ``rot``) are small
 independent restatements of the contract's formulas, used where a value would be tedious to fold
 by hand (three-child smooth folds, an arbitrary rotation).  Nothing here calls sdflang internals:
 only the public ``sdflang.load`` / ``Scene.eval`` / ``Scene.color`` / ``SdfError``.

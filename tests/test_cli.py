@@ -1,4 +1,4 @@
-"""The command line (LANGUAGE.md §9): exit status 0 ok, 1 an error in the scene, 2 a usage error;
+"""The command line (docs/language.md, "The command line"): exit status 0 ok, 1 an error in the scene, 2 a usage error;
 `FILE:LINE:COL: error…` on stderr; never a Python traceback; `eval` writes float64 distances
 (or N×3 colours) whole or not at all.
 

@@ -1,4 +1,4 @@
-"""Golden tests of the diagnostics (LANGUAGE.md §1-3, §9): every bad input in
+"""Golden tests of the diagnostics (docs/language.md: Lexical structure to Scopes, and Diagnostics): every bad input in
 tests/golden/diagnostics/NAME.sdf must give exactly the diagnostics listed in CASES (class,
 line, column, in order), and their rendered text must equal NAME.err.
 

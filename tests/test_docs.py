@@ -152,3 +152,34 @@ def test_code_table_matches_classes(doc):
     for code, name in code_table(doc).items():
         assert name in classes, f"the code table names a class `{name}` that does not exist"
         assert classes[name].code == code, f"`{name}` has code {classes[name].code}, not {code}"
+
+
+# --------------------------------------------------------------------------- standing alone
+# The repository stands alone: a reader has only it, so nothing in it names the documents the
+# project was specified from; the benchmark alone may look for the yardstick beside the checkout.
+OUTSIDE = [name + ".md" for name in ("LANGUAGE", "LANGUAGE-LIBRARY", "PERFORMANCE", "STYLE")]
+MILESTONE = "mile" + "stone"  # (spelt apart, so that this file does not find itself)
+STALE = ["next " + MILESTONE, "materials-and-light " + MILESTONE, "/work/" + "shared"]
+SHARED = ".." + "/shared"
+TEXT = {".py", ".md", ".cl", ".lark", ".sdf", ".toml", ".txt", ""}
+
+
+def repo_files():
+    for top in ("README.md", "pyproject.toml", "sdflang", "kernels", "grammar", "docs", "examples",
+                "tests", "bench", ".ci"):
+        path = ROOT / top
+        for p in ([path] if path.is_file() else sorted(path.rglob("*"))):
+            if p.is_file() and p.suffix in TEXT and "__pycache__" not in p.parts:
+                yield p
+
+
+def test_no_file_cites_what_the_repository_does_not_hold():
+    found = []
+    for p in repo_files():
+        text = p.read_text(encoding="utf-8", errors="replace")
+        for word in OUTSIDE + STALE:
+            if word in text:
+                found.append(f"{p.relative_to(ROOT)}: {word}")
+        if SHARED in text and p.parts[len(ROOT.parts)] != "bench":
+            found.append(f"{p.relative_to(ROOT)}: {SHARED}")
+    assert not found, "\n".join(found)

@@ -1,5 +1,5 @@
 """Fuzz tests of the whole front end (`sdflang.load`): whatever the input, it either loads or
-raises `SdfError` whose diagnostics point inside the text (LANGUAGE.md §9: no Python traceback
+raises `SdfError` whose diagnostics point inside the text (docs/language.md, The command line: no Python traceback
 reaches a user for any input).
 
 (a) programs generated from the project's own grammar with `hypothesis.extra.lark.from_lark`

@@ -1,4 +1,4 @@
-"""Oracle tests of the booleans and smooth booleans (LANGUAGE.md §6): distances as a left fold
+"""Oracle tests of the booleans and smooth booleans (docs/language.md, Booleans): distances as a left fold
 in source order, k = 0 as the hard operation, the material rules, and the booleans' errors."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Oracle tests of run-time parameters (LANGUAGE.md §2-3): default values, overrides through
+"""Oracle tests of run-time parameters (docs/language.md, Statements and Compile time and run time): default values, overrides through
 ``eval(points, params=...)``, vector params, params in transforms, in smooth k, in a numeric
 ``?:``; loading from a path; and the errors of params used where a compile-time count is needed."""
 

@@ -1,4 +1,4 @@
-"""Oracle tests of the 3D primitives (LANGUAGE.md §4), the 2D primitives and extrude/revolve
+"""Oracle tests of the 3D primitives (docs/language.md, 3D primitives), the 2D primitives and extrude/revolve
 (§5), with hand-computed expected distances, and of the primitives' argument errors."""
 
 import math

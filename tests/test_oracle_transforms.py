@@ -1,4 +1,4 @@
-"""Oracle tests of the modifiers (LANGUAGE.md §7): translate, rotate, scale, repeat (infinite,
+"""Oracle tests of the modifiers (docs/language.md, Modifiers): translate, rotate, scale, repeat (infinite,
 limited, polar), round, onion, materials and solid textures, with hand-computed values."""
 
 import math

@@ -2,7 +2,7 @@
 and launching the kernels (tiles for the tracer, padded batches for evaluation).
 
 PoCL compiles a kernel's real code at its first launch, once per local size and per global
-offset being zero or not (PERFORMANCE.md, finding 6): the local size is fixed and tile offsets
+offset being zero or not (docs/rendering.md, Engines): the local size is fixed and tile offsets
 are kernel arguments, so a scene compiles once per process and PoCL's disk cache (keyed on the
 source) makes the next process fast.
 """

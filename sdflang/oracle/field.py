@@ -1,7 +1,7 @@
 """The numpy float64 interpreter of the IR: distances and material colours of a batch of points.
 
 This is the living definition of the IR and the test oracle for the OpenCL back end: every
-formula is the one in LANGUAGE.md §4-7 as written, evaluated on a whole (N, 3) or (N, 2) batch
+formula is the one in docs/language.md's Reference as written, evaluated on a whole (N, 3) or (N, 2) batch
 per node (never a Python loop per point). The tables DISTANCE, POINT_OPS and COMBINE are keyed by
 the same op names as the spec table (sdflang/spec.py) and the OpenCL back end.
 """

@@ -16,7 +16,7 @@ from .field import Field, default_material
 
 
 def primary_rays(settings, params, width: int, height: int):
-    """Ray origins (3,) and unit directions (H*W, 3) of LANGUAGE.md §8's camera."""
+    """Ray origins (3,) and unit directions (H*W, 3) of the camera (docs/rendering.md, Camera)."""
     eye, fwd, right, up, tan_half = camera_basis(settings, params)
     i = np.arange(width) + 0.5
     j = np.arange(height) + 0.5
