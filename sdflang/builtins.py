@@ -1,6 +1,7 @@
 """Calls of built-ins: arguments bound to a spec entry's parameters, type-checked and validated.
 
-`bind_call` picks the entry's first form (overload) that the call fits, coerces every argument
+`bind_call` picks the entry's first form (overload) that has every name the call gives and
+that the call fits (an error is reported against the form the call came nearest to), coerces every argument
 to the parameter's type (spec.py lists the types) and runs the parameter checks and the entry's
 check on known values. A check on a value that depends on a param is run on the params'
 defaults now, and recorded as a `RuntimeCheck` for values set later (`--set`).
@@ -69,15 +70,16 @@ class Bound:
 
 
 def _bind_names(form, args, call_span, entry_name):
-    """Map call arguments to the form's parameter names. Returns (mapping, None) or
-    (None, diagnostic)."""
+    """Map call arguments to the form's parameter names. Returns (mapping, None, rank) or
+    (None, diagnostic, rank): the rank says how near the call came to this form (too many
+    positional arguments is the farthest, then by how many the form could take)."""
     out: dict = {}
     positional = [a for a in args if a.name is None]
     named = [a for a in args if a.name is not None]
     seen_named = False
     for a in args:
         if a.name is None and seen_named:
-            return None, dg.ArgumentError(a.span, "a positional argument cannot follow a named one")
+            return None, dg.ArgumentError(a.span, "a positional argument cannot follow a named one"), (2,)
         seen_named = seen_named or a.name is not None
     params = [p for p in form if not p.named_only]
     if len(positional) > len(params):
@@ -85,7 +87,7 @@ def _bind_names(form, args, call_span, entry_name):
         n = len(params)
         return None, dg.ArgumentError(extra.span, f"too many arguments: `{entry_name}` takes at "
                                       f"most {n} argument{'s' if n != 1 else ''}"
-                                      f"{' by position' if len(params) < len(form) else ''}")
+                                      f"{' by position' if len(params) < len(form) else ''}"), (0, n)
     for p, a in zip(params, positional):
         out[p.name] = a
     names = [p.name for p in form]
@@ -95,14 +97,57 @@ def _bind_names(form, args, call_span, entry_name):
             return None, dg.ArgumentError(
                 a.span, f"unknown argument `{a.name}`",
                 help=f"did you mean `{hint}`?" if hint else
-                f"the arguments are {', '.join(f'`{n}`' for n in names)}")
+                f"the arguments are {', '.join(f'`{n}`' for n in names)}"), (1,)
         if a.name in out:
-            return None, dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice")
+            return None, dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"), (2,)
         out[a.name] = a
     for p in form:
         if p.required and p.name not in out:
-            return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}` of `{entry_name}`")
-    return out, None
+            return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}` of "
+                                          f"`{entry_name}`"), (2,)
+    return out, None, (3,)
+
+
+def signature(entry: spec.Entry, form) -> str:
+    """`name(a, b, c = …)`: how one form of a built-in is written (named-only parameters with
+    `= …`)."""
+    return f"`{entry.name}(" + ", ".join(f"{p.name} = …" if p.named_only else p.name
+                                         for p in form) + ")`"
+
+
+def _forms_for(entry: spec.Entry, args) -> list[int]:
+    """The forms that have a parameter for every argument given by name, in the reference's
+    order. Raises Bail when there is none: a name no form has, or names of different forms."""
+    named = [a for a in args if a.name is not None]
+    forms = [{p.name for p in f} for f in entry.forms]
+    fitting = [i for i, names in enumerate(forms) if all(a.name in names for a in named)]
+    if fitting or not named:
+        return fitting
+    known = set().union(*forms)
+    several = len(entry.forms) > 1
+    for a in named:
+        if a.name not in known:
+            hint = dg.similar(a.name, known)
+            if hint:
+                help = f"did you mean `{hint}`?"
+            elif several:
+                help = "its forms are " + " and ".join(signature(entry, f) for f in entry.forms)
+            else:
+                help = f"the arguments are {', '.join(f'`{p.name}`' for p in entry.forms[0])}"
+            raise Bail(dg.ArgumentError(a.span, f"unknown argument `{a.name}`", help=help))
+    # every name is known but no form has them all: report the first that leaves no form
+    candidates = set(range(len(forms)))
+    for k, a in enumerate(named):
+        left = {i for i in candidates if a.name in forms[i]}
+        if not left:
+            other = next(b for b in named[:k] if not any(b.name in forms[i] and a.name in forms[i]
+                                                         for i in range(len(forms))))
+            raise Bail(dg.ArgumentError(
+                a.span, f"`{other.name}` and `{a.name}` are arguments of different forms of "
+                f"`{entry.name}`",
+                help="write " + " or ".join(signature(entry, f) for f in entry.forms)))
+        candidates = left
+    raise AssertionError("a fitting form was missed")
 
 
 def coerce(value, ptype: str, what: str):
@@ -201,11 +246,13 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
             cache[id(node)] = evaluate(node)
         return cache[id(node)]
 
-    first_error = None
-    for i, form in enumerate(entry.forms):
-        mapping, err = _bind_names(form, args, call_span, entry.name)
+    first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
+    for i in _forms_for(entry, args):
+        form = entry.forms[i]
+        mapping, err, rank = _bind_names(form, args, call_span, entry.name)
         if err is not None:
-            first_error = first_error or (0, err)
+            if first_error is None or rank > first_error[0]:
+                first_error = (rank, err)
             continue
         values, spans = {}, {}
         try:
@@ -221,8 +268,8 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
         except Fault as f:
             span = spans.get(p.name, call_span) if p.name not in mapping else mapping[p.name].value.span
             diag = getattr(dg, f.kind)(span, f.message, f.help)
-            if first_error is None or first_error[0] == 0:
-                first_error = (1, diag)
+            if first_error is None or first_error[0] < (4,):
+                first_error = (4, diag)
             continue
         bound = Bound(entry, i, values, spans, call_span)
         _validate(bound, form, param_defaults, runtime_checks)

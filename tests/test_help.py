@@ -24,3 +24,35 @@ def only(src: str) -> dg.Diagnostic:
 ])
 def test_a_block_statement_may_be_followed_by_a_semicolon(src):
     assert sdflang.check(src) == []
+
+
+# ------------------------------------------------------------------ built-ins with several forms
+@pytest.mark.parametrize("src, message, col", [
+    # the names pick the form: `angle` is rotate's second form, which lacks its axis
+    ("rotate(angle = 45) box;", "missing the argument `axis` of `rotate`", 1),
+    # the second form of background takes two colours
+    ("background((1, 0, 0), (0, 0, 1), (0, 1, 0));",
+     "too many arguments: `background` takes at most 2 arguments", 34),
+    # the nearer form: three numbers, not one colour
+    ("color(1, 0) sphere;", "missing the argument `b` of `color`", 1),
+    ("light(position = (1, 1, 1), direction = (0, -1, 0));",
+     "`position` and `direction` are arguments of different forms of `light`", 29),
+    ("translate(x = 1, v = (1, 2, 3)) box;",
+     "`x` and `v` are arguments of different forms of `translate`", 18),
+])
+def test_the_form_is_chosen_by_the_names_given(src, message, col):
+    d = only(src)
+    assert isinstance(d, dg.ArgumentError)
+    assert d.message == message
+    assert (d.span.line, d.span.col) == (1, col)
+
+
+def test_mixed_forms_show_every_form():
+    d = only("translate(x = 1, v = (1, 2, 3)) box;")
+    assert d.help == "write `translate(v)` or `translate(x, y, z)`"
+
+
+def test_an_unknown_argument_is_compared_with_every_form():
+    assert only("rotate(angel = 45, axis = (0, 0, 1)) box;").help == "did you mean `angle`?"
+    assert only("rotate(foo = 45) box;").help == (
+        "its forms are `rotate(x, y, z)` and `rotate(angle = …, axis = …)`")
