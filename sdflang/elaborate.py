@@ -52,6 +52,8 @@ class Scope:
         self.parent = parent
         self.names: dict = {}
         self.spans: dict = {}
+        # an import here failed before its names were known: unknown names are not reported
+        self.blind = False
 
     def define(self, name: str, binding, span):
         if name in self.names and self.names[name] is not binding:
@@ -70,6 +72,14 @@ class Scope:
                 return s.names[name]
             s = s.parent
         return None
+
+    def is_blind(self) -> bool:
+        s = self
+        while s is not None:
+            if s.blind:
+                return True
+            s = s.parent
+        return False
 
     def visible(self):
         s, out = self, set()
@@ -223,11 +233,13 @@ class Elaborator:
         path = (base / st.path).resolve()
         if path in self.importing:
             chain = " -> ".join(p.name for p in [*self.importing, path])
+            scope.blind = True  # the names it defines are not known yet
             raise Bail(dg.ImportErr(st.span, f"import cycle: {chain}"))
         if path not in self.imports:
             try:
                 data = path.read_bytes()
             except OSError as e:
+                scope.blind = True  # the names it would have brought are unknown
                 raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
             try:
                 src = decode(data, _display_path(ctx.source.name, st.path))
@@ -484,6 +496,8 @@ class Elaborator:
         if name in spec.FUNCTIONS:
             return self.call_function(name, args, e, scope, ctx)
         entry = spec.BY_NAME.get(name)
+        if entry is None and scope.is_blind():
+            raise _Poison()  # it may be a name of the import that failed
         if entry is None:
             hint = dg.similar(name, scope.visible() | set(spec.all_names()))
             if hint in spec.SHAPES:

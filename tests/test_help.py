@@ -56,3 +56,42 @@ def test_an_unknown_argument_is_compared_with_every_form():
     assert only("rotate(angel = 45, axis = (0, 0, 1)) box;").help == "did you mean `angle`?"
     assert only("rotate(foo = 45) box;").help == (
         "its forms are `rotate(x, y, z)` and `rotate(angle = …, axis = …)`")
+
+
+# ------------------------------------------------------------------ one mistake, one error
+@pytest.mark.parametrize("src, line, col, message", [
+    # a missing `;` before the `}` of a block: not also "a closing bracket without an opening one"
+    ("union { sphere }\nbox;\n", 1, 15, "expected `;` after this statement, found `}`"),
+    ("union { union { sphere } box; }\nbox;\n", 1, 23, "expected `;` after this statement, found `}`"),
+    # an OpenSCAD assignment: one error, then the next statement is parsed
+    ("texture = 3;\nbox;\n", 1, 1, "`texture = …` is not a statement"),
+    ("union { r = 3; sphere(r); }\nbox;\n", 1, 9, "`r = …` is not a statement"),
+])
+def test_one_syntax_error_per_mistake(src, line, col, message):
+    d = only(src)
+    assert isinstance(d, dg.SyntaxErr)
+    assert (d.span.line, d.span.col, d.message) == (line, col, message)
+
+
+def test_the_statement_after_a_cascade_is_still_checked():
+    diags = sdflang.check("union { sphere }\nlet c = ;\ntexture = 3;\nsphere(1)\n")
+    assert [(d.span.line, d.span.col) for d in diags] == [(1, 15), (2, 9), (3, 1), (4, 10)]
+
+
+def test_assignment_help_says_let():
+    assert only("texture = 3;").help == "a name is defined with `let`: `let texture = …;`"
+
+
+@pytest.mark.parametrize("lib", [None, "cycle"])
+def test_no_unknown_names_after_an_import_that_failed(tmp_path, lib):
+    main = tmp_path / "main.sdf"
+    if lib == "cycle":
+        (tmp_path / "lib.sdf").write_text('import "main.sdf";\nlet a = 1;\nlet b = c;\n')
+    main.write_text('import "lib.sdf";\nlet c = a;\nf(1);\nsphere(-1);\n')
+    if lib is None:
+        diags = sdflang.check(main, name="main.sdf")
+        assert [type(d) for d in diags] == [dg.ImportErr, dg.InvalidValue]
+    else:
+        diags = sdflang.check(main, name="main.sdf")
+        # the cycle is reported at the import that closes it; `c` of main is unknown to lib
+        assert [type(d) for d in diags] == [dg.ImportErr, dg.UnknownName, dg.InvalidValue]

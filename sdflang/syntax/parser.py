@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import re
 
 import lark
 from lark import Transformer_NonRecursive, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .. import diagnostics as dg
+from .. import foreign
 from ..diagnostics import Source, Span
 from ..cachedir import cache_dir
 from ..resources import read_text
@@ -340,6 +342,9 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
     found = names.get(tok.type, f"`{tok}`")
     if tok.type in ("NAME", "NUMBER"):
         found = f"`{tok}`"
+    found_construct = _construct(source, exc, pos, span)
+    if found_construct is not None:
+        return found_construct
     label = _label(exc)
     if (label is None and tok.type in _STATEMENT_KEYWORDS
             and "SEMICOLON" in getattr(exc, "expected", ())):
@@ -351,7 +356,10 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
         d = dg.SyntaxErr(dg.span_at(source, end, end + 1 if end < pos else end),
                          f"expected `;` after this statement, found {found}",
                          help="statements end with `;`")
-        d.resume_at = pos  # the next statement starts at the unexpected token
+        # the next statement starts at the unexpected token, unless that closes the block the
+        # statement stands in (`union { sphere }`): then after the block
+        closes = str(tok) in ")]}" and _unclosed(text, pos) is not None
+        d.resume_at = _next_statement(text, pos) if closes else pos
         return d
     if label:
         msg, hlp = _MESSAGES[label]
@@ -361,6 +369,40 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
     if expected and len(expected) <= 6:
         return dg.SyntaxErr(span, f"unexpected {found}; expected {', '.join(expected)}")
     return dg.SyntaxErr(span, f"unexpected {found}")
+
+
+_ASSIGNMENT = re.compile(r"(?:^|[;{}])\s*([A-Za-z_]\w*)\s*$")
+_FOR_OVER_NAME = re.compile(r"\bfor\s+([A-Za-z_]\w*)\s+in\s+([A-Za-z_]\w*)\s*$")
+_FOR_PAREN = re.compile(r"(?:^|[;{}])\s*for\s*$")
+
+
+def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | None:
+    """A syntax error that is a construct of another language (foreign.CONSTRUCTS), reported
+    once: the parser resumes after the statement it stands in."""
+    text, tok = source.text, exc.token
+    before = text[:pos]
+
+    def diag(key, at=span, resume=True, **fields):
+        msg, hlp = foreign.construct(key, **fields)
+        d = dg.SyntaxErr(at, msg, help=hlp)
+        if resume:
+            d.resume_at = _next_statement(text, pos)
+        return d
+
+    if str(tok) == "=":
+        m = _ASSIGNMENT.search(before)
+        if m and m.group(1) not in KEYWORDS:
+            name = m.group(1)
+            return diag("assignment", dg.span_at(source, m.start(1), pos + 1), name=name)
+    if tok.type == "FOR" and (open_at := _unclosed(text, pos)) is not None and text[open_at] == "[":
+        return diag("list_comprehension", dg.span_at(source, open_at, pos + 3))
+    if str(tok) not in "{(" or not str(tok):
+        m = _FOR_OVER_NAME.search(before)
+        if m and m.group(1) not in KEYWORDS and m.group(2) not in KEYWORDS:
+            return diag("for_name_body", resume=False, var=m.group(1), name=m.group(2))
+    if str(tok) == "(" and _FOR_PAREN.search(before):
+        return diag("openscad_for", resume=False)
+    return None
 
 
 def _prev_token_end(text: str, pos: int) -> int:
@@ -427,11 +469,11 @@ def parse(source: Source) -> ast.Program:
 def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnostic]:
     errors = [_syntax_diag(source, first, 0)]
     text = source.text
-    pos = errors[0].span.end
     while len(errors) < MAX_ERRORS:
         resume = getattr(errors[-1], "resume_at", None)
         if resume is None:
-            resume = _next_statement(text, max(pos, errors[-1].span.start))
+            # the statement in error ends at the first `;` or `}` from the unexpected token on
+            resume = _next_statement(text, errors[-1].span.start)
         if resume is None or resume >= len(text):
             break
         try:
@@ -442,5 +484,4 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
             if d.span.start < resume and not hasattr(d, "resume_at") or d.span.start == errors[-1].span.start:
                 break
             errors.append(d)
-            pos = d.span.end
     return errors
