@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from . import diagnostics as dg
-from . import spec
+from . import foreign, spec
 from .ir import eval_sym
 from .syntax import ast
 from .values import BoolV, EnumV, Fault, ListV, Num, TextureV, describe
@@ -128,7 +128,9 @@ def _forms_for(entry: spec.Entry, args) -> list[int]:
     for a in named:
         if a.name not in known:
             hint = dg.similar(a.name, known)
-            if hint:
+            if foreign.argument_help(entry.name, a.name):
+                help = foreign.argument_help(entry.name, a.name)
+            elif hint:
                 help = f"did you mean `{hint}`?"
             elif several:
                 help = "its forms are " + " and ".join(signature(entry, f) for f in entry.forms)
@@ -232,8 +234,8 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
     """Bind and check a call of a built-in. `evaluate(ast_node)` evaluates an argument."""
     cache: dict = {}
 
-    def value_of(a: ast.Arg, ptype: str):
-        node = a.value
+    def value_of(a: ast.Arg, p: spec.P):
+        node, ptype = a.value, p.type
         if ptype.startswith("enum:") and isinstance(node, ast.Name):
             words = spec.enum_words(ptype)
             if node.id in words:
@@ -243,7 +245,15 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
                                        + ", ".join(f"`{w}`" for w in words),
                                        help=f"did you mean `{hint}`?" if hint else None))
         if id(node) not in cache:
-            cache[id(node)] = evaluate(node)
+            try:
+                cache[id(node)] = evaluate(node)
+            except Bail as b:
+                if p.name == "axis" and isinstance(node, ast.Name) and node.id in ("x", "y", "z") \
+                        and isinstance(b.diag, dg.UnknownName):
+                    unit = tuple(int(c == node.id) for c in "xyz")  # `axis = z`
+                    b.diag.help = foreign.construct("axis_word", word=node.id,
+                                                    vector=str(unit))[1]
+                raise
         return cache[id(node)]
 
     first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
@@ -260,7 +270,7 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
                 if p.name in mapping:
                     a = mapping[p.name]
                     what = f"the argument `{p.name}` of `{entry.name}`"
-                    values[p.name] = coerce(value_of(a, p.type), p.type, what)
+                    values[p.name] = coerce(value_of(a, p), p.type, what)
                     spans[p.name] = a.value.span
                 else:
                     values[p.name] = default_value(p)

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import bvh, lower, spec
+from . import bvh, foreign, lower, spec
 from . import diagnostics as dg
 from .builtins import Bail, bind_call
 from .ir import Interner, Sym
@@ -31,6 +31,9 @@ MAX_ITERATIONS = 100_000
 MAX_ERRORS = 20
 # names that are both a math function and a modifier (the modifier where something follows)
 MODIFIER_FUNCTIONS = {n for n in spec.FUNCTIONS if n in spec.BY_NAME}
+# what an unknown name standing where a shape or a modifier goes may be told it resembles
+SHAPE_LIKE = {e.name for e in spec.ENTRIES if e.kind in ("shape3", "shape2", "operator",
+                                                         "modifier", "material", "setting")}
 
 
 class _Poison(Exception):
@@ -112,6 +115,9 @@ class Elaborator:
         # id(AST node) -> (the node, its value) for number and number-vector literals; holding
         # the node keeps its id from being reused by another while the elaboration runs
         self._literals: dict = {}
+        # ids of the Name and Call nodes that stand where a shape or a modifier goes (a shape
+        # statement, an item of an application or of a block's head)
+        self._shape_slots: set = set()
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
@@ -191,6 +197,7 @@ class Elaborator:
                                                    "it may only stand at the top level"))
                     self.setting(setting, e, scope, ctx)
                     return
+                self._shape_slots.add(id(e))
                 v = self.expr(e, scope, ctx)
                 if not isinstance(v, ShapeV):
                     raise Bail(_not_a_shape(v, e.span))
@@ -357,6 +364,7 @@ class Elaborator:
 
     def _application(self, e, scope, ctx):
         items = e.items
+        self._shape_slots.update(map(id, items))
         values = []
         for it, nxt in zip(items[:-1], items[1:]):
             v = self.applied(it, scope, ctx)
@@ -386,6 +394,7 @@ class Elaborator:
         return self.expr(e, scope, ctx)
 
     def block_app(self, e, items, body, scope, ctx):
+        self._shape_slots.update(map(id, items))
         head = self.applied(items[-1], scope, ctx)
         inner = Scope(scope)
         before = len(self.errors)
@@ -410,10 +419,10 @@ class Elaborator:
     def binary(self, e: ast.Binary, scope, ctx):
         op = e.op
         if op in ("&&", "||"):
-            a = self._as_bool(self.expr(e.left, scope, ctx), e.left)
+            a = self._as_bool(self.expr(e.left, scope, ctx), e.left, op)
             if not isinstance(a, Sym) and ((op == "&&" and not a) or (op == "||" and a)):
                 return BoolV(a)
-            b = self._as_bool(self.expr(e.right, scope, ctx), e.right)
+            b = self._as_bool(self.expr(e.right, scope, ctx), e.right, op)
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
         fast = _FAST_ARITH.get(op)
@@ -439,8 +448,10 @@ class Elaborator:
                     return Num(r)
         if not isinstance(a, Num) or not isinstance(b, Num):
             bad = e.left if not isinstance(a, Num) else e.right
+            shapes = isinstance(a, ShapeV) and isinstance(b, ShapeV)
             raise Bail(dg.TypeErr(bad.span, f"`{op}` works on numbers and vectors, not on "
-                                  f"{describe(a if bad is e.left else b)}"))
+                                  f"{describe(a if bad is e.left else b)}",
+                                  help=foreign.shape_operator_help(op) if shapes else None))
         if op in ("<", "<=", ">", ">=", "==", "!="):
             if a.dim != 1 or b.dim != 1:
                 raise Fault("TypeErr", f"`{op}` compares numbers, not {describe(a)} and {describe(b)}")
@@ -455,9 +466,11 @@ class Elaborator:
                 f.message = "`%` by zero"
             raise
 
-    def _as_bool(self, v, e):
+    def _as_bool(self, v, e, op=None):
         if not isinstance(v, BoolV):
-            raise Bail(dg.TypeErr(e.span, f"expected a condition (true or false), not {describe(v)}"))
+            raise Bail(dg.TypeErr(e.span, f"expected a condition (true or false), not {describe(v)}",
+                                  help=foreign.shape_operator_help(op)
+                                  if op and isinstance(v, ShapeV) else None))
         return v.v
 
     def cond(self, e: ast.Cond, scope, ctx):
@@ -499,12 +512,8 @@ class Elaborator:
         if entry is None and scope.is_blind():
             raise _Poison()  # it may be a name of the import that failed
         if entry is None:
-            hint = dg.similar(name, scope.visible() | set(spec.all_names()))
-            if hint in spec.SHAPES:
-                help = f"there is a shape with a similar name: `{hint}`"
-            else:
-                help = f"did you mean `{hint}`?" if hint else None
-            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`", help=help))
+            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`",
+                                      help=self._unknown_help(name, e, scope)))
         if entry.kind == "setting":
             raise Bail(dg.SettingError(e.span, f"`{name}` is a scene setting; it may only stand "
                                        "at the top level as a statement of its own"))
@@ -521,6 +530,21 @@ class Elaborator:
         if entry.kind == "texture":
             return lower.texture(self.nodes, b)
         raise AssertionError(entry.kind)
+
+    def _unknown_help(self, name, e, scope) -> str | None:
+        """Help for an unknown name: what another tool's name is here, else the most similar
+        name (only shapes, modifiers and the like where a shape or a modifier goes)."""
+        found = foreign.name_help(name)
+        if found:
+            return found
+        if id(e) in self._shape_slots:
+            visible = {n for n in scope.visible() if _shape_like(scope.lookup(n))}
+            hint = dg.similar(name, visible | SHAPE_LIKE)
+        else:
+            hint = dg.similar(name, scope.visible() | set(spec.all_names()))
+        if hint in spec.SHAPES:
+            return f"there is a shape with a similar name: `{hint}`"
+        return f"did you mean `{hint}`?" if hint else None
 
     def bind(self, entry, args, span, scope, ctx):
         return bind_call(entry, args, span, lambda n: self.expr(n, scope, ctx),
@@ -657,6 +681,10 @@ def _setting_name(e, scope) -> str | None:
     return name
 
 
+def _shape_like(binding) -> bool:
+    return isinstance(binding, (_Def, ShapeV, *APPLICABLE))
+
+
 def _name_span(e):
     return e.func.span if isinstance(e, ast.Call) else e.span
 
@@ -673,6 +701,9 @@ def _not_a_shape(v, span):
 
 def _not_applicable(v, item, nxt):
     text = item.span.source.text
+    if isinstance(nxt, ast.ListLit) and nxt.span.start == item.span.end:
+        msg, hlp = foreign.construct("indexing")  # `a[0]`
+        return dg.TypeErr(nxt.span, msg, help=hlp)
     newline = "\n" in text[item.span.end:nxt.span.start]
     if newline or isinstance(v, ShapeV):
         return dg.TypeErr(item.span, f"{describe(v)} cannot be applied to what follows it",

@@ -68,7 +68,7 @@ CONSTRUCTS: dict[str, tuple[str, str | None]] = {
                            "repeat shapes with a `for` statement: `for i in range(3) …`"),
     "indexing": ("indexing with `[…]` is not supported (yet)",
                  "a list is used by `for`; the components of a vector are `.x`, `.y`, `.z`"),
-    "axis_word": (None, "an axis is a vector: `axis = (0, 0, 1)` for z"),
+    "axis_word": (None, "an axis is a vector: `axis = {vector}` for {word}"),
     "colour_string": ("colours are not strings", "colours are `(r, g, b)` triples of linear RGB: "
                       "`color(1, 0, 0)` is red"),
 }

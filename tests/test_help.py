@@ -95,3 +95,53 @@ def test_no_unknown_names_after_an_import_that_failed(tmp_path, lib):
         diags = sdflang.check(main, name="main.sdf")
         # the cycle is reported at the import that closes it; `c` of main is unknown to lib
         assert [type(d) for d in diags] == [dg.ImportErr, dg.UnknownName, dg.InvalidValue]
+
+
+# ------------------------------------------------------------------ what other tools' users type
+@pytest.mark.parametrize("src, kind, help", [
+    ("cube(1);", dg.UnknownName, "sdflang calls it `box`: `box(size)`, centred on the origin"),
+    ("shell(0.1) sphere;", dg.UnknownName, "sdflang calls it `onion`: `onion(t)` makes a shell of thickness 2t"),
+    ("hexagon(1);", dg.UnknownName, "write `regular_polygon(6, r)`"),
+    ("linear_extrude(1) circle;", dg.UnknownName, "sdflang calls it `extrude`"),
+    ("rotate_extrude() circle;", dg.UnknownName, "sdflang calls it `revolve`"),
+    ("if (true) sphere;", dg.UnknownName, "conditional expression `c ? a : b`"),
+    ("triangle;", dg.UnknownName, "write `polygon([(x1, y1), (x2, y2), (x3, y3)])`"),
+    ("color(red) sphere;", dg.UnknownName, "colours are `(r, g, b)` triples of linear RGB: `red` is `(1, 0, 0)`"),
+    ('color("red") sphere;', dg.SyntaxErr, "colours are `(r, g, b)` triples"),
+    ("rotate(angle = 45, axis = z) box;", dg.UnknownName, "an axis is a vector: `axis = (0, 0, 1)` for z"),
+    ("rotate(a = 45) box;", dg.ArgumentError, "`rotate(angle = 45, axis = (0, 0, 1))`"),
+    ("cylinder(h = 1, r1 = 1, r2 = 0.5);", dg.ArgumentError, "`cone(r1, r2, h)`"),
+    ("box(1, center = true);", dg.ArgumentError, "centred on the origin"),
+    ("sphere(1) - box(1);", dg.TypeErr, "to combine shapes write `difference { a; b; }`"),
+    ("sphere(1) + box(1);", dg.TypeErr, "to combine shapes write `union { a; b; }`"),
+    ("sphere(1) && box(1);", dg.TypeErr, "to combine shapes write `intersection { a; b; }`"),
+    ("let pts = [1, 2];\nfor p in pts sphere(p);", dg.SyntaxErr, "write `for p in pts { … }`"),
+    ("for (i = [0:3]) sphere;", dg.SyntaxErr, "write `for i in range(4) …`"),
+    ("let a = [i for i in range(3)];\nsphere;", dg.SyntaxErr, "repeat shapes with a `for` statement"),
+    ("let a = [for (i = [0:3]) i];\nsphere;", dg.SyntaxErr, "repeat shapes with a `for` statement"),
+    ("let a = [1, 2, 3];\nsphere(a[0]);", dg.TypeErr, "a list is used by `for`"),
+])
+def test_help_for_other_tools_constructs(src, kind, help):
+    d = only(src)
+    assert isinstance(d, kind)
+    assert d.help is not None and help in d.help, d.render()
+
+
+@pytest.mark.parametrize("src, message", [
+    ("let a = [i for i in range(3)];", "list comprehensions are not supported (yet)"),
+    ("let a = [1, 2, 3];\nsphere(a[0]);", "indexing with `[…]` is not supported (yet)"),
+    ("let pts = [1, 2];\nfor p in pts sphere(p);", "a `for` over the list in `pts` needs a block body"),
+])
+def test_unsupported_constructs_say_so(src, message):
+    assert only(src).message == message
+
+
+def test_a_name_used_as_a_shape_is_compared_with_shapes_only():
+    # `ranges` is near the function `range`, which is no help where a shape goes
+    assert only("ranges;").help is None
+    assert only("translate(1, 0, 0) ranges;").help is None
+    assert only("union { ranges; }").help is None
+    assert only("spheres;").help == "there is a shape with a similar name: `sphere`"
+    assert only("def tower() = sphere;\ntowers;").help == "did you mean `tower`?"
+    # as a value any name may be meant
+    assert only("let x = ranges;").help == "did you mean `range`?"

@@ -374,6 +374,7 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
 _ASSIGNMENT = re.compile(r"(?:^|[;{}])\s*([A-Za-z_]\w*)\s*$")
 _FOR_OVER_NAME = re.compile(r"\bfor\s+([A-Za-z_]\w*)\s+in\s+([A-Za-z_]\w*)\s*$")
 _FOR_PAREN = re.compile(r"(?:^|[;{}])\s*for\s*$")
+_COLOUR_ARG = re.compile(r"\bcolor\s*(?:\(|=)\s*$")
 
 
 def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | None:
@@ -400,6 +401,8 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
         m = _FOR_OVER_NAME.search(before)
         if m and m.group(1) not in KEYWORDS and m.group(2) not in KEYWORDS:
             return diag("for_name_body", resume=False, var=m.group(1), name=m.group(2))
+    if tok.type == "STRING" and _COLOUR_ARG.search(before):
+        return diag("colour_string", resume=False)  # `color("red")`
     if str(tok) == "(" and _FOR_PAREN.search(before):
         return diag("openscad_for", resume=False)
     return None
