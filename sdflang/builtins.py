@@ -67,6 +67,8 @@ class Bound:
     values: dict
     spans: dict
     call_span: object
+    positional: tuple = ()  # the parameters given by position, in order
+    named: tuple = ()  # the parameters given by name
 
 
 def _bind_names(form, args, call_span, entry_name):
@@ -281,7 +283,9 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
             if first_error is None or first_error[0] < (4,):
                 first_error = (4, diag)
             continue
-        bound = Bound(entry, i, values, spans, call_span)
+        bound = Bound(entry, i, values, spans, call_span,
+                      tuple(n for n, a in mapping.items() if a.name is None),
+                      tuple(n for n, a in mapping.items() if a.name is not None))
         _validate(bound, form, param_defaults, runtime_checks)
         return bound
     raise Bail(first_error[1])

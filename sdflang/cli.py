@@ -36,10 +36,16 @@ def _report(diags) -> int:
 
 
 def _load(path: str):
+    """The scene of `path`; its warnings are written to stderr (they leave the status alone)."""
     try:
-        return load(Path(path), name=path)
+        scene = load(Path(path), name=path)
     except dg.SdfError as e:
+        for w in e.warnings:
+            click.echo(dg.render(w), err=True)
         raise _SceneFailed(e.diagnostics) from None
+    for w in scene.warnings:
+        click.echo(dg.render(w), err=True)
+    return scene
 
 
 def parse_set(values) -> dict:

@@ -7,6 +7,8 @@ the span, the renderer turns it into
       LINE | the source line as written
            |     ^^^^
       help: an optional suggestion
+
+(`warning[W0NN]` for a warning, which does not make the scene fail).
 """
 from __future__ import annotations
 
@@ -168,11 +170,27 @@ class UsageErr(Diagnostic):
     code = "E030"
 
 
-class SdfError(Exception):
-    """Raised by the front end: carries every diagnostic found (at least one)."""
+class Warn(Diagnostic):
+    """The base of warnings: something legal that is probably not what was meant. A warning is
+    reported but does not make the scene fail."""
 
-    def __init__(self, diagnostics: list[Diagnostic]):
+    code = "W000"
+    severity = "warning"
+
+
+class LikelyMistake(Warn):
+    """A call that is valid but is usually a slip (`translate(1, 2)` of a 3D shape)."""
+
+    code = "W001"
+
+
+class SdfError(Exception):
+    """Raised by the front end: carries every diagnostic found (at least one), and the warnings
+    met before the front end stopped."""
+
+    def __init__(self, diagnostics: list[Diagnostic], warnings=()):
         self.diagnostics = list(diagnostics)
+        self.warnings = list(warnings)
         super().__init__("\n".join(render(d) for d in self.diagnostics))
 
 

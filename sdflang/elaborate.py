@@ -103,6 +103,7 @@ class Elaborator:
     def __init__(self):
         self.nodes = Interner()
         self.errors: list = []
+        self.warnings: list = []
         self.params: dict = {}
         self.param_defaults: dict = {}
         self.checks: list = []
@@ -126,7 +127,7 @@ class Elaborator:
             self.importing.append(ctx.path)
         shapes, spans = self.statements(prog.stmts, scope, ctx, top=True)
         if self.errors:
-            raise dg.SdfError(self.errors)
+            raise dg.SdfError(self.errors, self.warnings)
         root, dim = None, 3
         if shapes:
             try:
@@ -134,13 +135,21 @@ class Elaborator:
                 s = lower.apply_operator(self.nodes, union, shapes, spans)
                 root, dim = bvh.group(s.node, self.nodes), s.dim
             except Bail as b:
-                raise dg.SdfError([b.diag]) from None
+                raise dg.SdfError([b.diag], self.warnings) from None
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
-                     checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes))
+                     checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes),
+                     warnings=tuple(self.warnings))
 
     def fatal(self, diag):
         """A limit was hit: stop elaborating, reporting what was found so far."""
-        raise dg.SdfError(self.errors + [diag])
+        raise dg.SdfError(self.errors + [diag], self.warnings)
+
+    def warn(self, diag):
+        """A warning (dg.Warn): kept, once per place and message, on the Scene."""
+        key = (diag.code, diag.message, diag.span and (diag.span.source.name, diag.span.start))
+        if key not in self._reported:
+            self._reported.add(key)
+            self.warnings.append(diag)
 
     def report(self, diag):
         if diag is None:
@@ -152,7 +161,7 @@ class Elaborator:
         self.errors.append(diag)
         if len(self.errors) >= MAX_ERRORS:
             raise dg.SdfError(self.errors + [dg.LimitError(
-                None, f"stopped after {MAX_ERRORS} errors")])
+                None, f"stopped after {MAX_ERRORS} errors")], self.warnings)
 
     # ------------------------------------------------------------------ statements
     def statements(self, stmts, scope: Scope, ctx: FileCtx, top=False, names_only=False):
@@ -379,7 +388,7 @@ class Elaborator:
     def apply_all(self, items, values):
         acc = values[-1]
         for it, f in zip(reversed(items[:-1]), reversed(values[:-1])):
-            acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span)
+            acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span, self.warn)
             self._count()
         return acc
 
@@ -390,7 +399,7 @@ class Elaborator:
         if name in MODIFIER_FUNCTIONS and scope.lookup(name) is None:
             entry = spec.BY_NAME[name]
             b = self.bind(entry, e.args, e.span, scope, ctx)
-            return ModifierV(entry, b.values, e.span, b.spans)
+            return ModifierV(entry, b.values, e.span, b.spans, b.positional, b.named)
         return self.expr(e, scope, ctx)
 
     def block_app(self, e, items, body, scope, ctx):
@@ -408,7 +417,7 @@ class Elaborator:
         elif isinstance(head, APPLICABLE):
             union = OperatorV(spec.BY_NAME["union"], {}, items[-1].span)
             result = lower.apply(self.nodes, head, lower.apply_operator(self.nodes, union, shapes, spans),
-                                 e.span, items[-1].span)
+                                 e.span, items[-1].span, self.warn)
         else:
             raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
                                   f"not {describe(head)}"))
@@ -524,7 +533,7 @@ class Elaborator:
         if entry.kind == "operator":
             return OperatorV(entry, b.values, e.span)
         if entry.kind == "modifier":
-            return ModifierV(entry, b.values, e.span, b.spans)
+            return ModifierV(entry, b.values, e.span, b.spans, b.positional, b.named)
         if entry.kind == "material":
             return lower.material(self.nodes, b)
         if entry.kind == "texture":

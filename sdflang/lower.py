@@ -93,19 +93,20 @@ def _is_sym(x) -> bool:
 
 
 # --------------------------------------------------------------------------- modifiers
-def apply(nodes: Interner, f, x, span, fspan):
-    """Juxtaposition `f x`: a modifier applied to a shape, or two modifiers composed."""
+def apply(nodes: Interner, f, x, span, fspan, warn=None):
+    """Juxtaposition `f x`: a modifier applied to a shape, or two modifiers composed.
+    `warn(diagnostic)` is given the warnings (dg.Warn) of what is applied."""
     if isinstance(x, ShapeV):
         if isinstance(f, ChainV):
             for g in reversed(f.items):
-                x = apply(nodes, g, x, span, fspan)
+                x = apply(nodes, g, x, span, fspan, warn)
             return x
         if isinstance(f, OperatorV):
             return apply_operator(nodes, f, [x], [span])
         if isinstance(f, MaterialV):
             return ShapeV(nodes.node("material", (f.color, f.specular, f.shininess), (x.node,)), x.dim)
         if isinstance(f, ModifierV):
-            return modify(nodes, f, x, span)
+            return modify(nodes, f, x, span, warn)
     elif isinstance(x, (ModifierV, OperatorV, MaterialV, ChainV)) and isinstance(
             f, (ModifierV, OperatorV, MaterialV, ChainV)):
         left = f.items if isinstance(f, ChainV) else (f,)
@@ -193,7 +194,7 @@ def _known_zero(x) -> bool:
     return isinstance(x, (int, float)) and x == 0.0
 
 
-def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span) -> ShapeV:
+def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span, warn=None) -> ShapeV:
     e, v = mod.entry, mod.args
     name, dim = e.name, child.dim
 
@@ -214,6 +215,10 @@ def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span) -> ShapeV:
                 fail("v", f"a {dim}D shape is moved by a vec{dim}, not {describe(t)}")
             return node("translate", (tuple(t.c),))
         comps = (v["x"].c[0], v["y"].c[0], v["z"].c[0])
+        if dim == 3 and mod.positional == ("x", "y") and "z" not in mod.named and warn:
+            warn(dg.LikelyMistake(mod.span, "two numbers move a 3D shape in x and y only: its z "
+                                  "stays 0", help="give all three, `translate(x, y, 0)`, if that "
+                                  "is meant"))
         if dim == 2:
             if not _known_zero(comps[2]):
                 fail("z", "a 2D shape cannot be moved along z")
@@ -230,6 +235,8 @@ def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span) -> ShapeV:
                 return node("rotate", (_flat(_rot2(ang)),))
             return node("rotate", (_flat(_axis_angle(v["angle"].c[0], v["axis"])),))
         x, y, z = v["x"].c[0], v["y"].c[0], v["z"].c[0]
+        if dim == 2 and mod.positional == ("x",) and not mod.named:
+            x, z = 0.0, x  # `rotate(45)` of a 2D shape: the angle in its plane
         if dim == 2:
             if not (_known_zero(x) and _known_zero(y)):
                 fail("x", "a 2D shape rotates in the xy plane only",

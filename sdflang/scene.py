@@ -39,6 +39,7 @@ class Scene:
     checks: tuple
     source: dg.Source
     node_count: int = 0
+    warnings: tuple = ()  # dg.Warn diagnostics: reported, but the scene is fine
 
     # ------------------------------------------------------------------ params
     def param_values(self, overrides: dict | None = None) -> dict[str, np.ndarray]:

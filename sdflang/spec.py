@@ -197,7 +197,8 @@ ENTRIES: tuple[Entry, ...] = (
     Entry("translate", "modifier", ((P("v", "vec", REQUIRED, None, "offset"),),
                                     (P("x", "num", 0.0), P("y", "num", 0.0), P("z", "num", 0.0))),
           "moves the shape by v (or by (x, y, z))", "exact", dims=(2, 3), formula="f(p - v)"),
-    Entry("rotate", "modifier", ((P("x", "num", 0.0, None, "degrees about world X"),
+    Entry("rotate", "modifier", ((P("x", "num", 0.0, None, "degrees about world X (alone, of a 2D shape: "
+                                                           "its angle in the plane)"),
                                   P("y", "num", 0.0, None, "degrees about world Y"),
                                   P("z", "num", 0.0, None, "degrees about world Z")),
                                  (P("angle", "num", REQUIRED, None, "degrees", True),

@@ -76,6 +76,8 @@ class ModifierV:
     args: dict
     span: object
     spans: dict
+    positional: tuple = ()  # the parameters given by position, in order
+    named: tuple = ()  # the parameters given by name
 
 
 @dataclass(frozen=True)

@@ -32,8 +32,8 @@ def diagnostic_classes() -> dict[str, type]:
 
 
 def code_table(doc: str) -> dict[str, str]:
-    """The rows `| E0NN | `Class` | … |` of the error-code table: code -> class name."""
-    rows = re.findall(r"^\|\s*(E\d{3})\s*\|\s*`(\w+)`\s*\|", doc, flags=re.M)
+    """The rows `| E0NN | `Class` | … |` (and `W0NN`) of the error-code table: code -> class name."""
+    rows = re.findall(r"^\|\s*([EW]\d{3})\s*\|\s*`(\w+)`\s*\|", doc, flags=re.M)
     return dict(rows)
 
 

@@ -3,6 +3,7 @@ error per mistake (no cascades), help for what users of other SDF tools type, wa
 statements that may end with an optional `;`."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import sdflang
@@ -145,3 +146,62 @@ def test_a_name_used_as_a_shape_is_compared_with_shapes_only():
     assert only("def tower() = sphere;\ntowers;").help == "did you mean `tower`?"
     # as a value any name may be meant
     assert only("let x = ranges;").help == "did you mean `range`?"
+
+
+# ------------------------------------------------------------------ 2D rotate and warnings
+def test_a_lone_rotate_angle_turns_a_2d_shape_in_its_plane():
+    pts = np.array([[0.3, 0.3], [0.3, -0.3], [-0.2, 0.4]])
+    want = sdflang.load("rotate(z = 30) rect((1, 0.1));").eval(pts)
+    for src in ["rotate(30) rect((1, 0.1));", "let r = rotate(30);\nr rect((1, 0.1));",
+                "rotate(30) { rect((1, 0.1)); }"]:
+        np.testing.assert_array_equal(sdflang.load(src).eval(pts), want)
+    assert not np.allclose(want, sdflang.load("rect((1, 0.1));").eval(pts))
+
+
+def test_a_lone_rotate_angle_of_a_3d_shape_stays_about_x():
+    pts = np.array([[0.3, 0.3, 0.1], [0.3, -0.3, 0.2]])
+    np.testing.assert_array_equal(sdflang.load("rotate(30) box((1, 0.1, 0.2));").eval(pts),
+                                  sdflang.load("rotate(x = 30) box((1, 0.1, 0.2));").eval(pts))
+
+
+@pytest.mark.parametrize("src", ["rotate(30, 0) rect;", "rotate(x = 30) rect;",
+                                 "rotate(30, z = 10) rect;"])
+def test_other_rotations_of_a_2d_shape_about_x_are_still_errors(src):
+    assert isinstance(only(src), dg.DimensionError)
+
+
+def test_translate_of_a_3d_shape_by_two_numbers_warns():
+    s = sdflang.load("translate(1, 2) sphere;\nfor i in range(3) translate(i, 2) box;\n"
+                     "let m = translate(1, 2);\nm torus;\n", name="t.sdf")
+    assert [type(w) for w in s.warnings] == [dg.LikelyMistake] * 3
+    assert [(w.span.line, w.span.col) for w in s.warnings] == [(1, 1), (2, 19), (3, 9)]
+    assert dg.render(s.warnings[0]) == (
+        "t.sdf:1:1: warning[W001]: two numbers move a 3D shape in x and y only: its z stays 0\n"
+        "  1 | translate(1, 2) sphere;\n"
+        "    | ^^^^^^^^^^^^^^^\n"
+        "    = help: give all three, `translate(x, y, 0)`, if that is meant")
+
+
+@pytest.mark.parametrize("src", ["translate(1, 2, 0) sphere;", "translate(x = 1, y = 2) sphere;",
+                                 "translate(1, 2, z = 0) sphere;", "translate(1, 2) circle;",
+                                 "translate((1, 2, 0)) sphere;"])
+def test_no_warning_where_z_is_meant(src):
+    assert sdflang.load(src).warnings == ()
+
+
+def test_warnings_go_to_stderr_and_leave_the_status(tmp_path, capsys):
+    from sdflang.cli import main
+
+    (tmp_path / "w.sdf").write_text("translate(1, 2) sphere;\n")
+    (tmp_path / "we.sdf").write_text("translate(1, 2) sphere;\nspher;\n")
+    rc = main(["check", str(tmp_path / "w.sdf")])
+    out, err = capsys.readouterr()
+    assert rc == 0 and "ok (3D scene" in out
+    assert err.count("warning[W001]") == 1 and "error" not in err
+    rc = main(["check", str(tmp_path / "we.sdf")])
+    out, err = capsys.readouterr()
+    assert rc == 1 and "warning[W001]" in err and "error[E010]" in err
+    np.save(tmp_path / "p.npy", np.zeros((2, 3)))
+    rc = main(["eval", str(tmp_path / "w.sdf"), "--points", str(tmp_path / "p.npy")])
+    out, err = capsys.readouterr()
+    assert rc == 0 and "warning[W001]" in err and len(out.split()) == 2
