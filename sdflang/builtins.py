@@ -281,7 +281,7 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
             span = spans.get(p.name, call_span) if p.name not in mapping else mapping[p.name].value.span
             diag = getattr(dg, f.kind)(span, f.message, f.help)
             if first_error is None or first_error[0] < (4,):
-                first_error = (4, diag)
+                first_error = ((4,), diag)
             continue
         bound = Bound(entry, i, values, spans, call_span,
                       tuple(n for n, a in mapping.items() if a.name is None),

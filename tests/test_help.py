@@ -205,3 +205,9 @@ def test_warnings_go_to_stderr_and_leave_the_status(tmp_path, capsys):
     rc = main(["eval", str(tmp_path / "w.sdf"), "--points", str(tmp_path / "p.npy")])
     out, err = capsys.readouterr()
     assert rc == 0 and "warning[W001]" in err and len(out.split()) == 2
+
+
+def test_a_type_error_after_a_form_that_does_not_fit():
+    # form 1 of background does not fit (one colour), form 0 has a vec2 for its colour
+    d = only("background((0.18, 0.2));")
+    assert isinstance(d, dg.TypeErr) and "must be a vec3" in d.message
