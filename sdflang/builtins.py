@@ -71,7 +71,7 @@ class Bound:
     named: tuple = ()  # the parameters given by name
 
 
-def _bind_names(form, args, call_span, entry_name):
+def _bind_names(form, args, call_span, entry_name, sig=None):
     """Map call arguments to the form's parameter names. Returns (mapping, None, rank) or
     (None, diagnostic, rank): the rank says how near the call came to this form (too many
     positional arguments is the farthest, then by how many the form could take)."""
@@ -106,7 +106,8 @@ def _bind_names(form, args, call_span, entry_name):
     for p in form:
         if p.required and p.name not in out:
             return None, dg.ArgumentError(call_span, f"missing the argument `{p.name}` of "
-                                          f"`{entry_name}`"), (2,)
+                                          f"`{entry_name}`",
+                                          help=f"this form is {sig}" if sig else None), (2,)
     return out, None, (3,)
 
 
@@ -261,7 +262,8 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
     first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
     for i in _forms_for(entry, args):
         form = entry.forms[i]
-        mapping, err, rank = _bind_names(form, args, call_span, entry.name)
+        sig = signature(entry, form) if len(entry.forms) > 1 else None
+        mapping, err, rank = _bind_names(form, args, call_span, entry.name, sig)
         if err is not None:
             if first_error is None or rank > first_error[0]:
                 first_error = (rank, err)

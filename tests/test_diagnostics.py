@@ -57,6 +57,7 @@ CASES = [
     case("syntax_for_without_in", (S, 2, 7), msg="`in`"),
     case("syntax_for_over_number", (S, 2, 10), msg="range"),
     case("syntax_several", (S, 2, 10), (S, 5, 7), (S, 6, 9), (S, 8, 10)),
+    case("syntax_one_error_each", (S, 2, 15), (S, 3, 1), msg="expected `;`"),
     case("input_not_utf8", (dg.InputError, 2, 5), msg="UTF-8"),
     case("input_unclosed_comment", (S, 2, 1), msg="comment"),
     # ------------------------------------------------------------------ names and arguments (§2)
@@ -73,6 +74,10 @@ CASES = [
     case("missing_required_argument", (A, 2, 1), msg="`k`"),
     case("missing_required_argument_def", (A, 2, 1), msg="`r`"),
     case("not_a_function", (T, 2, 1), msg="not a function"),
+    case("forms_mixed", (A, 2, 29), msg="different forms of `light`", help="`light(position = …"),
+    case("forms_missing_axis", (A, 2, 1), msg="`axis`", help="`rotate(angle = …, axis = …)`"),
+    case("foreign_names", (dg.UnknownName, 2, 1), (dg.UnknownName, 3, 1), (dg.UnknownName, 4, 7),
+         (T, 5, 1), help="`box`"),
     # ------------------------------------------------------------------ types and values (§2, §4, §6, §7)
     case("type_vector_for_number", (T, 1, 8), msg="must be a number, not a vec3"),
     case("type_number_for_vector", (T, 1, 16), msg="must be a vec3, not a number"),
