@@ -116,9 +116,11 @@ class Elaborator:
         # id(AST node) -> (the node, its value) for number and number-vector literals; holding
         # the node keeps its id from being reused by another while the elaboration runs
         self._literals: dict = {}
-        # ids of the Name and Call nodes that stand where a shape or a modifier goes (a shape
-        # statement, an item of an application or of a block's head)
-        self._shape_slots: set = set()
+        # id -> node of the nodes that stand where a shape or a modifier goes (a shape
+        # statement, an item of an application or of a block's head); holding the node keeps
+        # its id from being reused
+        self._shape_slots: dict = {}
+        self._unknown: set = set()  # the unknown names reported
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
@@ -206,7 +208,7 @@ class Elaborator:
                                                    "it may only stand at the top level"))
                     self.setting(setting, e, scope, ctx)
                     return
-                self._shape_slots.add(id(e))
+                self._shape_slots[id(e)] = e
                 v = self.expr(e, scope, ctx)
                 if not isinstance(v, ShapeV):
                     raise Bail(_not_a_shape(v, e.span))
@@ -373,7 +375,7 @@ class Elaborator:
 
     def _application(self, e, scope, ctx):
         items = e.items
-        self._shape_slots.update(map(id, items))
+        self._shape_slots.update(zip(map(id, items), items))
         values = []
         for it, nxt in zip(items[:-1], items[1:]):
             v = self.applied(it, scope, ctx)
@@ -403,7 +405,7 @@ class Elaborator:
         return self.expr(e, scope, ctx)
 
     def block_app(self, e, items, body, scope, ctx):
-        self._shape_slots.update(map(id, items))
+        self._shape_slots.update(zip(map(id, items), items))
         head = self.applied(items[-1], scope, ctx)
         inner = Scope(scope)
         before = len(self.errors)
@@ -521,6 +523,9 @@ class Elaborator:
         if entry is None and scope.is_blind():
             raise _Poison()  # it may be a name of the import that failed
         if entry is None:
+            if foreign.FOLLOWS.get(name) in self._unknown:
+                raise _Poison()  # the `else` of an `if` already reported
+            self._unknown.add(name)
             raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`",
                                       help=self._unknown_help(name, e, scope)))
         if entry.kind == "setting":

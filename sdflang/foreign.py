@@ -31,6 +31,9 @@ NAMES: dict[str, str] = {
     "function": "a function is a `def`: `def NAME(A, B = 1) = …;`",
 }
 
+# A foreign name that goes with another: not reported again once that one was.
+FOLLOWS: dict[str, str] = {"else": "if"}
+
 # Colour words: colours are (r, g, b) triples of linear RGB.
 COLOURS: dict[str, str] = {
     "red": "(1, 0, 0)", "green": "(0, 1, 0)", "blue": "(0, 0, 1)", "white": "(1, 1, 1)",

@@ -211,3 +211,10 @@ def test_a_type_error_after_a_form_that_does_not_fit():
     # form 1 of background does not fit (one colour), form 0 has a vec2 for its colour
     d = only("background((0.18, 0.2));")
     assert isinstance(d, dg.TypeErr) and "must be a vec3" in d.message
+
+
+def test_an_if_else_is_one_error():
+    diags = sdflang.check("let c = true;\nif (c) { sphere; } else { box; }\nelse;\n")
+    assert [(type(d), d.span.line) for d in diags] == [(dg.UnknownName, 2)]
+    assert "`c ? a : b`" in diags[0].help
+    assert "`if … else`" in only("else;").help

@@ -397,7 +397,7 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
             return diag("assignment", dg.span_at(source, m.start(1), pos + 1), name=name)
     if tok.type == "FOR" and (open_at := _unclosed(text, pos)) is not None and text[open_at] == "[":
         return diag("list_comprehension", dg.span_at(source, open_at, pos + 3))
-    if str(tok) not in "{(" or not str(tok):
+    if str(tok) not in ("{", "("):
         m = _FOR_OVER_NAME.search(before)
         if m and m.group(1) not in KEYWORDS and m.group(2) not in KEYWORDS:
             return diag("for_name_body", resume=False, var=m.group(1), name=m.group(2))
