@@ -1,9 +1,9 @@
 """Calls of built-ins: arguments bound to a spec entry's parameters, type-checked and validated.
 
-`bind_call` picks the entry's first form (overload) that has every name the call gives and
-that the call fits (an error is reported against the form the call came nearest to), coerces every argument
-to the parameter's type (spec.py lists the types) and runs the parameter checks and the entry's
-check on known values. A check on a value that depends on a param is run on the params'
+`bind_call` picks the entry's first form (overload) that has every name the call gives and that
+the call fits (an error is reported against the form the call came nearest to), coerces every
+argument to the parameter's type (spec.py lists the types) and runs the parameter checks and the
+entry's check on known values. A check on a value that depends on a param is run on the params'
 defaults now, and recorded as a `RuntimeCheck` for values set later (`--set`).
 """
 from __future__ import annotations
@@ -81,7 +81,8 @@ def _bind_names(form, args, call_span, entry_name, sig=None):
     seen_named = False
     for a in args:
         if a.name is None and seen_named:
-            return None, dg.ArgumentError(a.span, "a positional argument cannot follow a named one"), (2,)
+            return None, dg.ArgumentError(a.span, "a positional argument cannot follow a "
+                                          "named one"), (2,)
         seen_named = seen_named or a.name is not None
     params = [p for p in form if not p.named_only]
     if len(positional) > len(params):
@@ -89,7 +90,8 @@ def _bind_names(form, args, call_span, entry_name, sig=None):
         n = len(params)
         return None, dg.ArgumentError(extra.span, f"too many arguments: `{entry_name}` takes at "
                                       f"most {n} argument{'s' if n != 1 else ''}"
-                                      f"{' by position' if len(params) < len(form) else ''}"), (0, n)
+                                      f"{' by position' if len(params) < len(form) else ''}"
+                                      ), (0, n)
     for p, a in zip(params, positional):
         out[p.name] = a
     names = [p.name for p in form]

@@ -378,8 +378,9 @@ _COLOUR_ARG = re.compile(r"\bcolor\s*(?:\(|=)\s*$")
 
 
 def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | None:
-    """A syntax error that is a construct of another language (foreign.CONSTRUCTS), reported
-    once: the parser resumes after the statement it stands in."""
+    """A syntax error that is a construct of another language (foreign.CONSTRUCTS), or None.
+    It is one error: where the rest of its statement would give more, the parser resumes after
+    that statement."""
     text, tok = source.text, exc.token
     before = text[:pos]
 
