@@ -218,3 +218,8 @@ def test_an_if_else_is_one_error():
     assert [(type(d), d.span.line) for d in diags] == [(dg.UnknownName, 2)]
     assert "`c ? a : b`" in diags[0].help
     assert "`if … else`" in only("else;").help
+
+
+def test_an_assignment_after_a_comment_is_one_error():
+    d = only("// the size\ntexture = 3; // more\nsphere;\n")
+    assert (d.span.line, d.span.col, d.message) == (2, 1, "`texture = …` is not a statement")

@@ -371,7 +371,7 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
     return dg.SyntaxErr(span, f"unexpected {found}")
 
 
-_ASSIGNMENT = re.compile(r"(?:^|[;{}])\s*([A-Za-z_]\w*)\s*$")
+_LAST_NAME = re.compile(r"([A-Za-z_]\w*)\s*$")
 _FOR_OVER_NAME = re.compile(r"\bfor\s+([A-Za-z_]\w*)\s+in\s+([A-Za-z_]\w*)\s*$")
 _FOR_PAREN = re.compile(r"(?:^|[;{}])\s*for\s*$")
 _COLOUR_ARG = re.compile(r"\bcolor\s*(?:\(|=)\s*$")
@@ -392,8 +392,9 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
         return d
 
     if str(tok) == "=":
-        m = _ASSIGNMENT.search(before)
-        if m and m.group(1) not in KEYWORDS:
+        m = _LAST_NAME.search(before)
+        prev = _prev_token_end(text, m.start(1)) if m else -1
+        if m and m.group(1) not in KEYWORDS and (prev == 0 or text[prev - 1] in ";{}"):
             name = m.group(1)
             return diag("assignment", dg.span_at(source, m.start(1), pos + 1), name=name)
     if tok.type == "FOR" and (open_at := _unclosed(text, pos)) is not None and text[open_at] == "[":
