@@ -41,10 +41,10 @@ def _load(path: str):
         scene = load(Path(path), name=path)
     except dg.SdfError as e:
         for w in e.warnings:
-            click.echo(dg.render(w), err=True)
+            Console().diagnostic(w)
         raise _SceneFailed(e.diagnostics) from None
     for w in scene.warnings:
-        click.echo(dg.render(w), err=True)
+        Console().diagnostic(w)
     return scene
 
 

@@ -29,7 +29,7 @@ def color_on(stream=None) -> bool:
         return False
 
 
-_HEAD = re.compile(r"^(.*?)(error|warning)(\[E\d+\])?(:)(.*)$")
+_HEAD = re.compile(r"^(.*?)(error|warning)(\[[EW]\d+\])?(:)(.*)$")
 _SOURCE = re.compile(r"^(  \s*\d* \| )(.*)$")
 _CARET = re.compile(r"^(  \s* \| )(\s*)(\^+)$")
 _HELP = re.compile(r"^(  \s*= )(help:)(.*)$")

@@ -223,3 +223,14 @@ def test_an_if_else_is_one_error():
 def test_an_assignment_after_a_comment_is_one_error():
     d = only("// the size\ntexture = 3; // more\nsphere;\n")
     assert (d.span.line, d.span.col, d.message) == (2, 1, "`texture = …` is not a statement")
+
+
+def test_a_warning_is_painted_like_an_error_on_a_terminal():
+    import re
+
+    from sdflang import console
+
+    (w,) = sdflang.load("translate(1, 2) sphere;\n", name="t.sdf").warnings
+    text = console.paint(dg.render(w))
+    assert text.startswith("\x1b[1mt.sdf:1:1: \x1b[0m\x1b[1;33mwarning[W001]\x1b[0m")
+    assert re.sub(r"\x1b\[[0-9;]*m", "", text) == dg.render(w)
