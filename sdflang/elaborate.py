@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import bvh, lower, spec
+from . import bvh, foreign, lower, spec
 from . import diagnostics as dg
 from .builtins import Bail, bind_call
 from .ir import Interner, Sym
@@ -31,6 +31,9 @@ MAX_ITERATIONS = 100_000
 MAX_ERRORS = 20
 # names that are both a math function and a modifier (the modifier where something follows)
 MODIFIER_FUNCTIONS = {n for n in spec.FUNCTIONS if n in spec.BY_NAME}
+# what an unknown name standing where a shape or a modifier goes may be told it resembles
+SHAPE_LIKE = {e.name for e in spec.ENTRIES if e.kind in ("shape3", "shape2", "operator",
+                                                         "modifier", "material", "setting")}
 
 
 class _Poison(Exception):
@@ -52,6 +55,8 @@ class Scope:
         self.parent = parent
         self.names: dict = {}
         self.spans: dict = {}
+        # an import here failed before its names were known: unknown names are not reported
+        self.blind = False
 
     def define(self, name: str, binding, span):
         if name in self.names and self.names[name] is not binding:
@@ -70,6 +75,14 @@ class Scope:
                 return s.names[name]
             s = s.parent
         return None
+
+    def is_blind(self) -> bool:
+        s = self
+        while s is not None:
+            if s.blind:
+                return True
+            s = s.parent
+        return False
 
     def visible(self):
         s, out = self, set()
@@ -90,6 +103,7 @@ class Elaborator:
     def __init__(self):
         self.nodes = Interner()
         self.errors: list = []
+        self.warnings: list = []
         self.params: dict = {}
         self.param_defaults: dict = {}
         self.checks: list = []
@@ -102,6 +116,11 @@ class Elaborator:
         # id(AST node) -> (the node, its value) for number and number-vector literals; holding
         # the node keeps its id from being reused by another while the elaboration runs
         self._literals: dict = {}
+        # id -> node of the nodes that stand where a shape or a modifier goes (a shape
+        # statement, an item of an application or of a block's head); holding the node keeps
+        # its id from being reused
+        self._shape_slots: dict = {}
+        self._unknown: set = set()  # the unknown names reported
 
     # ------------------------------------------------------------------ entry
     def program(self, prog: ast.Program, ctx: FileCtx) -> Scene:
@@ -110,7 +129,7 @@ class Elaborator:
             self.importing.append(ctx.path)
         shapes, spans = self.statements(prog.stmts, scope, ctx, top=True)
         if self.errors:
-            raise dg.SdfError(self.errors)
+            raise dg.SdfError(self.errors, self.warnings)
         root, dim = None, 3
         if shapes:
             try:
@@ -118,13 +137,21 @@ class Elaborator:
                 s = lower.apply_operator(self.nodes, union, shapes, spans)
                 root, dim = bvh.group(s.node, self.nodes), s.dim
             except Bail as b:
-                raise dg.SdfError([b.diag]) from None
+                raise dg.SdfError([b.diag], self.warnings) from None
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
-                     checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes))
+                     checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes),
+                     warnings=tuple(self.warnings))
 
     def fatal(self, diag):
         """A limit was hit: stop elaborating, reporting what was found so far."""
-        raise dg.SdfError(self.errors + [diag])
+        raise dg.SdfError(self.errors + [diag], self.warnings)
+
+    def warn(self, diag):
+        """A warning (dg.Warn): kept, once per place and message, on the Scene."""
+        key = (diag.code, diag.message, diag.span and (diag.span.source.name, diag.span.start))
+        if key not in self._reported:
+            self._reported.add(key)
+            self.warnings.append(diag)
 
     def report(self, diag):
         if diag is None:
@@ -136,7 +163,7 @@ class Elaborator:
         self.errors.append(diag)
         if len(self.errors) >= MAX_ERRORS:
             raise dg.SdfError(self.errors + [dg.LimitError(
-                None, f"stopped after {MAX_ERRORS} errors")])
+                None, f"stopped after {MAX_ERRORS} errors")], self.warnings)
 
     # ------------------------------------------------------------------ statements
     def statements(self, stmts, scope: Scope, ctx: FileCtx, top=False, names_only=False):
@@ -181,6 +208,7 @@ class Elaborator:
                                                    "it may only stand at the top level"))
                     self.setting(setting, e, scope, ctx)
                     return
+                self._shape_slots[id(e)] = e
                 v = self.expr(e, scope, ctx)
                 if not isinstance(v, ShapeV):
                     raise Bail(_not_a_shape(v, e.span))
@@ -223,11 +251,13 @@ class Elaborator:
         path = (base / st.path).resolve()
         if path in self.importing:
             chain = " -> ".join(p.name for p in [*self.importing, path])
+            scope.blind = True  # the names it defines are not known yet
             raise Bail(dg.ImportErr(st.span, f"import cycle: {chain}"))
         if path not in self.imports:
             try:
                 data = path.read_bytes()
             except OSError as e:
+                scope.blind = True  # the names it would have brought are unknown
                 raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
             try:
                 src = decode(data, _display_path(ctx.source.name, st.path))
@@ -345,6 +375,7 @@ class Elaborator:
 
     def _application(self, e, scope, ctx):
         items = e.items
+        self._shape_slots.update(zip(map(id, items), items))
         values = []
         for it, nxt in zip(items[:-1], items[1:]):
             v = self.applied(it, scope, ctx)
@@ -359,7 +390,7 @@ class Elaborator:
     def apply_all(self, items, values):
         acc = values[-1]
         for it, f in zip(reversed(items[:-1]), reversed(values[:-1])):
-            acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span)
+            acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span, self.warn)
             self._count()
         return acc
 
@@ -370,10 +401,11 @@ class Elaborator:
         if name in MODIFIER_FUNCTIONS and scope.lookup(name) is None:
             entry = spec.BY_NAME[name]
             b = self.bind(entry, e.args, e.span, scope, ctx)
-            return ModifierV(entry, b.values, e.span, b.spans)
+            return ModifierV(entry, b.values, e.span, b.spans, b.positional, b.named)
         return self.expr(e, scope, ctx)
 
     def block_app(self, e, items, body, scope, ctx):
+        self._shape_slots.update(zip(map(id, items), items))
         head = self.applied(items[-1], scope, ctx)
         inner = Scope(scope)
         before = len(self.errors)
@@ -387,7 +419,7 @@ class Elaborator:
         elif isinstance(head, APPLICABLE):
             union = OperatorV(spec.BY_NAME["union"], {}, items[-1].span)
             result = lower.apply(self.nodes, head, lower.apply_operator(self.nodes, union, shapes, spans),
-                                 e.span, items[-1].span)
+                                 e.span, items[-1].span, self.warn)
         else:
             raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
                                   f"not {describe(head)}"))
@@ -398,10 +430,10 @@ class Elaborator:
     def binary(self, e: ast.Binary, scope, ctx):
         op = e.op
         if op in ("&&", "||"):
-            a = self._as_bool(self.expr(e.left, scope, ctx), e.left)
+            a = self._as_bool(self.expr(e.left, scope, ctx), e.left, op)
             if not isinstance(a, Sym) and ((op == "&&" and not a) or (op == "||" and a)):
                 return BoolV(a)
-            b = self._as_bool(self.expr(e.right, scope, ctx), e.right)
+            b = self._as_bool(self.expr(e.right, scope, ctx), e.right, op)
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
         fast = _FAST_ARITH.get(op)
@@ -427,8 +459,10 @@ class Elaborator:
                     return Num(r)
         if not isinstance(a, Num) or not isinstance(b, Num):
             bad = e.left if not isinstance(a, Num) else e.right
+            shapes = isinstance(a, ShapeV) and isinstance(b, ShapeV)
             raise Bail(dg.TypeErr(bad.span, f"`{op}` works on numbers and vectors, not on "
-                                  f"{describe(a if bad is e.left else b)}"))
+                                  f"{describe(a if bad is e.left else b)}",
+                                  help=foreign.shape_operator_help(op) if shapes else None))
         if op in ("<", "<=", ">", ">=", "==", "!="):
             if a.dim != 1 or b.dim != 1:
                 raise Fault("TypeErr", f"`{op}` compares numbers, not {describe(a)} and {describe(b)}")
@@ -443,9 +477,11 @@ class Elaborator:
                 f.message = "`%` by zero"
             raise
 
-    def _as_bool(self, v, e):
+    def _as_bool(self, v, e, op=None):
         if not isinstance(v, BoolV):
-            raise Bail(dg.TypeErr(e.span, f"expected a condition (true or false), not {describe(v)}"))
+            raise Bail(dg.TypeErr(e.span, f"expected a condition (true or false), not {describe(v)}",
+                                  help=foreign.shape_operator_help(op)
+                                  if op and isinstance(v, ShapeV) else None))
         return v.v
 
     def cond(self, e: ast.Cond, scope, ctx):
@@ -484,13 +520,14 @@ class Elaborator:
         if name in spec.FUNCTIONS:
             return self.call_function(name, args, e, scope, ctx)
         entry = spec.BY_NAME.get(name)
+        if entry is None and scope.is_blind():
+            raise _Poison()  # it may be a name of the import that failed
         if entry is None:
-            hint = dg.similar(name, scope.visible() | set(spec.all_names()))
-            if hint in spec.SHAPES:
-                help = f"there is a shape with a similar name: `{hint}`"
-            else:
-                help = f"did you mean `{hint}`?" if hint else None
-            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`", help=help))
+            if foreign.FOLLOWS.get(name) in self._unknown:
+                raise _Poison()  # the `else` of an `if` already reported
+            self._unknown.add(name)
+            raise Bail(dg.UnknownName(_name_span(e), f"unknown name `{name}`",
+                                      help=self._unknown_help(name, e, scope)))
         if entry.kind == "setting":
             raise Bail(dg.SettingError(e.span, f"`{name}` is a scene setting; it may only stand "
                                        "at the top level as a statement of its own"))
@@ -501,12 +538,27 @@ class Elaborator:
         if entry.kind == "operator":
             return OperatorV(entry, b.values, e.span)
         if entry.kind == "modifier":
-            return ModifierV(entry, b.values, e.span, b.spans)
+            return ModifierV(entry, b.values, e.span, b.spans, b.positional, b.named)
         if entry.kind == "material":
             return lower.material(self.nodes, b)
         if entry.kind == "texture":
             return lower.texture(self.nodes, b)
         raise AssertionError(entry.kind)
+
+    def _unknown_help(self, name, e, scope) -> str | None:
+        """Help for an unknown name: what another tool's name is here, else the most similar
+        name (only shapes, modifiers and the like where a shape or a modifier goes)."""
+        found = foreign.name_help(name)
+        if found:
+            return found
+        if id(e) in self._shape_slots:
+            visible = {n for n in scope.visible() if _shape_like(scope.lookup(n))}
+            hint = dg.similar(name, visible | SHAPE_LIKE)
+        else:
+            hint = dg.similar(name, scope.visible() | set(spec.all_names()))
+        if hint in spec.SHAPES:
+            return f"there is a shape with a similar name: `{hint}`"
+        return f"did you mean `{hint}`?" if hint else None
 
     def bind(self, entry, args, span, scope, ctx):
         return bind_call(entry, args, span, lambda n: self.expr(n, scope, ctx),
@@ -643,6 +695,10 @@ def _setting_name(e, scope) -> str | None:
     return name
 
 
+def _shape_like(binding) -> bool:
+    return isinstance(binding, (_Def, ShapeV, *APPLICABLE))
+
+
 def _name_span(e):
     return e.func.span if isinstance(e, ast.Call) else e.span
 
@@ -659,6 +715,9 @@ def _not_a_shape(v, span):
 
 def _not_applicable(v, item, nxt):
     text = item.span.source.text
+    if isinstance(nxt, ast.ListLit) and nxt.span.start == item.span.end:
+        msg, hlp = foreign.construct("indexing")  # `a[0]`
+        return dg.TypeErr(nxt.span, msg, help=hlp)
     newline = "\n" in text[item.span.end:nxt.span.start]
     if newline or isinstance(v, ShapeV):
         return dg.TypeErr(item.span, f"{describe(v)} cannot be applied to what follows it",
