@@ -179,17 +179,19 @@ def test_ellipsoid(src, pts, expected):
 
 
 # -------------------------------------------------------------------------------- octahedron
-# Quilez's exact sdOctahedron.  In the face region it returns m*0.57735027 (his constant), the
-# exact value being m/sqrt(3): those cases compare with atol 1e-8 to accept both.
+# Quilez's exact sdOctahedron.  In the face region the oracle computes m/sqrt(3) in float64 (the
+# kernel's 0.57735027f is only float32's 1/sqrt(3)), so those cases hold to 1e-15 as well.
 OCTAHEDRON = [
     ("octahedron;", (2, 0, 0), 1.0, 1e-12),           # beyond a vertex
     ("octahedron;", (0, 3, 0), 2.0, 1e-12),
     ("octahedron;", (0, 0, -2), 1.0, 1e-12),
     ("octahedron;", (3, 3, 0), 2.5 * SQ2, 1e-12),     # nearest is the edge midpoint
     ("octahedron(2);", (-4, 0, 0), 2.0, 1e-12),
-    ("octahedron;", (1, 1, 1), 2 / SQ3, 1e-8),        # face region
-    ("octahedron;", (-1, -1, -1), 2 / SQ3, 1e-8),
-    ("octahedron;", (0, 0, 0), -1 / SQ3, 1e-8),       # centre
+    ("octahedron;", (1, 1, 1), 2 / SQ3, 1e-15),       # face region
+    ("octahedron;", (-1, -1, -1), 2 / SQ3, 1e-15),
+    ("octahedron;", (0, 0, 0), -1 / SQ3, 1e-15),      # centre
+    ("octahedron(3);", (0.5, 0.5, 0.5), -0.8660254037844386, 1e-15),  # m = -1.5: -sqrt(3)/2
+    ("octahedron(4);", (2, 2, 2), 1.1547005383792515, 1e-15),  # m = 2: 2/sqrt(3)
     ("octahedron(2);", (1, 1, 0), 0.0, 1e-12),        # on a face
 ]
 

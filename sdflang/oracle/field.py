@@ -104,7 +104,8 @@ def sd_ellipsoid(env, p, radii):
 
 
 def sd_octahedron(env, p, s):
-    """Quilez's exact sdOctahedron."""
+    """Quilez's exact sdOctahedron; in the face region the distance is m/sqrt(3) in float64 (the
+    kernel's 0.57735027f is its float32 rounding)."""
     s = env.s(s)
     p = np.abs(p)
     m = p.sum(axis=1) - s
@@ -117,7 +118,7 @@ def sd_octahedron(env, p, s):
     qz = np.where(cx, z, np.where(cy, x, y))
     k = _clamp(0.5 * (qz - qy + s), 0.0, s)
     inner = np.sqrt(qx * qx + (qy - s + k) ** 2 + (qz - k) ** 2)
-    return np.where(cx | cy | cz, inner, m * 0.57735027)
+    return np.where(cx | cy | cz, inner, m / np.sqrt(3.0))
 
 
 def sd_circle(env, p, r):
