@@ -112,16 +112,24 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     return lb;
 }
 
-// Quilez's penumbra term of a soft shadow ray's sample: k*d/s clamped to [0, 1] (s at least 1e-3)
-FN VT penumbra(float k, VT d, VT s) { return vclamp(k * d / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f); }
+// the penumbra term of a soft shadow ray's sample d at s along it (s at least 1e-3), t its height
+// above the receiver's tangent plane (sdflang/shading.py, penumbra): a = k*d/s over b = k*t/s,
+// both clamped to [0, 1], where a < b, else 1 (no penumbra from the surface the ray leaves)
+FN VT penumbra(float k, VT d, VT s, VT t) {
+    VT a = vclamp(k * d / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f);
+    VT b = vclamp(k * t / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f);
+    VI under = VM(a < b);
+    return VSEL((VT)(1.0f), a / VSEL((VT)(1.0f), b, under), under);
+}
 
 // the floor's own steps of shadow rays (sdflang/shading.py, floor_steps), for rays at
 // (x, y, z), s along them, moving along (lx, ly, lz) towards a light at ld with `used` steps
 // taken: how many of the next samples are steps by the one top-level plane's height (every
-// other shape, never nearer than the box, is farther), *last the last of them and *hl the
-// plane's height there. The samples follow s' = s + h0 + c*s.
+// other shape, never nearer than the box, is farther), *last the last of them, *hl the
+// plane's height there and *pen the least penumbra term of them (softness k, the receiver's
+// tangent plane at height off + lam*s). The samples follow s' = s + h0 + c*s.
 FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s, VT ld,
-                  VI used, float eps, VT *last, VT *hl) {
+                  VI used, float eps, float k, VT off, VT lam, VT *last, VT *hl, VT *pen) {
     constant float *E = U + U_ESC;
     constant float *P = E + 9;
     VT h = x * P[0] + y * P[1] + z * P[2] - P[3];
@@ -132,6 +140,7 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
     VI ok = VM(b > h) & VM(c >= eps) & VM(h0 >= eps) & VM(s >= 1e-3f) & (used < SHADOW_STEPS);
     *last = s;
     *hl = h;
+    *pen = (VT)(1.0f);
     if (!VANY(ok))
         return (VI)(0);
     VI ahead = VM(g < c);  // the box's lower bound meets the plane's height at s + reach
@@ -143,6 +152,7 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
     VI m = (VI)(0), go = ok;
     for (int i = 0; i < SHADOW_STEPS && VANY(go); i++) {
         *last = VSEL(*last, cur, go);
+        *pen = VSEL(*pen, vmin(*pen, penumbra(k, h0 + c * cur, cur, off + lam * cur)), go);
         m -= go;
         VT next = cur * c1 + h0;
         go &= VM(next <= end) & VM(next < ld) & (used + m < SHADOW_STEPS);
@@ -400,7 +410,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
         const int point = L[0] != 0.0f;
         VT Lx[PACKETS], Ly[PACKETS], Lz[PACKETS], ldist[PACKETS], lam[PACKETS];
-        VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS];
+        VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS], soff[PACKETS];
         VI sact[PACKETS], sused[PACKETS];  // active; steps taken, evaluated or the floor's
 #define LIGHT_SETUP(k)                                                                     \
         if (point) {                                                                       \
@@ -418,6 +428,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             VT off = SHADOW_OFFSET_REL * eps * vmax(t[k], (VT)(1.0f)) + 1e-3f;             \
             sx[k] = px[k] + nx[k] * off; sy[k] = py[k] + ny[k] * off;                      \
             sz[k] = pz[k] + nz[k] * off;                                                   \
+            soff[k] = off;                                                                 \
         }                                                                                  \
         st[k] = (VT)(0.0f); sused[k] = (VI)(0);                                            \
         vis[k] = (VT)(1.0f);
@@ -433,7 +444,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
             if (shadows == 2)                                                              \
-                vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, d, st[k])), sact[k]);    \
+                vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, d, st[k],                \
+                                                            soff[k] + lam[k] * st[k])), sact[k]); \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
             sused[k] -= sact[k];                                                           \
             sact[k] &= VM(st[k] < LD) & (sused[k] < SHADOW_STEPS);                         \
@@ -447,18 +459,31 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                                  VM(soft * lb >= vis[k]));                                 \
                 }                                                                          \
                 if (on_floor && VANY(sact[k])) {                                           \
-                    VT last, hl;                                                           \
+                    VT last, hl, pen;                                                      \
                     VI m = floor_steps(U, qx, qy, qz, LX, LY, LZ, st[k], LD, sused[k], eps, \
-                                       &last, &hl);                                        \
+                                       soft, soff[k], lam[k], &last, &hl, &pen);           \
                     VI jl = sact[k] & (m > 0);                                             \
                     if (shadows == 2)                                                      \
-                        vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, hl, last)), jl); \
+                        vis[k] = VSEL(vis[k], vmin(vis[k], pen), jl);                      \
                     st[k] = VSEL(st[k], last + hl, jl);                                    \
                     sused[k] = VSEL(sused[k], sused[k] + m, jl);                           \
                     sact[k] &= ~(jl & (VM(st[k] >= LD) | (sused[k] >= SHADOW_STEPS)));     \
                 }                                                                          \
             }                                                                              \
             any_active |= sact[k];                                                         \
+        }
+// a soft shadow ray that reached its point light: the penumbra term of the ray's point at the
+// light's distance as well (the last sample short of the light is no sample of the light's
+// own surroundings, and which one it is jumps from pixel to pixel)
+#define LIGHT_END(k)                                                                       \
+        {                                                                                  \
+            VI at = hit[k] & VM(lam[k] > 0.0f) & VM(vis[k] > 0.0f) & VM(st[k] >= ldist[k]); \
+            if (VANY(at)) {                                                                \
+                VT d = scene_dist(sx[k] + Lx[k] * ldist[k], sy[k] + Ly[k] * ldist[k],      \
+                                  sz[k] + Lz[k] * ldist[k], SCENE_ARGS);                   \
+                VT e = penumbra(soft, d, ldist[k], soff[k] + lam[k] * ldist[k]);           \
+                vis[k] = VSEL(vis[k], vmin(vis[k], e), at);                                \
+            }                                                                              \
         }
 // a directional light's direction is uniform: scalars keep the loop's registers for the rays
 #define SHADOW_STEP_DIR(k) SHADOW_BODY(k, L[1], L[2], L[3], tmax)
@@ -471,6 +496,9 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         }
         if (point) {
             SHADOW_MARCH(SHADOW_STEP_POINT)
+            if (shadows == 2) {
+                FOR_PACKETS(LIGHT_END)
+            }
         } else {
             SHADOW_MARCH(SHADOW_STEP_DIR)
         }

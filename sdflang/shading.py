@@ -4,7 +4,7 @@ colour = albedo * (AMBIENT * ao + sum over lights of max(dot(n, L), 0) * visibil
        + sum over lights of specular * max(dot(n, H), 0)^shininess * visibility * light
 (light = colour * intensity, H the unit half vector of L and the view direction, the specular
 term only where dot(n, L) > 0); visibility is 1 (shadows = none), 0 or 1 from a shadow ray
-(hard), or Quilez's penumbra min(shadow_softness * d / s) along it (soft); ao is Quilez's
+(hard), or the least penumbra term along it and at a point light (soft, `penumbra`); ao is Quilez's
 multi-tap occlusion (1 with ao = false). Fog mixes a hit towards the background by
 1 - exp(-fog * t). A miss shows the background gradient bottom + (top - bottom) * (dir.y + 1)/2.
 """
@@ -166,17 +166,24 @@ def slope(p, L, s, escape):
     return lb
 
 
-def penumbra(k: float, d, s):
-    """Quilez's penumbra term of a soft shadow ray's sample d at s along it: k*d/s clamped to
-    [0, 1] (s at least 1e-3)."""
-    return np.clip(k * d / np.maximum(s, 1e-3), 0.0, 1.0)
+def penumbra(k: float, d, s, t):
+    """The penumbra term of a soft shadow ray's sample d at s along it (s at least 1e-3), whose
+    height above the receiver's tangent plane is t = offset + dot(n, L)*s: Quilez's a = k*d/s
+    over what the receiver's own horizon leaves, b = k*t/s (both clamped to [0, 1]): a/b where
+    a < b, else 1. A flat receiver's own distance is t, so the surface the ray leaves casts no
+    penumbra on itself; and a/b >= a, so every bound of k*d/s bounds the term too."""
+    s = np.maximum(s, 1e-3)
+    a = np.clip(k * d / s, 0.0, 1.0)
+    b = np.clip(k * t / s, 0.0, 1.0)
+    under = a < b
+    return np.where(under, a / np.where(under, b, 1.0), 1.0)
 
 
 def settled(p, L, s, vis, eps, softness, escape):
     """numpy: which soft shadow rays, at p moving along L with s travelled and visibility vis
     so far, can neither be blocked nor darkened by a later step: the later penumbra terms
-    k*d/s are all at least k*slope >= vis, and d >= slope*s stays above the hit threshold
-    eps*max(1, s)."""
+    (at least k*d/s, see `penumbra`; the term at a point light too) are all at least
+    k*slope >= vis, and d >= slope*s stays above the hit threshold eps*max(1, s)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         lb = slope(p, L, s, escape)
     return (s >= 1e-3) & (lb >= eps) & (lb * s >= eps) & (softness * lb >= vis)
@@ -189,23 +196,25 @@ def floor_steps_apply(escape) -> bool:
             and len(escape.planes) == 1)
 
 
-def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
+def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int, k: float, off, lam):
     """numpy: how many of the next samples of shadow rays at p (N, 3), s along them, moving
     along L towards a light at ld, with `used` steps taken, are the floor's own (see
-    kernels/trace.cl, floor_steps): (m, the last such sample, the floor's height there).
+    kernels/trace.cl, floor_steps): (m, the last such sample, the floor's height there, the
+    least penumbra term of those samples, for a receiver whose tangent plane the ray leaves at
+    height off + lam*s).
 
     While every top-level shape but the plane is farther than the plane, a step is the plane's
     height h(s) = h0 + c*s (c > 0 for a ray leaving it), so the samples follow
-    s' = s + h0 + c*s — no evaluation needed, one multiply-add a sample.
+    s' = s + h0 + c*s — no evaluation needed, one multiply-add a sample (and the penumbra
+    term of each).
     The others are never nearer than their box, whose distance B is convex along the ray, so
     B(s + u) >= B + g*u (g its derivative); so the plane is the nearest for every sample up to
     s + u* with u* = (B - h)/(c - g) (all of them when g >= c). None of those samples can count
-    as a hit (h0 >= eps and c >= eps keep h >= eps*max(1, s)), and their penumbra terms
-    k*h/s = k*(h0/s + c) fall with s, so only the last counts. m is 0 where this does not
+    as a hit (h0 >= eps and c >= eps keep h >= eps*max(1, s)). m is 0 where this does not
     apply; it never takes a ray past its light or its max_steps."""
-    lo, hi, ((nrm, off),), _ = escape
+    lo, hi, ((nrm, o),), _ = escape
     nrm = np.asarray(nrm)
-    h = p @ nrm - off
+    h = p @ nrm - o
     c = L @ nrm
     h0 = h - c * s
     b, g = box_distance_along(p, L, lo, hi)
@@ -215,16 +224,18 @@ def floor_steps(p, L, s, ld, used, eps: float, escape, max_steps: int):
         end = s + np.where(ahead, 0.999 * (b - h) / np.where(ahead, c - g, 1.0), np.inf)
     # the samples s, s + h(s), ... up to end and short of the light: s' = s*(1 + c) + h0
     m = np.zeros(len(p), np.int64)
+    pen = np.ones(len(p))
     last, cur, go = s.copy(), s.copy(), ok
     for _ in range(max_steps):
         if not go.any():
             break
         last = np.where(go, cur, last)
+        pen = np.where(go, np.minimum(pen, penumbra(k, h0 + c * cur, cur, off + lam * cur)), pen)
         m += go
         nxt = cur * (1.0 + c) + h0
         go = go & (nxt <= end) & (nxt < ld) & (used + m < max_steps)
         cur = np.where(go, nxt, cur)
-    return m, last, h0 + c * last
+    return m, last, h0 + c * last, pen
 
 
 class Spans(NamedTuple):

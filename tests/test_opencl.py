@@ -488,6 +488,9 @@ def test_soft_shadow_rays_stop_where_no_step_can_darken_them(src):
     early = trace.visibility(*args, esc)
     np.testing.assert_allclose(early, plain, rtol=0, atol=1e-12)
     assert sum(calls) < 0.6 * marched  # the exit is taken, and early
+    # a point light 100 away: the term at the light is a later term as well
+    np.testing.assert_allclose(trace.visibility(*args, esc, point=True),
+                               trace.visibility(*args, point=True), rtol=0, atol=1e-12)
     assert 0.05 < (plain < 1).mean() < 0.95  # penumbrae and shadows are among the rays
     # the exit needs the slope to clear both the visibility and the hit threshold
     q = p + 5 * L

@@ -97,15 +97,18 @@ def occlusion(field: Field, root, p, n):
     return np.clip(1.0 - 3.0 * occ, 0.0, 1.0)
 
 
-def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None):
-    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows. A
-    hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops,
-    and so does a soft one that no later step can darken (shading.settled); the floor's own
-    steps are taken in one go (shading.floor_steps)."""
+def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None, point=False):
+    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows: the
+    least penumbra term (shading.penumbra) of the ray's samples and, for a `point` light the
+    ray reaches, of the light's own position. A hard shadow ray that has left everything
+    behind (`escape`, shading.shadow_escape) stops, and so does a soft one that no later step
+    can darken (shading.settled); the floor's own steps are taken in one go
+    (shading.floor_steps)."""
     vis = np.ones(len(p))
     if mode == 0:
         return vis
     off = SHADOW_OFFSET_REL * eps * np.maximum(t, 1.0) + 1e-3
+    lam = np.maximum(np.sum(n * L, axis=1), 0.0)  # the ray's slope over the tangent plane
     s0 = p + n * off[:, None]
     st = np.zeros(len(p))
     act = np.ones(len(p), bool)
@@ -121,7 +124,7 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         vis[idx[blocked]] = 0.0
         go, dg = idx[~blocked], d[~blocked]
         if mode == 2:
-            vis[go] = np.minimum(vis[go], penumbra(softness, dg, st[go]))
+            vis[go] = np.minimum(vis[go], penumbra(softness, dg, st[go], off[go] + lam[go] * st[go]))
         st[go] += dg
         act[idx[blocked]] = False
         act[go[(st[go] >= ldist[go]) | (used[go] >= SHADOW_STEPS)]] = False
@@ -136,14 +139,20 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         act[live[gone]] = False
         if floor:
             live, q = live[~gone], q[~gone]
-            m, last, h = floor_steps(q, L[live], st[live], ldist[live], used[live], eps, escape,
-                                     SHADOW_STEPS)
-            jl, m, last, h = live[m > 0], m[m > 0], last[m > 0], h[m > 0]
+            m, last, h, pen = floor_steps(q, L[live], st[live], ldist[live], used[live], eps,
+                                          escape, SHADOW_STEPS, softness, off[live], lam[live])
+            jl, m, last, h, pen = live[m > 0], m[m > 0], last[m > 0], h[m > 0], pen[m > 0]
             if mode == 2:
-                vis[jl] = np.minimum(vis[jl], penumbra(softness, h, last))
+                vis[jl] = np.minimum(vis[jl], pen)
             st[jl] = last + h
             used[jl] += m
             act[jl[(st[jl] >= ldist[jl]) | (used[jl] >= SHADOW_STEPS)]] = False
+    if mode == 2 and point:  # the light's own position, where the ray reached it
+        at = np.nonzero((vis > 0) & (st >= ldist))[0]
+        if len(at):
+            d = field.distance(root, s0[at] + L[at] * ldist[at, None])
+            vis[at] = np.minimum(vis[at], penumbra(softness, d, ldist[at],
+                                                   off[at] + lam[at] * ldist[at]))
     return vis
 
 
@@ -188,7 +197,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
                                       ldist[lit], mode, eps, float(render["shadow_softness"]),
-                                      escape)
+                                      escape, point=kind == 1)
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
             h = L - dirs[idx]
