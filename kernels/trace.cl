@@ -27,6 +27,8 @@
 #define U_NLIGHTS 24
 #define U_AO 25
 #define U_FOG 26
+#define U_FLAT 28  // a 2D scene without a camera, shown flat: [28:30] the window's centre,
+                   // [30:32] its half-extents before fitting the aspect (either > 0: flat)
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
 #define U_ESC 96
@@ -533,20 +535,27 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #define IOTA VIOTA
 
 // a 2D scene seen through the camera: each ray meets the plane z = 0, where the shape shows
-// its material colour (unlit); elsewhere the background. Same arguments as the 3D render.
+// its material colour (unlit); elsewhere the background. Without a camera (U[U_FLAT + 2 or 3] > 0)
+// the scene is shown flat: pixel (i, j) shows the point of the window (sdflang/shading.py,
+// flat_view) fitted to the image's aspect, at (u, v) = (2*(i+0.5)/W - 1, 1 - 2*(j+0.5)/H) of its
+// half-extents, on a background graded by v; depth 1. Same arguments as the 3D render.
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
                    constant float *U, global const float *restrict T, int W, int H, int ox,
                    int oy, int tw, int th, int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
+    const int flat = U[U_FLAT + 2] > 0.0f || U[U_FLAT + 3] > 0.0f;
+    const float hh = fmax(U[U_FLAT + 3], U[U_FLAT + 2] / aspect), hw = hh * aspect;
     const VI lx = IOTA % TX + (ox + gx * TX);
     (void)max_steps;
     for (int k = 0; k < PACKETS; k++) {
         const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
         VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
-        VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
-        VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
+        VT fu = 2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f;
+        VT fv = 1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H;
+        VT u = fu * aspect * tan_half;
+        VT v = fv * tan_half;
         VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
         VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
         VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
@@ -556,14 +565,23 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         VI front = VM(rz != 0.0f) & VM(t > 0.0f);
         t = VSEL((VT)(0.0f), t, front);
         VT px = U[U_EYE] + rx * t, py = U[U_EYE + 1] + ry * t;
+        VT s = 0.5f * (ry + 1.0f);
+        VT nside = (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f);
+        if (flat) {
+            px = U[U_FLAT] + fu * hw;
+            py = U[U_FLAT + 1] + fv * hh;
+            front = (VI)(-1);
+            t = (VT)(1.0f);
+            s = 0.5f * (fv + 1.0f);
+            nside = (VT)(1.0f);
+        }
         VT cr, cg, cb, sp, sh;
         VT d = scene_mat(px, py, SCENE_ARGS, &cr, &cg, &cb, &sp, &sh);
         VI hit = front & VM(d < 0.0f);
-        VT s = 0.5f * (ry + 1.0f);
         VT r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, cr, hit);
         VT g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, cg, hit);
         VT b = VSEL(U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s, cb, hit);
-        VT nz = VSEL((VT)(0.0f), (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f), hit);
+        VT nz = VSEL((VT)(0.0f), nside, hit);
         VT depth = VSEL((VT)(INFINITY), t, hit);
         VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
         float fr[LANES], fg[LANES], fb[LANES], fa[LANES], fd[LANES], fz[LANES];

@@ -65,6 +65,72 @@ def camera_basis(settings, params: dict):
     return eye, forward, right, up2, math.tan(math.radians(fov) / 2)
 
 
+# ---------------------------------------------------------------- 2D scenes without a camera
+# shown flat, as a 2D viewer would (docs/rendering.md, "2D scenes")
+FLAT_BACKGROUND = (0.25, 0.25, 0.25)  # linear mid grey: the default 0.8 grey and dark colours both show
+FLAT_MARGIN = 0.05  # of the larger half-extent, on every side
+FLAT_DEFAULT = (0.0, 0.0, 2.0, 2.0)  # centre and half-extents where the shapes have no box
+
+
+def _flat_box(node):
+    """The xy extent of a 2D shape's solid, for framing: bounds.py's box, and through round and
+    onion (whose box bounds.py leaves open when the child's distance is only a bound), the
+    child's extent grown by the radius; None where unknown."""
+    from .bounds import info
+
+    box = info(node).box
+    if box is not None:
+        return box
+    kids = node.children
+    if node.op in ("material", "union") and kids:
+        boxes = [_flat_box(k) for k in kids]
+        if any(b is None for b in boxes):
+            return None
+        return (tuple(map(min, zip(*(b[0] for b in boxes)))),
+                tuple(map(max, zip(*(b[1] for b in boxes)))))
+    if node.op in ("round", "onion") and isinstance(node.args[0], float):
+        b = _flat_box(kids[0])
+        r = abs(node.args[0])
+        return None if b is None else (tuple(x - r for x in b[0]), tuple(x + r for x in b[1]))
+    return None
+
+
+def flat_view(scene):
+    """(cx, cy, bw, bh) for a 2D scene without a `camera`: the window centred on (cx, cy) with
+    half-extents at least (bw, bh) — the shapes' box with a margin of FLAT_MARGIN of its larger
+    half-extent; along an axis where the box is infinite the centre is 0 and the extent is
+    left to the image's aspect (bw or bh 0); with no box, or one infinite both ways,
+    FLAT_DEFAULT. Each back end fits it to the image: half-height max(bh, bw/aspect). None for
+    a 3D scene or one with a camera."""
+    if scene.dim != 2 or "camera" in scene.settings.given or scene.root is None:
+        return None
+    try:
+        box = _flat_box(scene.root)
+    except RecursionError:
+        box = None
+    if box is None:
+        return FLAT_DEFAULT
+    centre, half = [], []  # half None: infinite along that axis
+    for lo, hi in zip(box[0][:2], box[1][:2]):
+        finite = math.isfinite(lo) and math.isfinite(hi)
+        centre.append((lo + hi) / 2 if finite else 0.0)
+        half.append((hi - lo) / 2 if finite else None)
+    known = [h for h in half if h is not None]
+    if not known:
+        return FLAT_DEFAULT
+    m = FLAT_MARGIN * max(known) if max(known) > 0 else 1.0  # a point: a unit window
+    bw, bh = (0.0 if h is None else h + m for h in half)
+    return (centre[0], centre[1], bw, bh)
+
+
+def flat_background(scene) -> tuple:
+    """(top, bottom) of a flat 2D view: the scene's `background` if it sets one, else
+    FLAT_BACKGROUND."""
+    if "background" in scene.settings.given:
+        return scene.settings.background
+    return (FLAT_BACKGROUND, FLAT_BACKGROUND)
+
+
 def lights(settings, params: dict) -> list[tuple]:
     """(0 directional / 1 point, unit vector towards the light or the position, rgb*intensity)."""
     memo: dict = {}

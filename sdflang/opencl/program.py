@@ -11,7 +11,8 @@ from ..cachedir import cache_dir
 from ..ir import eval_sym
 from ..resources import read_text
 from .. import shading
-from ..shading import AMBIENT, SHADOW_MODES, camera_basis, lights, shadow_escape, vec
+from ..shading import (AMBIENT, SHADOW_MODES, camera_basis, flat_background, flat_view, lights,
+                       shadow_escape, vec)
 from .codegen import SCENE_BASE, Emitted, emit_scene
 from .tape import DEPTH, Tape, TooDeep, defines, encode
 
@@ -19,6 +20,7 @@ LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
 INTERPRETER = "tape.cl"
 LIGHT_BASE, LIGHT_STRIDE = 32, 8
+U_FLAT = 28  # U[28:32]: a flat 2D view's centre and half-extents (either > 0: flat; shading.flat_view)
 U_CONTRACT = 27  # 1: the contract's distances (eval kernels), 0: the tracer's (kernels/prelude.cl)
 ESC_BASE = 96  # U[96:136]: where shadow rays may stop (kernels/trace.cl, U_ESC)
 # lanes -> (TX, TY, PACKETS): a work-item traces PACKETS packets of TX x TY pixels, one pixel a
@@ -210,7 +212,10 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
     u[16] = render["shadow_softness"]
     u[17] = AMBIENT
     memo: dict = {}
-    top, bottom = st.background
+    flat = flat_view(scene)  # a 2D scene without a camera: shown flat (kernels/trace.cl)
+    top, bottom = st.background if flat is None else flat_background(scene)
+    if flat is not None:
+        u[U_FLAT:U_FLAT + 4] = flat
     u[18:21] = vec(top, params, memo)
     u[21:24] = vec(bottom, params, memo)
     ls = lights(st, params) if scene.dim == 3 else []
@@ -261,7 +266,9 @@ def standalone_source(scene) -> str:
 //   [16] shadow softness, [17] ambient, [18:21] background top, [21:24] bottom,
 //   [24] number of lights, [25] ambient occlusion on, [26] fog density, [27] 1 for the
 //   contract's distances (set it for eval_dist/eval_color; 0, the tracer's tighter bounds
-//   outside groups' boxes, for render), [32 + 8*i ...] light i: kind (0 directional,
+//   outside groups' boxes, for render), [28:32] a 2D scene without a camera, shown flat:
+//   the window's centre xy and half-extents (half-height max([31], [30]*H/W); [30] or [31] > 0
+//   when flat), [32 + 8*i ...] light i: kind (0 directional,
 //   1 point), xyz (unit vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
 //   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
 //   plane i's normal and offset, [129] 1: soft shadow rays may stop too, [130] 1: primary

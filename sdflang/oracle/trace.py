@@ -219,24 +219,52 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     return rgba, aov.reshape(height, width, 5)
 
 
+def flat_points(view, width: int, height: int):
+    """The points (H*W, 2) a flat 2D view shows at the pixel centres, and each pixel's height
+    in the image, from -1 (the bottom) to 1 (the top) (shading.flat_view: the window fitted to
+    the image's aspect, centred)."""
+    cx, cy, bw, bh = view
+    aspect = width / height
+    hh = max(bh, bw / aspect)
+    u = 2 * (np.arange(width) + 0.5) / width - 1
+    v = 1 - 2 * (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    uu, vv = uu.reshape(-1), vv.reshape(-1)
+    return np.stack([cx + uu * (hh * aspect), cy + vv * hh], axis=1), vv
+
+
 def render_2d(scene, width: int, height: int, params: dict):
-    """A 2D scene through the camera: rays meet the plane z = 0; inside a shape the pixel shows
-    its material colour (unlit), elsewhere the background."""
+    """A 2D scene through its camera: rays meet the plane z = 0; inside a shape the pixel shows
+    its material colour (unlit), elsewhere the background. Without a camera the scene is shown
+    flat (shading.flat_view): the same, at the points of the window, on flat_background (a
+    gradient from the bottom row to the top); depth 1 and normal (0, 0, 1) where a shape is."""
     field = Field(params, tracing=True)
-    eye, dirs = primary_rays(scene.settings, params, width, height)
-    dz = dirs[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = -eye[2] / dz
-    front = (dz != 0) & (t > 0)
-    t = np.where(front, t, 0.0)
-    p = eye[None, :2] + dirs[:, :2] * t[:, None]
-    d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
-    hit = front & (d < 0)
-    top, bottom = (vec(c, params) for c in scene.settings.background)
-    rgb = bottom + (top - bottom) * (0.5 * (dirs[:, 1:2] + 1))
-    rgb[hit] = albedo[hit]
-    n = np.zeros((len(p), 3))
-    n[hit, 2] = -1.0 if eye[2] < 0 else 1.0
+    view = shading.flat_view(scene)
+    if view is not None:
+        p, v = flat_points(view, width, height)
+        d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
+        hit = d < 0
+        top, bottom = (vec(c, params) for c in shading.flat_background(scene))
+        rgb = bottom + (top - bottom) * (0.5 * (v[:, None] + 1))
+        rgb[hit] = albedo[hit]
+        n = np.zeros((len(p), 3))
+        n[hit, 2] = 1.0
+        t = np.ones(len(p))
+    else:
+        eye, dirs = primary_rays(scene.settings, params, width, height)
+        dz = dirs[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = -eye[2] / dz
+        front = (dz != 0) & (t > 0)
+        t = np.where(front, t, 0.0)
+        p = eye[None, :2] + dirs[:, :2] * t[:, None]
+        d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
+        hit = front & (d < 0)
+        top, bottom = (vec(c, params) for c in scene.settings.background)
+        rgb = bottom + (top - bottom) * (0.5 * (dirs[:, 1:2] + 1))
+        rgb[hit] = albedo[hit]
+        n = np.zeros((len(p), 3))
+        n[hit, 2] = -1.0 if eye[2] < 0 else 1.0
     rgba = np.concatenate([rgb, hit[:, None] * 1.0], axis=1).reshape(height, width, 4)
     aov = np.concatenate([np.where(hit, t, np.inf)[:, None], n, np.ones((len(p), 1))], axis=1)
     return rgba, aov.reshape(height, width, 5)
