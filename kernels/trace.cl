@@ -27,6 +27,8 @@
 #define U_NLIGHTS 24
 #define U_AO 25
 #define U_FOG 26
+#define U_FLAT 28  // a 2D scene without a camera, shown flat: [28:30] the window's centre,
+                   // [30:32] its half-extents before fitting the aspect (either > 0: flat)
 #define U_LIGHTS 32
 #define LIGHT_STRIDE 8
 #define U_ESC 96
@@ -112,16 +114,24 @@ FN VT shadow_slope(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT 
     return lb;
 }
 
-// Quilez's penumbra term of a soft shadow ray's sample: k*d/s clamped to [0, 1] (s at least 1e-3)
-FN VT penumbra(float k, VT d, VT s) { return vclamp(k * d / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f); }
+// the penumbra term of a soft shadow ray's sample d at s along it (s at least 1e-3), t its height
+// above the receiver's tangent plane (sdflang/shading.py, penumbra): a = k*d/s over b = k*t/s,
+// both clamped to [0, 1], where a < b, else 1 (no penumbra from the surface the ray leaves)
+FN VT penumbra(float k, VT d, VT s, VT t) {
+    VT a = vclamp(k * d / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f);
+    VT b = vclamp(k * t / vmax(s, (VT)(1e-3f)), 0.0f, 1.0f);
+    VI under = VM(a < b);
+    return VSEL((VT)(1.0f), a / VSEL((VT)(1.0f), b, under), under);
+}
 
 // the floor's own steps of shadow rays (sdflang/shading.py, floor_steps), for rays at
 // (x, y, z), s along them, moving along (lx, ly, lz) towards a light at ld with `used` steps
 // taken: how many of the next samples are steps by the one top-level plane's height (every
-// other shape, never nearer than the box, is farther), *last the last of them and *hl the
-// plane's height there. The samples follow s' = s + h0 + c*s.
+// other shape, never nearer than the box, is farther), *last the last of them, *hl the
+// plane's height there and *pen the least penumbra term of them (softness k, the receiver's
+// tangent plane at height off + lam*s). The samples follow s' = s + h0 + c*s.
 FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s, VT ld,
-                  VI used, float eps, VT *last, VT *hl) {
+                  VI used, float eps, float k, VT off, VT lam, VT *last, VT *hl, VT *pen) {
     constant float *E = U + U_ESC;
     constant float *P = E + 9;
     VT h = x * P[0] + y * P[1] + z * P[2] - P[3];
@@ -132,6 +142,7 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
     VI ok = VM(b > h) & VM(c >= eps) & VM(h0 >= eps) & VM(s >= 1e-3f) & (used < SHADOW_STEPS);
     *last = s;
     *hl = h;
+    *pen = (VT)(1.0f);
     if (!VANY(ok))
         return (VI)(0);
     VI ahead = VM(g < c);  // the box's lower bound meets the plane's height at s + reach
@@ -143,6 +154,7 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
     VI m = (VI)(0), go = ok;
     for (int i = 0; i < SHADOW_STEPS && VANY(go); i++) {
         *last = VSEL(*last, cur, go);
+        *pen = VSEL(*pen, vmin(*pen, penumbra(k, h0 + c * cur, cur, off + lam * cur)), go);
         m -= go;
         VT next = cur * c1 + h0;
         go &= VM(next <= end) & VM(next < ld) & (used + m < SHADOW_STEPS);
@@ -400,7 +412,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         constant float *L = U + U_LIGHTS + l * LIGHT_STRIDE;
         const int point = L[0] != 0.0f;
         VT Lx[PACKETS], Ly[PACKETS], Lz[PACKETS], ldist[PACKETS], lam[PACKETS];
-        VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS];
+        VT sx[PACKETS], sy[PACKETS], sz[PACKETS], st[PACKETS], vis[PACKETS], soff[PACKETS];
         VI sact[PACKETS], sused[PACKETS];  // active; steps taken, evaluated or the floor's
 #define LIGHT_SETUP(k)                                                                     \
         if (point) {                                                                       \
@@ -418,6 +430,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             VT off = SHADOW_OFFSET_REL * eps * vmax(t[k], (VT)(1.0f)) + 1e-3f;             \
             sx[k] = px[k] + nx[k] * off; sy[k] = py[k] + ny[k] * off;                      \
             sz[k] = pz[k] + nz[k] * off;                                                   \
+            soff[k] = off;                                                                 \
         }                                                                                  \
         st[k] = (VT)(0.0f); sused[k] = (VI)(0);                                            \
         vis[k] = (VT)(1.0f);
@@ -433,7 +446,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
             if (shadows == 2)                                                              \
-                vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, d, st[k])), sact[k]);    \
+                vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, d, st[k],                \
+                                                            soff[k] + lam[k] * st[k])), sact[k]); \
             st[k] = VSEL(st[k], st[k] + d, sact[k]);                                       \
             sused[k] -= sact[k];                                                           \
             sact[k] &= VM(st[k] < LD) & (sused[k] < SHADOW_STEPS);                         \
@@ -447,18 +461,31 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
                                  VM(soft * lb >= vis[k]));                                 \
                 }                                                                          \
                 if (on_floor && VANY(sact[k])) {                                           \
-                    VT last, hl;                                                           \
+                    VT last, hl, pen;                                                      \
                     VI m = floor_steps(U, qx, qy, qz, LX, LY, LZ, st[k], LD, sused[k], eps, \
-                                       &last, &hl);                                        \
+                                       soft, soff[k], lam[k], &last, &hl, &pen);           \
                     VI jl = sact[k] & (m > 0);                                             \
                     if (shadows == 2)                                                      \
-                        vis[k] = VSEL(vis[k], vmin(vis[k], penumbra(soft, hl, last)), jl); \
+                        vis[k] = VSEL(vis[k], vmin(vis[k], pen), jl);                      \
                     st[k] = VSEL(st[k], last + hl, jl);                                    \
                     sused[k] = VSEL(sused[k], sused[k] + m, jl);                           \
                     sact[k] &= ~(jl & (VM(st[k] >= LD) | (sused[k] >= SHADOW_STEPS)));     \
                 }                                                                          \
             }                                                                              \
             any_active |= sact[k];                                                         \
+        }
+// a soft shadow ray that reached its point light: the penumbra term of the ray's point at the
+// light's distance as well (the last sample short of the light is no sample of the light's
+// own surroundings, and which one it is jumps from pixel to pixel)
+#define LIGHT_END(k)                                                                       \
+        {                                                                                  \
+            VI at = hit[k] & VM(lam[k] > 0.0f) & VM(vis[k] > 0.0f) & VM(st[k] >= ldist[k]); \
+            if (VANY(at)) {                                                                \
+                VT d = scene_dist(sx[k] + Lx[k] * ldist[k], sy[k] + Ly[k] * ldist[k],      \
+                                  sz[k] + Lz[k] * ldist[k], SCENE_ARGS);                   \
+                VT e = penumbra(soft, d, ldist[k], soff[k] + lam[k] * ldist[k]);           \
+                vis[k] = VSEL(vis[k], vmin(vis[k], e), at);                                \
+            }                                                                              \
         }
 // a directional light's direction is uniform: scalars keep the loop's registers for the rays
 #define SHADOW_STEP_DIR(k) SHADOW_BODY(k, L[1], L[2], L[3], tmax)
@@ -471,6 +498,9 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         }
         if (point) {
             SHADOW_MARCH(SHADOW_STEP_POINT)
+            if (shadows == 2) {
+                FOR_PACKETS(LIGHT_END)
+            }
         } else {
             SHADOW_MARCH(SHADOW_STEP_DIR)
         }
@@ -505,20 +535,27 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #define IOTA VIOTA
 
 // a 2D scene seen through the camera: each ray meets the plane z = 0, where the shape shows
-// its material colour (unlit); elsewhere the background. Same arguments as the 3D render.
+// its material colour (unlit); elsewhere the background. Without a camera (U[U_FLAT + 2 or 3] > 0)
+// the scene is shown flat: pixel (i, j) shows the point of the window (sdflang/shading.py,
+// flat_view) fitted to the image's aspect, at (u, v) = (2*(i+0.5)/W - 1, 1 - 2*(j+0.5)/H) of its
+// half-extents, on a background graded by v; depth 1. Same arguments as the 3D render.
 SDF_KERNEL
 kernel void render(global float *restrict rgba, global float *restrict aov,
                    constant float *U, global const float *restrict T, int W, int H, int ox,
                    int oy, int tw, int th, int max_steps, int want_aov) {
     const int gx = get_global_id(0), gy = get_global_id(1);
     const float tan_half = U[U_TAN], aspect = (float)W / (float)H;
+    const int flat = U[U_FLAT + 2] > 0.0f || U[U_FLAT + 3] > 0.0f;
+    const float hh = fmax(U[U_FLAT + 3], U[U_FLAT + 2] / aspect), hw = hh * aspect;
     const VI lx = IOTA % TX + (ox + gx * TX);
     (void)max_steps;
     for (int k = 0; k < PACKETS; k++) {
         const VI ly = IOTA / TX + (oy + (gy * PACKETS + k) * TY);
         VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
-        VT u = (2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f) * aspect * tan_half;
-        VT v = (1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H) * tan_half;
+        VT fu = 2.0f * (VCONVF(lx) + 0.5f) / (float)W - 1.0f;
+        VT fv = 1.0f - 2.0f * (VCONVF(ly) + 0.5f) / (float)H;
+        VT u = fu * aspect * tan_half;
+        VT v = fv * tan_half;
         VT rx = U[U_FWD] + u * U[U_RIGHT] + v * U[U_UP];
         VT ry = U[U_FWD + 1] + u * U[U_RIGHT + 1] + v * U[U_UP + 1];
         VT rz = U[U_FWD + 2] + u * U[U_RIGHT + 2] + v * U[U_UP + 2];
@@ -528,14 +565,23 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         VI front = VM(rz != 0.0f) & VM(t > 0.0f);
         t = VSEL((VT)(0.0f), t, front);
         VT px = U[U_EYE] + rx * t, py = U[U_EYE + 1] + ry * t;
+        VT s = 0.5f * (ry + 1.0f);
+        VT nside = (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f);
+        if (flat) {
+            px = U[U_FLAT] + fu * hw;
+            py = U[U_FLAT + 1] + fv * hh;
+            front = (VI)(-1);
+            t = (VT)(1.0f);
+            s = 0.5f * (fv + 1.0f);
+            nside = (VT)(1.0f);
+        }
         VT cr, cg, cb, sp, sh;
         VT d = scene_mat(px, py, SCENE_ARGS, &cr, &cg, &cb, &sp, &sh);
         VI hit = front & VM(d < 0.0f);
-        VT s = 0.5f * (ry + 1.0f);
         VT r = VSEL(U[U_BG_BOTTOM] + (U[U_BG_TOP] - U[U_BG_BOTTOM]) * s, cr, hit);
         VT g = VSEL(U[U_BG_BOTTOM + 1] + (U[U_BG_TOP + 1] - U[U_BG_BOTTOM + 1]) * s, cg, hit);
         VT b = VSEL(U[U_BG_BOTTOM + 2] + (U[U_BG_TOP + 2] - U[U_BG_BOTTOM + 2]) * s, cb, hit);
-        VT nz = VSEL((VT)(0.0f), (VT)(U[U_EYE + 2] < 0.0f ? -1.0f : 1.0f), hit);
+        VT nz = VSEL((VT)(0.0f), nside, hit);
         VT depth = VSEL((VT)(INFINITY), t, hit);
         VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
         float fr[LANES], fg[LANES], fb[LANES], fa[LANES], fd[LANES], fz[LANES];

@@ -97,15 +97,18 @@ def occlusion(field: Field, root, p, n):
     return np.clip(1.0 - 3.0 * occ, 0.0, 1.0)
 
 
-def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None):
-    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows. A
-    hard shadow ray that has left everything behind (`escape`, shading.shadow_escape) stops,
-    and so does a soft one that no later step can darken (shading.settled); the floor's own
-    steps are taken in one go (shading.floor_steps)."""
+def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None, point=False):
+    """1 where the light reaches p, 0 in shadow, a penumbra in between for soft shadows: the
+    least penumbra term (shading.penumbra) of the ray's samples and, for a `point` light the
+    ray reaches, of the light's own position. A hard shadow ray that has left everything
+    behind (`escape`, shading.shadow_escape) stops, and so does a soft one that no later step
+    can darken (shading.settled); the floor's own steps are taken in one go
+    (shading.floor_steps)."""
     vis = np.ones(len(p))
     if mode == 0:
         return vis
     off = SHADOW_OFFSET_REL * eps * np.maximum(t, 1.0) + 1e-3
+    lam = np.maximum(np.sum(n * L, axis=1), 0.0)  # the ray's slope over the tangent plane
     s0 = p + n * off[:, None]
     st = np.zeros(len(p))
     act = np.ones(len(p), bool)
@@ -121,7 +124,7 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         vis[idx[blocked]] = 0.0
         go, dg = idx[~blocked], d[~blocked]
         if mode == 2:
-            vis[go] = np.minimum(vis[go], penumbra(softness, dg, st[go]))
+            vis[go] = np.minimum(vis[go], penumbra(softness, dg, st[go], off[go] + lam[go] * st[go]))
         st[go] += dg
         act[idx[blocked]] = False
         act[go[(st[go] >= ldist[go]) | (used[go] >= SHADOW_STEPS)]] = False
@@ -136,14 +139,20 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None)
         act[live[gone]] = False
         if floor:
             live, q = live[~gone], q[~gone]
-            m, last, h = floor_steps(q, L[live], st[live], ldist[live], used[live], eps, escape,
-                                     SHADOW_STEPS)
-            jl, m, last, h = live[m > 0], m[m > 0], last[m > 0], h[m > 0]
+            m, last, h, pen = floor_steps(q, L[live], st[live], ldist[live], used[live], eps,
+                                          escape, SHADOW_STEPS, softness, off[live], lam[live])
+            jl, m, last, h, pen = live[m > 0], m[m > 0], last[m > 0], h[m > 0], pen[m > 0]
             if mode == 2:
-                vis[jl] = np.minimum(vis[jl], penumbra(softness, h, last))
+                vis[jl] = np.minimum(vis[jl], pen)
             st[jl] = last + h
             used[jl] += m
             act[jl[(st[jl] >= ldist[jl]) | (used[jl] >= SHADOW_STEPS)]] = False
+    if mode == 2 and point:  # the light's own position, where the ray reached it
+        at = np.nonzero((vis > 0) & (st >= ldist))[0]
+        if len(at):
+            d = field.distance(root, s0[at] + L[at] * ldist[at, None])
+            vis[at] = np.minimum(vis[at], penumbra(softness, d, ldist[at],
+                                                   off[at] + lam[at] * ldist[at]))
     return vis
 
 
@@ -188,7 +197,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
                                       ldist[lit], mode, eps, float(render["shadow_softness"]),
-                                      escape)
+                                      escape, point=kind == 1)
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
             h = L - dirs[idx]
@@ -210,24 +219,52 @@ def render(scene, width: int, height: int, params: dict, render: dict):
     return rgba, aov.reshape(height, width, 5)
 
 
+def flat_points(view, width: int, height: int):
+    """The points (H*W, 2) a flat 2D view shows at the pixel centres, and each pixel's height
+    in the image, from -1 (the bottom) to 1 (the top) (shading.flat_view: the window fitted to
+    the image's aspect, centred)."""
+    cx, cy, bw, bh = view
+    aspect = width / height
+    hh = max(bh, bw / aspect)
+    u = 2 * (np.arange(width) + 0.5) / width - 1
+    v = 1 - 2 * (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    uu, vv = uu.reshape(-1), vv.reshape(-1)
+    return np.stack([cx + uu * (hh * aspect), cy + vv * hh], axis=1), vv
+
+
 def render_2d(scene, width: int, height: int, params: dict):
-    """A 2D scene through the camera: rays meet the plane z = 0; inside a shape the pixel shows
-    its material colour (unlit), elsewhere the background."""
+    """A 2D scene through its camera: rays meet the plane z = 0; inside a shape the pixel shows
+    its material colour (unlit), elsewhere the background. Without a camera the scene is shown
+    flat (shading.flat_view): the same, at the points of the window, on flat_background (a
+    gradient from the bottom row to the top); depth 1 and normal (0, 0, 1) where a shape is."""
     field = Field(params, tracing=True)
-    eye, dirs = primary_rays(scene.settings, params, width, height)
-    dz = dirs[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = -eye[2] / dz
-    front = (dz != 0) & (t > 0)
-    t = np.where(front, t, 0.0)
-    p = eye[None, :2] + dirs[:, :2] * t[:, None]
-    d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
-    hit = front & (d < 0)
-    top, bottom = (vec(c, params) for c in scene.settings.background)
-    rgb = bottom + (top - bottom) * (0.5 * (dirs[:, 1:2] + 1))
-    rgb[hit] = albedo[hit]
-    n = np.zeros((len(p), 3))
-    n[hit, 2] = -1.0 if eye[2] < 0 else 1.0
+    view = shading.flat_view(scene)
+    if view is not None:
+        p, v = flat_points(view, width, height)
+        d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
+        hit = d < 0
+        top, bottom = (vec(c, params) for c in shading.flat_background(scene))
+        rgb = bottom + (top - bottom) * (0.5 * (v[:, None] + 1))
+        rgb[hit] = albedo[hit]
+        n = np.zeros((len(p), 3))
+        n[hit, 2] = 1.0
+        t = np.ones(len(p))
+    else:
+        eye, dirs = primary_rays(scene.settings, params, width, height)
+        dz = dirs[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = -eye[2] / dz
+        front = (dz != 0) & (t > 0)
+        t = np.where(front, t, 0.0)
+        p = eye[None, :2] + dirs[:, :2] * t[:, None]
+        d, (albedo, _, _) = field.material(scene.root, p, default_material(len(p)))
+        hit = front & (d < 0)
+        top, bottom = (vec(c, params) for c in scene.settings.background)
+        rgb = bottom + (top - bottom) * (0.5 * (dirs[:, 1:2] + 1))
+        rgb[hit] = albedo[hit]
+        n = np.zeros((len(p), 3))
+        n[hit, 2] = -1.0 if eye[2] < 0 else 1.0
     rgba = np.concatenate([rgb, hit[:, None] * 1.0], axis=1).reshape(height, width, 4)
     aov = np.concatenate([np.where(hit, t, np.inf)[:, None], n, np.ones((len(p), 1))], axis=1)
     return rgba, aov.reshape(height, width, 5)
