@@ -54,7 +54,7 @@ from sdflang.opencl import runtime
 runtime.get_runtime()
 t1 = time.perf_counter()
 s = sdflang.load(sys.argv[1])
-st = dict(s.settings.render)
+st = s.settings.render
 f = runtime.render(s, int(sys.argv[2]), int(sys.argv[3]), s.param_values(), st, engine=sys.argv[4])
 t2 = time.perf_counter()
 print(t2 - t1 - f.seconds + f.first_tile_s, t2 - t0)

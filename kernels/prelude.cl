@@ -97,4 +97,4 @@ FN VT vmix(VT a, VT b, VT t) { return a + (b - a) * t; }
 #define SCENE_ARGS U, T
 // U[U_CONTRACT] != 0 (the eval kernels): every shape's distance is the contract's own; else (the
 // tracer) a group whose shapes are only bounds is raised to its box distance outside its box
-#define U_CONTRACT 27
+// (U_CONTRACT and the other U_* offsets precede this file: sdflang/opencl/layout.py)

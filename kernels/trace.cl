@@ -5,37 +5,15 @@
 //     VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh)
 // (2D scenes take (x, y) and have no tracer).
 //
-// Everything that may change between frames lives in the uniform buffer U (layout below, kept
-// identical in sdflang/opencl/program.py, uniforms), so a new camera, light or param never
-// rebuilds.
+// Everything that may change between frames lives in the uniform buffer U (its layout:
+// sdflang/opencl/layout.py), so a new camera, light or param never rebuilds.
 // A work-item traces PACKETS packets of TX x TY pixels, interleaved step by step so that the
 // core always has independent work (PoCL does not vectorise across work-items of a kernel with
 // a data-dependent loop; one evaluation is a long dependency chain: docs/rendering.md, Packets).
 
-#define U_EYE 0
-#define U_FWD 3
-#define U_RIGHT 6
-#define U_UP 9
-#define U_TAN 12
-#define U_EPS 13
-#define U_TMAX 14
-#define U_SHADOWS 15
-#define U_SOFT 16
-#define U_AMBIENT 17
-#define U_BG_TOP 18
-#define U_BG_BOTTOM 21
-#define U_NLIGHTS 24
-#define U_AO 25
-#define U_FOG 26
-#define U_FLAT 28  // a 2D scene without a camera, shown flat: [28:30] the window's centre,
-                   // [30:32] its half-extents before fitting the aspect (either > 0: flat)
-#define U_LIGHTS 32
-#define LIGHT_STRIDE 8
-#define U_ESC 96
-#define U_ABOVE 129  // soft shadow rays may stop: the top-level shapes are never nearer than
-                     // their boxes (Escape.above)
-#define U_SPANS 130  // primary rays march only their spans (the same condition)
-#define U_FLOOR 131  // shadow rays take the floor's steps in one go (shading.floor_steps_apply)
+// The U_* offsets and LIGHT_STRIDE are defined before the library, from the table in
+// sdflang/opencl/layout.py (the escape block's fields are read relative to U_ESC: E[1] is
+// U_ESC_BOX, E[2] U_ESC_LO, E[5] U_ESC_HI, E[8] U_ESC_PLANES, E[9 + 4i] plane i).
 
 #ifndef TX
 #define TX 8

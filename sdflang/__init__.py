@@ -1,8 +1,12 @@
 """sdflang: a compiler for a declarative language of signed-distance-field scenes.
 
     scene = sdflang.load("scene.sdf")         # or the source text itself
-    d = scene.eval(points)                     # (N,) signed distances (numpy oracle)
-    c = scene.color(points)                    # (N, 3) linear RGB material colours
+    d = scene.eval(points)                     # (...) signed distances at (..., 3) points
+    c = scene.color(points)                    # (..., 3) linear RGB material colours
+    img = scene.render(320, 180, params={"r": 2})  # (H, W, 4) linear RGBA
+
+Errors in a scene, and bad param values or render settings, raise `SdfError`, whose
+`diagnostics` are `Diagnostic`s; `check` returns them instead.
 """
 from __future__ import annotations
 
@@ -12,3 +16,7 @@ from .scene import BackendUnavailable, Scene
 
 __version__ = "0.1.0"
 __all__ = ["BackendUnavailable", "Diagnostic", "Scene", "SdfError", "check", "load", "__version__"]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

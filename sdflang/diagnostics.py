@@ -185,8 +185,9 @@ class LikelyMistake(Warn):
 
 
 class SdfError(Exception):
-    """Raised by the front end: carries every diagnostic found (at least one), and the warnings
-    met before the front end stopped."""
+    """An error in a scene, or in what was asked of it (a param value, a render setting):
+    `diagnostics` holds every diagnostic found (at least one), `warnings` the warnings met
+    before the front end stopped; `str(e)` is the diagnostics' text."""
 
     def __init__(self, diagnostics: list[Diagnostic], warnings=()):
         self.diagnostics = list(diagnostics)

@@ -12,10 +12,15 @@ from .scene import Scene
 from .syntax.reader import check_text, decode, parse
 
 
+def is_path(src) -> bool:
+    """Whether `load` takes `src` for a file's path: a PathLike, or a str that ends in `.sdf`
+    and has no newline (every other str is source text)."""
+    return isinstance(src, os.PathLike) or (isinstance(src, str) and "\n" not in src
+                                            and src.endswith(".sdf"))
+
+
 def _source_of(src: str | os.PathLike, name: str | None):
-    if isinstance(src, os.PathLike) or (isinstance(src, str) and "\n" not in src
-                                         and len(src) < 4096 and src.endswith(".sdf")
-                                         and Path(src).is_file()):
+    if is_path(src):
         path = Path(src)
         try:
             data = path.read_bytes()
@@ -31,8 +36,12 @@ def _front(source: dg.Source, path: Path | None) -> Scene:
 
 
 def load(src: str | os.PathLike, name: str | None = None) -> Scene:
-    """Parse and elaborate a scene: `src` is a path (a Path, or a str naming an existing .sdf
-    file) or the source text itself. Raises SdfError with every diagnostic found."""
+    """Parse and elaborate a scene into a `Scene`.
+
+    `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline) or
+    else the source text itself; `name` is the file name diagnostics show (default: the path,
+    or `<input>` for text). A path that cannot be read, and every error in the scene, raise
+    `SdfError` carrying all the diagnostics found (`e.diagnostics`)."""
     source, path = _source_of(src, name)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
     # collector's passes over them cost a fifth of a big scene's time
@@ -49,7 +58,9 @@ def load(src: str | os.PathLike, name: str | None = None) -> Scene:
 
 
 def check(src: str | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
-    """Every diagnostic of a scene (an empty list when it is fine)."""
+    """Every diagnostic of a scene, `src` and `name` as for `load`: a list of `Diagnostic`
+    (empty when the scene is fine); `str(d)` or `d.render()` gives the text the command line
+    prints."""
     try:
         load(src, name)
     except dg.SdfError as e:

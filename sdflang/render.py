@@ -17,24 +17,23 @@ class Rendered:
     aov: np.ndarray | None  # (H, W, 5): t (inf on a miss), normal xyz, steps
     seconds: float
     device: str
-    settings: dict
+    settings: object  # the RenderSettings used, resolved for the params
     display: bool = False  # a debug view: display values, not linear light
     engine: str = ""  # OpenCL: "compiled" or "tape"
 
 
-def merged_settings(scene, **overrides) -> dict:
-    """The scene's render settings with the `overrides` that are not None. A width given
-    without a height (or a height without a width) keeps the scene's aspect ratio."""
-    st = dict(scene.settings.render)
+def merged_settings(scene, params: dict | None = None, **overrides):
+    """The scene's RenderSettings with `overrides` (None: the scene's value), validated
+    (SdfError), resolved for the param values `params` (default: the params' defaults). A width
+    given without a height (or a height without a width) keeps the scene's aspect ratio."""
+    base = scene.settings.render
+    st = base.overridden(**overrides)
     w, h = overrides.get("width"), overrides.get("height")
     if w is not None and h is None:
-        overrides["height"] = max(1, round(w * st["height"] / st["width"]))
+        st = st.overridden(height=max(1, round(st.width * base.height / base.width)))
     elif h is not None and w is None:
-        overrides["width"] = max(1, round(h * st["width"] / st["height"]))
-    for k, v in overrides.items():
-        if v is not None:
-            st[k] = v
-    return st
+        st = st.overridden(width=max(1, round(st.height * base.width / base.height)))
+    return st.resolved(scene.param_values() if params is None else params)
 
 
 def _downsample(img: np.ndarray, n: int) -> np.ndarray:
@@ -72,7 +71,7 @@ def view_image(view: str, scene, rgba, aov, st, params, backend, device,
         far = t.max() if hit.any() else 1.0
         out[..., :3] = np.where(hit, 1.0 - np.log1p(t) / max(np.log1p(far), 1e-30), 0.0)[..., None]
     elif view == "steps":
-        s = np.clip(aov[..., 4] / float(st["max_steps"]), 0.0, 1.0)
+        s = np.clip(aov[..., 4] / float(st.max_steps), 0.0, 1.0)
         out[..., 0] = np.clip(2 * s, 0, 1)
         out[..., 1] = np.clip(2 - np.abs(4 * s - 2), 0, 1) * 0.8
         out[..., 2] = np.clip(1 - 2 * s, 0, 1)
@@ -99,7 +98,10 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
            aov=False, device=None, progress=None, view="beauty", engine=None,
            **settings) -> Rendered:
     """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`.
-    `engine` (OpenCL only): auto, compiled or tape."""
+    `settings` override the scene's render settings (settings.RenderSettings; SdfError for an
+    unknown one or a bad value); `engine` (OpenCL only): auto, compiled or tape."""
+    if view not in VIEWS:
+        raise ValueError(f"unknown view `{view}` (one of {', '.join(VIEWS)})")
     if view != "beauty":
         r = render(scene, width=width, height=height, aa=1, params=params, backend=backend,
                    aov=True, device=device, progress=progress, engine=engine, **settings)
@@ -107,9 +109,9 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
         img = view_image(view, scene, r.rgba, r.aov, r.settings, values, backend, device, engine)
         return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True,
                         r.engine)
-    st = merged_settings(scene, width=width, height=height, aa=aa, **settings)
-    w, h, n = int(st["width"]), int(st["height"]), int(st["aa"])
     values = scene.param_values(params)
+    st = merged_settings(scene, values, width=width, height=height, aa=aa, **settings)
+    w, h, n = st.width, st.height, st.aa
     t0 = time.perf_counter()
     if backend == "python":
         from .deep import run_deep
@@ -130,7 +132,7 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     else:
         raise ValueError(f"unknown back end `{backend}`")
     rgba = _downsample(rgba, n)  # a fresh array (or the frame's own): changed in place
-    exposure, tonemap = float(st["exposure"]), st["tonemap"]
+    exposure, tonemap = st.exposure, st.tonemap
     if exposure != 1.0 or tonemap != "none":  # else the image is already final
         from .shading import tone
 

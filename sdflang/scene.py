@@ -32,6 +32,17 @@ BACKENDS = ("python", "opencl")
 
 @dataclass
 class Scene:
+    """A loaded scene (made by `sdflang.load`): its shapes, params and settings.
+
+    - `eval(points)` / `color(points)`: the signed distances and material colours at points
+      of shape (..., dim); `render(width, height, ...)`: an RGBA image; `opencl_source()`:
+      the scene as one self-contained OpenCL C file.
+    - `dim` is 3, or 2 for a 2D scene; `params` maps each param's name to its declaration
+      (`ParamInfo`: default, range); `param_values(overrides)` checks a set of values;
+      `settings` holds the camera, lights, background and the render settings
+      (`settings.render`, a frozen `RenderSettings`).
+    """
+
     root: Node | None
     dim: int
     params: dict
@@ -79,13 +90,12 @@ class Scene:
 
     # ------------------------------------------------------------------ evaluation
     def _points(self, points) -> np.ndarray:
+        """`points` (..., dim) as float64 (N, dim); ValueError for another shape."""
         p = np.asarray(points, dtype=np.float64)
-        if p.ndim == 1 and p.shape[0] == self.dim:
-            p = p[None, :]
-        if p.ndim != 2 or p.shape[1] != self.dim:
-            raise ValueError(f"points must be an (N, {self.dim}) array for this {self.dim}D scene, "
-                             f"not {p.shape}")
-        return p
+        if p.ndim == 0 or p.shape[-1] != self.dim:
+            raise ValueError(f"points must be an (..., {self.dim}) array for this {self.dim}D "
+                             f"scene, not {p.shape}")
+        return p.reshape(-1, self.dim)
 
     def _need_root(self):
         if self.root is None:
@@ -93,18 +103,30 @@ class Scene:
 
     def eval(self, points, params: dict | None = None, backend: str = "python",
              device: str | None = None, engine: str | None = None) -> np.ndarray:
-        """Signed distances at points (N, dim): float64 from python, float32 from opencl
-        (`engine`: auto, compiled or tape)."""
+        """The signed distances at `points`, an array-like of shape (..., dim) (dim 3, or 2 for
+        a 2D scene): an array of shape (...), float64 from the python back end (the oracle),
+        float32 from opencl.
+
+        `params` maps param names to values (a number, or a sequence for a vector param); the
+        others keep their defaults. An unknown param, a value of the wrong size or out of its
+        range, or one that makes an argument invalid raises SdfError; points of another shape
+        raise ValueError. `device` and `engine` (auto, compiled or tape) choose how opencl
+        runs."""
         return self._evaluate(points, params, backend, device, color=False, engine=engine)
 
     def color(self, points, params: dict | None = None, backend: str = "python",
               device: str | None = None, engine: str | None = None) -> np.ndarray:
-        """Linear RGB material colour (N, 3) at points, after the boolean rules."""
+        """The linear RGB material colour at `points` (..., dim), after the boolean rules: an
+        array of shape (..., 3). The arguments are those of `eval`."""
         return self._evaluate(points, params, backend, device, color=True, engine=engine)
 
     def _evaluate(self, points, params, backend, device, color: bool, engine=None) -> np.ndarray:
         self._need_root()
-        p = self._points(points)
+        lead = np.shape(points)[:-1]
+        out = self._evaluate_flat(self._points(points), params, backend, device, color, engine)
+        return out.reshape(lead + out.shape[1:])
+
+    def _evaluate_flat(self, p, params, backend, device, color: bool, engine) -> np.ndarray:
         values = self.param_values(params)
         if backend == "python":
             from .deep import run_deep
@@ -119,15 +141,23 @@ class Scene:
             return evaluate(self, p, values, color=color, device=device, engine=engine)
         _unavailable(backend)
 
-    def render(self, width=None, height=None, backend: str = "opencl", params=None, aa=None,
-               **settings) -> np.ndarray:
-        """The image (H, W, 4): linear RGB and coverage; settings default to the scene's."""
+    def render(self, width: int | None = None, height: int | None = None,
+               backend: str = "opencl", params: dict | None = None, aa: int | None = None,
+               device: str | None = None, engine: str | None = None, **settings) -> np.ndarray:
+        """Render the scene: an (H, W, 4) float array of linear RGB and coverage (A), float32
+        from opencl, float64 from python.
+
+        `width`, `height`, `aa` and `**settings` override the scene's `render(...)` settings
+        (by the names of the language's `render` setting, e.g. `shadows="hard"`, `fog=0.1`;
+        `settings.RenderSettings.names()` lists them); `params` maps param names to values.
+        An unknown setting or a bad value raises SdfError (with a did-you-mean), as on the
+        command line; `device` and `engine` (auto, compiled, tape) choose how opencl runs."""
         self._need_root()
         if backend not in BACKENDS:
             _unavailable(backend)
         from .render import render
         return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
-                      **settings).rgba
+                      device=device, engine=engine, **settings).rgba
 
     def opencl_source(self) -> str:
         """One self-contained OpenCL C file: library, this scene's functions, tracer, kernels."""

@@ -1,14 +1,25 @@
 """Scene settings (camera, lights, background, render): validated values with their defaults.
 
 Numbers and vectors are stored as tuples of components, each a float or an `ir.Sym` when it
-depends on a param (the camera and lights can be animated without rebuilding a kernel).
+depends on a param (the camera, the lights and the render settings the kernels read at run time
+can be animated without rebuilding a kernel).
+
+`RenderSettings` is the one record of the render settings, its fields made from the spec
+table's `render` entry: the scene file gives them, the command line and the API override them
+(`overridden`, validated against the same table), and both back ends read its `resolved` form.
 """
 from __future__ import annotations
 
+import dataclasses
+import math
+import numbers
 from dataclasses import dataclass, field
 
-from . import spec
+import numpy as np
+
+from . import diagnostics as dg, spec
 from .builtins import Bound, default_value
+from .ir import Sym, eval_sym
 from .values import BoolV, EnumV, Num
 
 DEFAULT_LIGHT_DIRECTION = (-0.5, -1.0, -0.4)
@@ -36,12 +47,100 @@ def _plain(v):
     return v
 
 
+_RENDER = spec.BY_NAME["render"]
+_PY_TYPES = {"count": int, "num": float, "bool": bool}
+_COUNT = {p.name: p.type == "count" for p in _RENDER.params}
+
+
+def _render_field(p: spec.P):
+    kind = _PY_TYPES.get(p.type, str)  # an enum is its word
+    return p.name, kind, field(default=kind(p.default), metadata={"spec": p})
+
+
+class _RenderBase:
+    """Methods of RenderSettings (its fields come from the spec table)."""
+
+    __slots__ = ()
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    def items(self) -> list[tuple[str, object]]:
+        """(name, value) of every setting, in the spec table's order."""
+        return [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)]
+
+    def overridden(self, **overrides) -> "RenderSettings":
+        """A copy with `overrides` (None: keep the value); raises SdfError (UsageErr) for an
+        unknown name, with a did-you-mean, or for a value the spec table refuses."""
+        given = {k: v for k, v in overrides.items() if v is not None}
+        for name, value in given.items():
+            given[name] = _checked(name, value)
+        return dataclasses.replace(self, **given) if given else self
+
+    def resolved(self, params: dict) -> "RenderSettings":
+        """A copy in which every setting that depends on a param has its value for `params`."""
+        memo: dict = {}
+        new = {f.name: float(eval_sym(getattr(self, f.name), params, memo))
+               for f in dataclasses.fields(self) if isinstance(getattr(self, f.name), Sym)}
+        return dataclasses.replace(self, **new) if new else self
+
+
+RenderSettings = dataclasses.make_dataclass(
+    "RenderSettings", [_render_field(p) for p in _RENDER.params], bases=(_RenderBase,),
+    frozen=True)
+RenderSettings.__module__ = __name__
+RenderSettings.__doc__ = ("The render settings (the spec table's `render` entry): "
+                          + ", ".join(f"{p.name} ({p.type})" for p in _RENDER.params)
+                          + ". A number setting may be an `ir.Sym` (it depends on a param) "
+                          "until `resolved`.")
+
+
+def _usage(message: str, help: str | None = None):
+    return dg.SdfError([dg.UsageErr(None, message, help=help)])
+
+
+def _checked(name: str, value):
+    """An override of the render setting `name` as its field's type, or SdfError."""
+    p = next((q for q in _RENDER.params if q.name == name), None)
+    if p is None:
+        hint = dg.similar(name, RenderSettings.names())
+        elsewhere = [e.name for e in spec.ENTRIES if e.kind == "setting" and e.name != "render"
+                     and any(q.name == name for form in e.forms for q in form)]
+        if hint:
+            help = f"did you mean `{hint}`?"
+        elif elsewhere:
+            help = f"`{name}` is set in the scene, by `{elsewhere[0]}({name} = …)`"
+        else:
+            help = "the render settings are: " + ", ".join(RenderSettings.names())
+        raise _usage(f"`{name}` is not a render setting", help)
+    what = f"the render setting `{name}`"
+    if p.type.startswith("enum:"):
+        words = spec.enum_words(p.type)
+        if isinstance(value, str) and value in words:
+            return value
+        hint = dg.similar(value, words) if isinstance(value, str) else None
+        raise _usage(f"{what} must be one of " + ", ".join(f"`{w}`" for w in words) + f", not {value!r}",
+                     f"did you mean `{hint}`?" if hint else None)
+    if p.type == "bool":
+        if isinstance(value, bool):
+            return value
+        raise _usage(f"{what} must be True or False, not {value!r}")
+    number = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    if not number or not math.isfinite(value):
+        raise _usage(f"{what} must be a number, not {value!r}")
+    msg = p.check((float(value),)) if p.check else None
+    if msg:
+        raise _usage(f"{what} {msg}, not {value!r}")
+    return int(value) if p.type == "count" else float(value)
+
+
 @dataclass
 class Settings:
     camera: dict = field(default_factory=lambda: {k: _plain(v) for k, v in _defaults("camera").items()})
     lights: list = field(default_factory=list)
     background: tuple = ((0.6, 0.75, 0.95), (0.6, 0.75, 0.95))  # (top, bottom)
-    render: dict = field(default_factory=lambda: {k: _plain(v) for k, v in _defaults("render").items()})
+    render: RenderSettings = field(default_factory=RenderSettings)
     given: set = field(default_factory=set)
 
     def all_lights(self) -> list[Light]:
@@ -60,9 +159,6 @@ class Settings:
             self.lights.append(Light(kind, vec, v["color"], v["intensity"]))
         elif name == "background":
             self.background = (v["color"], v["color"]) if b.form == 0 else (v["top"], v["bottom"])
-        elif name == "render":
-            for k, x in v.items():
-                if k in ("width", "height", "aa", "max_steps"):
-                    x = int(x)
-                self.render[k] = x
+        elif name == "render":  # counts are compile-time values (builtins.coerce)
+            self.render = RenderSettings(**{k: int(x) if _COUNT[k] else x for k, x in v.items()})
         self.given.add(name)

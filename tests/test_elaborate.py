@@ -22,9 +22,9 @@ def test_settings_are_stored_with_defaults():
     st = s.settings
     assert st.camera == {"eye": (1.0, 2.0, 3.0), "target": (0.0, 0.0, 0.0),
                          "up": (0.0, 1.0, 0.0), "fov": 60.0}
-    assert st.render["width"] == 320 and st.render["height"] == 360
-    assert st.render["shadows"] == "hard" and st.render["ao"] is False
-    assert st.render["epsilon"] == 1e-4 and st.render["max_steps"] == 256
+    assert st.render.width == 320 and st.render.height == 360
+    assert st.render.shadows == "hard" and st.render.ao is False
+    assert st.render.epsilon == 1e-4 and st.render.max_steps == 256
     kinds = [(li.kind, li.vector, li.intensity) for li in st.all_lights()]
     assert kinds == [("directional", (0.0, -1.0, 0.0), 1.0), ("point", (1.0, 1.0, 1.0), 2.0)]
     assert st.background == ((0.0, 0.0, 1.0), (1.0, 1.0, 1.0))

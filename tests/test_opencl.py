@@ -82,7 +82,7 @@ def _compare_renders(scene, w=160, h=90, aa=1, **kw):
     hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
     assert np.mean(hit_a != hit_b) <= 1e-3 + 1.5 / (w * h)
     both = hit_a & hit_b
-    eps = a.settings["epsilon"]
+    eps = a.settings.epsilon
     ta, tb = a.aov[..., 0][both], b.aov[..., 0][both]
     assert np.all(np.abs(ta - tb) <= 2 * eps * (1 + tb) + 1e-6)
     cos = np.sum(a.aov[..., 1:4] * b.aov[..., 1:4], axis=-1)[both]
@@ -408,20 +408,20 @@ def test_over_relaxation_takes_fewer_steps_and_keeps_the_image(device):
     eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 96, 54)
     field = trace.Field(scene.param_values())
     st = scene.settings.render
-    args = (field, scene.root, eye, dirs, int(st["max_steps"]), st["epsilon"], st["max_distance"])
+    args = (field, scene.root, eye, dirs, st.max_steps, st.epsilon, st.max_distance)
     t1, hit1, steps1 = trace.march(*args, omega=1.0)
     tw, hitw, stepsw = trace.march(*args)
     assert stepsw.sum() < 0.95 * steps1.sum()
     # a ray whose hit changes is one that plain steps could not finish within max_steps (rays
     # grazing the floor near the horizon): over-relaxation ends more of them, on the floor
     changed = hit1 != hitw
-    assert np.all(steps1[changed] == int(st["max_steps"])) and np.all(hitw[changed])
+    assert np.all(steps1[changed] == st.max_steps) and np.all(hitw[changed])
     both = hit1 & hitw
-    assert np.all(np.abs(t1[both] - tw[both]) <= 2 * st["epsilon"] * (1 + t1[both]))
+    assert np.all(np.abs(t1[both] - tw[both]) <= 2 * st.epsilon * (1 + t1[both]))
     # the kernel marches only the rays' spans (shading.ray_spans), like the oracle's render
     from sdflang.shading import ray_spans, shadow_escape
 
-    spans = ray_spans(eye, dirs, shadow_escape(scene), st["epsilon"], st["max_distance"])
+    spans = ray_spans(eye, dirs, shadow_escape(scene), st.epsilon, st.max_distance)
     ts, hits, stepss = trace.march(*args, spans=spans)
     assert stepss.sum() < 0.5 * stepsw.sum()
     assert np.all(hits[hitw])
@@ -573,7 +573,7 @@ def test_kernel_floor_steps_keep_the_image(device, monkeypatch, engine):
 def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, monkeypatch):
     # 1280 x 720: a first band of 36 rows (about FIRST_TILE_PIXELS), then 390-row tiles
     scene = sdflang.load(ROOT / "examples" / "primitives.sdf")
-    st = dict(scene.settings.render)
+    st = scene.settings.render
     params = scene.param_values()
     calls = []
     banded = runtime.render(scene, 1280, 720, params, st, progress=lambda d, t: calls.append((d, t)),
@@ -614,7 +614,7 @@ def test_primary_rays_march_only_their_spans(src):
     eye, dirs = trace.primary_rays(scene.settings, scene.param_values(), 160, 90)
     field = trace.Field(scene.param_values(), tracing=True)
     st = scene.settings.render
-    eps, tmax, max_steps = st["epsilon"], st["max_distance"], int(st["max_steps"])
+    eps, tmax, max_steps = st.epsilon, st.max_distance, st.max_steps
     args = (field, scene.root, eye, dirs, max_steps, eps, tmax)
     spans = ray_spans(eye, dirs, esc, eps, tmax)
     t0, hit0, steps0 = trace.march(*args)

@@ -110,7 +110,7 @@ def _warm(scene, engine: str, device: str | None) -> None:
     rt.program(scene, engine="tape", keep=True)  # the interpreter: kept whichever is built
     rt.program(scene, engine=engine, keep=True)
     params = scene.param_values()
-    runtime.render(scene, 8, 6, params, dict(scene.settings.render), device, aov=False,
+    runtime.render(scene, 8, 6, params, scene.settings.render, device, aov=False,
                    engine=engine)
     runtime.evaluate(scene, np.zeros((16, scene.dim)), params, device=device, engine=engine)
     mark_built(source_of(scene, engine)[1])  # (the build marks it; so does a program in memory)

@@ -14,15 +14,12 @@ from .. import shading
 from ..shading import (AMBIENT, SHADOW_MODES, camera_basis, flat_background, flat_view, lights,
                        shadow_escape, vec)
 from .codegen import SCENE_BASE, Emitted, emit_scene
+from .layout import FIELDS, LIGHT_STRIDE, describe, defines as layout_defines
 from .tape import DEPTH, Tape, TooDeep, defines, encode
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 TRACER = "trace.cl"
 INTERPRETER = "tape.cl"
-LIGHT_BASE, LIGHT_STRIDE = 32, 8
-U_FLAT = 28  # U[28:32]: a flat 2D view's centre and half-extents (either > 0: flat; shading.flat_view)
-U_CONTRACT = 27  # 1: the contract's distances (eval kernels), 0: the tracer's (kernels/prelude.cl)
-ESC_BASE = 96  # U[96:136]: where shadow rays may stop (kernels/trace.cl, U_ESC)
 # lanes -> (TX, TY, PACKETS): a work-item traces PACKETS packets of TX x TY pixels, one pixel a
 # lane: 8 x 2 with 16 lanes (AVX-512), 8 x 1 with 8 (AVX2); three packets interleaved step by step
 # keep the core busy (docs/rendering.md, "Packets")
@@ -170,6 +167,8 @@ def scene_tape(scene) -> Tape:
 
 def _library(header: str) -> list[str]:
     parts = [header] if header else []
+    parts.append("// ---- the uniform buffer's offsets (sdflang/opencl/layout.py)\n"
+                 + layout_defines())
     for name in LIBRARY:
         parts.append(f"// ---- kernels/{name}\n" + read_text("kernels", name))
     return parts
@@ -198,45 +197,50 @@ def tape_values(scene, params: dict) -> np.ndarray:
     return scene_tape(scene).values(params)
 
 
-def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.ndarray:
-    """The uniform buffer U (float32): the tracer's header (kernels/trace.cl) then, for the
-    compiled engine, the scene's param-dependent slots (the tape carries its own)."""
+def uniforms(scene, params: dict, render, engine: str = "compiled") -> np.ndarray:
+    """The uniform buffer U (float32): the tracer's header (opencl/layout.py) then, for the
+    compiled engine, the scene's param-dependent slots (the tape carries its own). `render`:
+    the scene's RenderSettings, resolved for `params`."""
     slots = scene_code(scene).slots if engine == "compiled" else ()
     u = np.zeros(SCENE_BASE + len(slots), dtype=np.float64)
+
+    def put(name, value, at=0):
+        f = FIELDS[name]
+        u[f.at + at:f.at + at + np.size(value)] = value
+
     st = scene.settings
     eye, fwd, right, up, tan_half = camera_basis(st, params)
-    u[0:3], u[3:6], u[6:9], u[9:12], u[12] = eye, fwd, right, up, tan_half
-    u[13] = render["epsilon"]
-    u[14] = render["max_distance"]
-    u[15] = SHADOW_MODES[render["shadows"]]
-    u[16] = render["shadow_softness"]
-    u[17] = AMBIENT
+    for name, v in (("EYE", eye), ("FWD", fwd), ("RIGHT", right), ("UP", up), ("TAN", tan_half),
+                    ("EPS", render.epsilon), ("TMAX", render.max_distance),
+                    ("SHADOWS", SHADOW_MODES[render.shadows]),
+                    ("SOFT", render.shadow_softness), ("AMBIENT", AMBIENT),
+                    ("AO", float(render.ao)), ("FOG", render.fog)):
+        put(name, v)
     memo: dict = {}
     flat = flat_view(scene)  # a 2D scene without a camera: shown flat (kernels/trace.cl)
     top, bottom = st.background if flat is None else flat_background(scene)
     if flat is not None:
-        u[U_FLAT:U_FLAT + 4] = flat
-    u[18:21] = vec(top, params, memo)
-    u[21:24] = vec(bottom, params, memo)
+        put("FLAT", flat)
+    put("BG_TOP", vec(top, params, memo))
+    put("BG_BOTTOM", vec(bottom, params, memo))
     ls = lights(st, params) if scene.dim == 3 else []
-    u[24] = len(ls)
-    u[25] = 1.0 if render["ao"] else 0.0
-    u[26] = render["fog"]
+    put("NLIGHTS", len(ls))
     for i, (kind, v, rgb) in enumerate(ls):
-        base = LIGHT_BASE + i * LIGHT_STRIDE
-        u[base], u[base + 1:base + 4], u[base + 4:base + 7] = kind, v, rgb
+        put("LIGHTS", (kind, *v, *rgb), i * LIGHT_STRIDE)
     escape = shadow_escape(scene) if scene.dim == 3 else None
     if escape is not None:  # shadow rays' early exit (shading.shadow_escape)
         lo, hi, planes, above = escape
-        u[ESC_BASE] = 1.0
-        u[ESC_BASE + 33] = float(above and shading.SOFT_EXIT)
-        u[ESC_BASE + 34] = float(above and shading.RAY_SPANS)
-        u[ESC_BASE + 35] = float(shading.floor_steps_apply(escape))
+        put("ESC", 1.0)
+        put("ABOVE", float(above and shading.SOFT_EXIT))
+        put("SPANS", float(above and shading.RAY_SPANS))
+        put("FLOOR", float(shading.floor_steps_apply(escape)))
         if lo is not None:
-            u[ESC_BASE + 1], u[ESC_BASE + 2:ESC_BASE + 5], u[ESC_BASE + 5:ESC_BASE + 8] = 1.0, lo, hi
-        u[ESC_BASE + 8] = len(planes)
+            put("ESC_BOX", 1.0)
+            put("ESC_LO", lo)
+            put("ESC_HI", hi)
+        put("ESC_PLANES", len(planes))
         for i, (n, o) in enumerate(planes):
-            u[ESC_BASE + 9 + 4 * i:ESC_BASE + 13 + 4 * i] = (*n, o)
+            put("ESC_PLANE", (*n, o), 4 * i)
     for i, x in enumerate(slots):
         u[SCENE_BASE + i] = float(eval_sym(x, params, memo))
     return u.astype(np.float32)
@@ -245,7 +249,8 @@ def uniforms(scene, params: dict, render: dict, engine: str = "compiled") -> np.
 def standalone_source(scene) -> str:
     """full_source with a header saying how a plain OpenCL host builds and runs it."""
     code = scene_code(scene)
-    u = uniforms(scene, scene.param_values(), scene.settings.render)
+    values = scene.param_values()
+    u = uniforms(scene, values, scene.settings.render.resolved(values))
     slots = ", ".join(f"{x:.9g}" for x in u[SCENE_BASE:]) or "none"
     name = "".join(ch if ch.isprintable() else "?" for ch in scene.source.name)
     header = f"""// Generated by sdflang from {name}: a self-contained OpenCL C 1.2 program.
@@ -261,20 +266,8 @@ def standalone_source(scene) -> str:
 // Build options (all optional): -DLANES=16|8|1 -DTX=8 -DTY=2|1 -DPACKETS=3 (TX*TY = LANES:
 // 16 lanes for AVX-512 CPUs, 8 for AVX2), and -DSDF_TARGET_FIX
 // on x86-64 PoCL (restores inlining of builtins there).
-// The uniform buffer U (floats): [0:3] eye, [3:6] forward, [6:9] right, [9:12] up,
-//   [12] tan(fov/2), [13] epsilon, [14] max distance, [15] shadows (0 none, 1 hard, 2 soft),
-//   [16] shadow softness, [17] ambient, [18:21] background top, [21:24] bottom,
-//   [24] number of lights, [25] ambient occlusion on, [26] fog density, [27] 1 for the
-//   contract's distances (set it for eval_dist/eval_color; 0, the tracer's tighter bounds
-//   outside groups' boxes, for render), [28:32] a 2D scene without a camera, shown flat:
-//   the window's centre xy and half-extents (half-height max([31], [30]*H/W); [30] or [31] > 0
-//   when flat), [32 + 8*i ...] light i: kind (0 directional,
-//   1 point), xyz (unit vector towards the light, or position), rgb * intensity; [96:136] where shadow rays may
-//   stop: [96] on, [97] has a box, [98:101] its lo, [101:104] hi, [104] planes, [105+4i:]
-//   plane i's normal and offset, [129] 1: soft shadow rays may stop too, [130] 1: primary
-//   rays march only inside the box and land on the planes (both need the top-level shapes'
-//   distances to be at least their boxes'), [131] 1: shadow rays take the one plane's steps
-//   in one go;
+// The uniform buffer U (floats), at the offsets the program's U_* #defines name:
+{describe()}
 //   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 """

@@ -22,8 +22,9 @@ import numpy as np
 from .. import shading
 from ..atomic import write_atomic
 from ..cachedir import cache_dir
-from .program import (PACKET_SHAPES, U_CONTRACT, engine_for, is_built, mark_built, source_of,
-                      tape_values, uniforms)
+from .layout import FIELDS
+from .program import (PACKET_SHAPES, engine_for, is_built, mark_built, source_of, tape_values,
+                      uniforms)
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_LANES = "SDFLANG_LANES"  # 8 or 16: the packet width instead of the device's own
@@ -255,8 +256,8 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     mf = cl.mem_flags
     bufs = [cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
             for c in planes]
-    u = uniforms(scene, params, scene.settings.render, engine)
-    u[U_CONTRACT] = 1.0  # the contract's distances, not the tracer's tighter bounds
+    u = uniforms(scene, params, scene.settings.render.resolved(params), engine)
+    u[FIELDS["CONTRACT"].at] = 1.0  # the contract's distances, not the tracer's tighter bounds
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
     tbuf = tape_buffer(rt, scene, params, engine)
     out = np.empty((3 if color else 1) * npad, dtype=np.float32)
@@ -281,21 +282,23 @@ class Frame:
     engine: str = ""  # the engine that rendered it
 
 
-def render_work(scene, width: int, height: int, params: dict, render_settings: dict) -> float:
+def render_work(scene, width: int, height: int, params: dict, render_settings) -> float:
     """Rays times (1 + shadow-casting lights): the frame's share of program.COMPILE_FROM_WORK."""
     shadowed = 0
-    if scene.dim == 3 and render_settings["shadows"] != "none":
+    if scene.dim == 3 and render_settings.shadows != "none":
         shadowed = len(shading.lights(scene.settings, params))
     return float(width * height * (1 + shadowed))
 
 
-def render(scene, width: int, height: int, params: dict, render_settings: dict,
+def render(scene, width: int, height: int, params: dict, render_settings,
            device: str | None = None, progress=None, aov: bool = True,
            engine: str | None = None) -> Frame:
     """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
     with pixel counts after each tile, and `progress.building(text)`, where it exists, before
-    a build this machine has not made before. Ctrl-C stops between tiles (KeyboardInterrupt propagates). Without `aov`
-    the AOVs are not written (Frame.aov is None)."""
+    a build this machine has not made before. Ctrl-C stops between tiles (KeyboardInterrupt
+    propagates). Without `aov` the AOVs are not written (Frame.aov is None).
+    `render_settings`: the RenderSettings (a setting that depends on a param takes its value
+    for `params`)."""
     cl = _cl()
     rt = get_runtime(device)
     engine = engine_for(scene, engine, work=render_work(scene, width, height, params,
@@ -304,6 +307,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
                             announce=getattr(progress, "building", None))
     k = kernels["render"]
     mf = cl.mem_flags
+    render_settings = render_settings.resolved(params)
     u = uniforms(scene, params, render_settings, engine)
     ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
     tbuf = tape_buffer(rt, scene, params, engine)
@@ -328,7 +332,7 @@ def render(scene, width: int, height: int, params: dict, render_settings: dict,
         ox, oy, tw, th = tile
         k.set_args(rbuf, abuf, ubuf, tbuf, np.int32(width), np.int32(height), np.int32(ox),
                    np.int32(oy), np.int32(tw), np.int32(th),
-                   np.int32(render_settings["max_steps"]), np.int32(aov))
+                   np.int32(render_settings.max_steps), np.int32(aov))
         gsize = (-(-tw // tx), -(-th // rows_step))
         pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
 

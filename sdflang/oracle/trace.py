@@ -156,19 +156,20 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None,
     return vis
 
 
-def render(scene, width: int, height: int, params: dict, render: dict):
-    """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre."""
+def render(scene, width: int, height: int, params: dict, render):
+    """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre; `render` the
+    RenderSettings, resolved for `params`."""
     if scene.dim == 2:
         return render_2d(scene, width, height, params)
     field = Field(params, tracing=True)
     root = scene.root
     st = scene.settings
-    eps, tmax = float(render["epsilon"]), float(render["max_distance"])
+    eps, tmax = render.epsilon, render.max_distance
     eye, dirs = primary_rays(st, params, width, height)
     escape = shadow_escape(scene)
     spans = (ray_spans(eye, dirs, escape, eps, tmax)
              if escape is not None and escape.above and shading.RAY_SPANS else None)
-    t, hit, steps = march(field, root, eye, dirs, int(render["max_steps"]), eps, tmax,
+    t, hit, steps = march(field, root, eye, dirs, render.max_steps, eps, tmax,
                           spans=spans)
     top, bottom = (vec(c, params) for c in st.background)
     s = 0.5 * (dirs[:, 1:2] + 1)
@@ -179,10 +180,10 @@ def render(scene, width: int, height: int, params: dict, render: dict):
         p = eye + dirs[idx] * t[idx, None]
         n = normals(field, root, p)
         _, (albedo, spec, shin) = field.material(root, p, default_material(len(p)))
-        ao = occlusion(field, root, p, n) if render["ao"] else np.ones(len(p))
+        ao = occlusion(field, root, p, n) if render.ao else np.ones(len(p))
         light = np.repeat((AMBIENT * ao)[:, None], 3, axis=1)
         highlight = np.zeros((len(p), 3))
-        mode = SHADOW_MODES[render["shadows"]]
+        mode = SHADOW_MODES[render.shadows]
         for kind, v, color in lights(st, params):
             if kind == 0:
                 L = np.tile(v, (len(p), 1))
@@ -196,7 +197,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
             lit = lam > 0
             if np.any(lit):
                 vis[lit] = visibility(field, root, p[lit], n[lit], t[idx][lit], L[lit],
-                                      ldist[lit], mode, eps, float(render["shadow_softness"]),
+                                      ldist[lit], mode, eps, render.shadow_softness,
                                       escape, point=kind == 1)
             light += (lam * vis)[:, None] * color[None, :]
             # Blinn-Phong: the half vector of L and the view direction -d
@@ -207,7 +208,7 @@ def render(scene, width: int, height: int, params: dict, render: dict):
                 s = np.where(lam > 0, spec * np.power(nh, shin) * vis, 0.0)
             highlight += s[:, None] * color[None, :]
         col = albedo * light + highlight
-        fog = float(render["fog"])
+        fog = render.fog
         if fog > 0:
             f = 1.0 - np.exp(-fog * t[idx])
             col = col + (rgb[idx] - col) * f[:, None]
