@@ -35,10 +35,16 @@ def _report(diags) -> int:
     return 2 if usage_only else 1
 
 
+STDIN = "<stdin>"  # the name of the scene read from stdin (`check -`)
+
+
 def _load(path: str):
     """The scene of `path`; its warnings are written to stderr (they leave the status alone)."""
     try:
-        scene = load(Path(path), name=path)
+        if path == STDIN:
+            scene = load(sys.stdin.buffer.read(), name=STDIN)
+        else:
+            scene = load(Path(path), name=path)
     except dg.SdfError as e:
         for w in e.warnings:
             Console().diagnostic(w)
@@ -46,6 +52,19 @@ def _load(path: str):
     for w in scene.warnings:
         Console().diagnostic(w)
     return scene
+
+
+def _is_stdout(output) -> bool:
+    return output is None or output == "-"
+
+
+def _writable(output: str) -> None:
+    if not Path(output).resolve().parent.is_dir():
+        raise click.UsageError(f"cannot write {output}: its directory does not exist")
+
+
+# `eval -o`: how each extension is written (text: one point a line, 17 significant digits)
+EVAL_FORMATS = {".npy": "npy", ".txt": "txt", ".csv": "csv"}
 
 
 def parse_set(values) -> dict:
@@ -77,10 +96,12 @@ def cli():
 @cli.command()
 @click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
 def check(scenes):
-    """Report every error in SCENE… (nothing is rendered)."""
+    """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
     status = 0
     for path in scenes:
-        if not Path(path).is_file():
+        if path == "-":
+            path = STDIN
+        elif not Path(path).is_file():
             what = "a directory, not a scene file" if Path(path).is_dir() else "no such file"
             click.echo(f"sdflang: error: {path}: {what}", err=True)
             status = 2
@@ -99,9 +120,10 @@ def check(scenes):
 @cli.command("eval")
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("--points", "points_path", required=True, type=click.Path(dir_okay=False),
-              help="an N×3 (N×2 for a 2D scene) float .npy array")
+              help="a .npy array of numbers of shape (..., 3) ((..., 2) for a 2D scene)")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help="write the result as .npy (default: print it)")
+              help="by the extension: .npy (the leading axes kept), .txt or .csv (one point "
+              "a line); - or none: print it")
 @click.option("--backend", type=click.Choice(["opencl", "python"]), default="python",
               show_default=True)
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
@@ -116,8 +138,12 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
     params = parse_set(sets)
-    if output and not Path(output).resolve().parent.is_dir():
-        raise click.UsageError(f"cannot write {output}: its directory does not exist")
+    fmt = "txt" if _is_stdout(output) else EVAL_FORMATS.get(Path(output).suffix.lower())
+    if fmt is None:
+        raise click.UsageError(f"cannot write {output}: -o takes a .npy, .txt or .csv file "
+                               f"(or - for stdout)")
+    if not _is_stdout(output):
+        _writable(output)
     try:
         pts = np.load(points_path, allow_pickle=False)
     except OSError as e:
@@ -125,9 +151,10 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     except ValueError:
         raise click.UsageError(f"{points_path} is not a .npy file of numbers") from None
     s = _load(scene)
-    if pts.ndim != 2 or pts.shape[1] != s.dim or not np.issubdtype(pts.dtype, np.number):
-        raise click.UsageError(f"{points_path} must hold an N×{s.dim} array of numbers for this "
-                               f"{s.dim}D scene, not {pts.dtype} {pts.shape}")
+    if pts.ndim == 0 or pts.shape[-1] != s.dim or not np.issubdtype(pts.dtype, np.number):
+        raise click.UsageError(f"{points_path} must hold an array of numbers of shape "
+                               f"(..., {s.dim}) for this {s.dim}D scene, not {pts.dtype} "
+                               f"{pts.shape}")
     try:
         fn = s.color if color else s.eval
         result = fn(pts, params=params, backend=backend, device=device, engine=engine)
@@ -135,10 +162,16 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
         raise _SceneFailed(e.diagnostics) from None
     except (BackendUnavailable, DeviceError, EngineError) as e:
         raise click.UsageError(str(e)) from None
-    if output:
+    if fmt == "npy":
         write_atomic(Path(output), lambda tmp: _save_npy(tmp, result))
+        return 0
+    rows = result.reshape(-1, 3) if color else result.reshape(-1)
+    delimiter = "," if fmt == "csv" else " "
+    if _is_stdout(output):
+        np.savetxt(sys.stdout, rows, fmt="%.17g", delimiter=delimiter)
     else:
-        np.savetxt(sys.stdout, result, fmt="%.17g")
+        write_atomic(Path(output), lambda tmp: np.savetxt(tmp, rows, fmt="%.17g",
+                                                          delimiter=delimiter))
     return 0
 
 
@@ -231,7 +264,8 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
 
 @cli.command()
 @click.argument("scene", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), help="the .cl file (default: stdout)")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="the .cl file (- or none: stdout)")
 def compile(scene, output):
     """Write SCENE as one self-contained OpenCL C file."""
     if not Path(scene).is_file():
@@ -239,10 +273,10 @@ def compile(scene, output):
     s = _load(scene)
     if s.root is None:
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to compile")])
+    if not _is_stdout(output):
+        _writable(output)
     text = s.opencl_source()
-    if output:
-        if not Path(output).resolve().parent.is_dir():
-            raise click.UsageError(f"cannot write {output}: its directory does not exist")
+    if not _is_stdout(output):
         write_atomic(Path(output), lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     else:
         click.echo(text, nl=False)

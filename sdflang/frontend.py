@@ -19,7 +19,9 @@ def is_path(src) -> bool:
                                             and src.endswith(".sdf"))
 
 
-def _source_of(src: str | os.PathLike, name: str | None):
+def _source_of(src: str | bytes | os.PathLike, name: str | None):
+    if isinstance(src, (bytes, bytearray)):
+        return decode(bytes(src), name or "<input>"), None
     if is_path(src):
         path = Path(src)
         try:
@@ -35,12 +37,13 @@ def _front(source: dg.Source, path: Path | None) -> Scene:
     return Elaborator().program(prog, FileCtx(source, path))
 
 
-def load(src: str | os.PathLike, name: str | None = None) -> Scene:
+def load(src: str | bytes | os.PathLike, name: str | None = None) -> Scene:
     """Parse and elaborate a scene into a `Scene`.
 
-    `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline) or
-    else the source text itself; `name` is the file name diagnostics show (default: the path,
-    or `<input>` for text). A path that cannot be read, and every error in the scene, raise
+    `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline), the
+    bytes of a file (UTF-8), or else the source text itself; `name` is the file name
+    diagnostics show (default: the path, or `<input>`). Imports are found relative to the
+    file, or to the working directory for bytes and text. A path that cannot be read, and every error in the scene, raise
     `SdfError` carrying all the diagnostics found (`e.diagnostics`)."""
     source, path = _source_of(src, name)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
@@ -57,7 +60,7 @@ def load(src: str | os.PathLike, name: str | None = None) -> Scene:
             gc.enable()
 
 
-def check(src: str | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
+def check(src: str | bytes | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
     """Every diagnostic of a scene, `src` and `name` as for `load`: a list of `Diagnostic`
     (empty when the scene is fine); `str(d)` or `d.render()` gives the text the command line
     prints."""

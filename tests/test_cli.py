@@ -272,12 +272,12 @@ def test_set_making_an_argument_invalid_points_into_the_scene(work, capsys):
 
 @pytest.mark.parametrize("scene, pts", [
     ("scene.sdf", np.zeros((4, 2))),           # N×2 for a 3D scene
-    ("scene.sdf", np.zeros(3)),                # one-dimensional
-    ("scene.sdf", np.zeros((2, 3, 1))),        # three-dimensional
+    ("scene.sdf", np.zeros(())),               # a single number, no axis
+    ("scene.sdf", np.zeros((2, 3, 1))),        # (..., 1)
     ("scene.sdf", np.zeros((3, 4))),
     ("flat.sdf", np.zeros((4, 3))),            # N×3 for a 2D scene
     ("scene.sdf", np.array([["a", "b", "c"]])),  # not numbers
-], ids=["n2-for-3d", "1d", "3d-array", "n4", "n3-for-2d", "strings"])
+], ids=["n2-for-3d", "0d", "3d-array", "n4", "n3-for-2d", "strings"])
 def test_wrong_points_shape(work, capsys, scene, pts):
     np.save(work / "bad_pts.npy", pts)
     (work / "out.npy").write_bytes(b"old")
