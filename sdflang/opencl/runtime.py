@@ -28,6 +28,9 @@ from .program import (PACKET_SHAPES, engine_for, is_built, mark_built, source_of
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_LANES = "SDFLANG_LANES"  # 8 or 16: the packet width instead of the device's own
+# the local size, fixed (the eval kernels take its first axis): left to PoCL, the eval kernels'
+# work-groups grow with the batch, and a big scene's (its private values times the group's
+# work-items) overflows the stack of PoCL's worker thread — a segfault from some 20000 points
 LOCAL_SIZE = (1, 1)
 # a launch covers whole rows, about this many pixels: few enough launches that the cores do not
 # wait at each one's end, enough that progress shows and Ctrl-C stops soon
@@ -264,7 +267,7 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     obuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, out.nbytes)
     k = kernels["eval_color" if color else "eval_dist"]
     k.set_args(*bufs, obuf, ubuf, tbuf, np.int32(npad))
-    cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), None)
+    cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), LOCAL_SIZE[:1])
     cl.enqueue_copy(rt.queue, out, obuf)
     rt.queue.finish()
     if color:
