@@ -165,7 +165,8 @@ class RecursionLimit(Diagnostic):
 
 
 class UsageErr(Diagnostic):
-    """An error in what was asked of the command line (e.g. `--set` of an unknown param)."""
+    """An error in what was asked of the command line or the API (e.g. `--set` of an unknown
+    param, an unknown render setting)."""
 
     code = "E030"
 

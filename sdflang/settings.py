@@ -47,9 +47,8 @@ def _plain(v):
     return v
 
 
-_RENDER = spec.BY_NAME["render"]
+_RENDER = {p.name: p for p in spec.BY_NAME["render"].params}
 _PY_TYPES = {"count": int, "num": float, "bool": bool}
-_COUNT = {p.name: p.type == "count" for p in _RENDER.params}
 
 
 def _render_field(p: spec.P):
@@ -59,8 +58,6 @@ def _render_field(p: spec.P):
 
 class _RenderBase:
     """Methods of RenderSettings (its fields come from the spec table)."""
-
-    __slots__ = ()
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -87,11 +84,11 @@ class _RenderBase:
 
 
 RenderSettings = dataclasses.make_dataclass(
-    "RenderSettings", [_render_field(p) for p in _RENDER.params], bases=(_RenderBase,),
+    "RenderSettings", [_render_field(p) for p in _RENDER.values()], bases=(_RenderBase,),
     frozen=True)
 RenderSettings.__module__ = __name__
 RenderSettings.__doc__ = ("The render settings (the spec table's `render` entry): "
-                          + ", ".join(f"{p.name} ({p.type})" for p in _RENDER.params)
+                          + ", ".join(f"{p.name} ({p.type})" for p in _RENDER.values())
                           + ". A number setting may be an `ir.Sym` (it depends on a param) "
                           "until `resolved`.")
 
@@ -102,7 +99,7 @@ def _usage(message: str, help: str | None = None):
 
 def _checked(name: str, value):
     """An override of the render setting `name` as its field's type, or SdfError."""
-    p = next((q for q in _RENDER.params if q.name == name), None)
+    p = _RENDER.get(name)
     if p is None:
         hint = dg.similar(name, RenderSettings.names())
         elsewhere = [e.name for e in spec.ENTRIES if e.kind == "setting" and e.name != "render"
@@ -120,11 +117,12 @@ def _checked(name: str, value):
         if isinstance(value, str) and value in words:
             return value
         hint = dg.similar(value, words) if isinstance(value, str) else None
-        raise _usage(f"{what} must be one of " + ", ".join(f"`{w}`" for w in words) + f", not {value!r}",
+        one_of = ", ".join(f"`{w}`" for w in words)
+        raise _usage(f"{what} must be one of {one_of}, not {value!r}",
                      f"did you mean `{hint}`?" if hint else None)
     if p.type == "bool":
-        if isinstance(value, bool):
-            return value
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
         raise _usage(f"{what} must be True or False, not {value!r}")
     number = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
     if not number or not math.isfinite(value):
@@ -160,5 +158,6 @@ class Settings:
         elif name == "background":
             self.background = (v["color"], v["color"]) if b.form == 0 else (v["top"], v["bottom"])
         elif name == "render":  # counts are compile-time values (builtins.coerce)
-            self.render = RenderSettings(**{k: int(x) if _COUNT[k] else x for k, x in v.items()})
+            self.render = RenderSettings(**{k: int(x) if _RENDER[k].type == "count" else x
+                                            for k, x in v.items()})
         self.given.add(name)
