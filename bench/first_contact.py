@@ -48,9 +48,9 @@ mark("load")
 rt = runtime.get_runtime()
 mark("opencl_start")
 st = merged_settings(scene)
-n = st["aa"]
+n = st.aa
 engine = program.engine_for(scene, None, runtime.render_work(
-    scene, st["width"] * n, st["height"] * n, scene.param_values(), st))
+    scene, st.width * n, st.height * n, scene.param_values(), st))
 rt.program(scene, None, engine)
 mark("build")
 runtime.render(scene, 8, 6, scene.param_values(), st, engine=engine)

@@ -72,7 +72,7 @@ def make(name: str) -> dict:
     t2 = time.perf_counter()
     assert np.all(np.isfinite(warm.rgba)), f"{name}: a non-finite pixel"
     image.write(OUT / f"{name}.png", half(warm.rgba), metadata={"scene": f"examples/{name}.sdf"})
-    aa = int(warm.settings["aa"])
+    aa = int(warm.settings.aa)
     print(f"{name:10s} first {t1 - t0:6.2f} s  warm {t2 - t1:6.2f} s  (aa {aa}, "
           f"{warm.engine} engine)", flush=True)
     return {"first": round(t1 - t0, 2), "warm": round(t2 - t1, 2), "aa": aa,

@@ -118,13 +118,13 @@ def test_set_takes_a_vector_with_or_without_parentheses(raw, value):
 def test_a_lone_width_or_height_keeps_the_aspect_ratio():
     scene = sdflang.load(SCENE)
     st = merged_settings(scene, width=200, height=None)
-    assert (st["width"], st["height"]) == (200, 50)
+    assert (st.width, st.height) == (200, 50)
     st = merged_settings(scene, width=None, height=30)
-    assert (st["width"], st["height"]) == (120, 30)
+    assert (st.width, st.height) == (120, 30)
     st = merged_settings(scene, width=10, height=10)
-    assert (st["width"], st["height"]) == (10, 10)
+    assert (st.width, st.height) == (10, 10)
     st = merged_settings(scene, width=3, height=None)  # never 0 pixels
-    assert st["height"] == 1
+    assert st.height == 1
 
 
 def test_help_shows_every_options_default(capsys):
