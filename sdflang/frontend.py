@@ -43,8 +43,9 @@ def load(src: str | bytes | os.PathLike, name: str | None = None) -> Scene:
     `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline), the
     bytes of a file (UTF-8), or else the source text itself; `name` is the file name
     diagnostics show (default: the path, or `<input>`). Imports are found relative to the
-    file, or to the working directory for bytes and text. A path that cannot be read, and every error in the scene, raise
-    `SdfError` carrying all the diagnostics found (`e.diagnostics`)."""
+    file, or to the working directory for bytes and text. A path that cannot be read, and
+    every error in the scene, raise `SdfError` carrying all the diagnostics found
+    (`e.diagnostics`)."""
     source, path = _source_of(src, name)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
     # collector's passes over them cost a fifth of a big scene's time

@@ -160,7 +160,10 @@ class Scene:
                       device=device, engine=engine, **settings).rgba
 
     def opencl_source(self) -> str:
-        """One self-contained OpenCL C file: library, this scene's functions, tracer, kernels."""
+        """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the
+        library, this scene's functions, the tracer and the kernels, with a header saying how a
+        host builds and runs it, and `sdf_fill_uniforms(u, params)` to fill its uniform buffer
+        from param values."""
         self._need_root()
         from .opencl.program import standalone_source
         return standalone_source(self)

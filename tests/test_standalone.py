@@ -108,3 +108,34 @@ def test_the_header_names_each_params_place():
     assert "//   params: [0] r, [1:4] c, [4] h, [5] k (SDF_PARAMS floats)" in src
     assert "#define SDF_PARAMS 6" in src
     assert "sdf_fill_uniforms(u, params)" in src.split("// ---- kernels/prelude.cl")[0]
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_every_scalar_op_has_the_runtimes_value_in_c(tmp_path):
+    from sdflang.ir import SCALAR_OPS, Sym, eval_sym
+    from sdflang.opencl.hostfill import _C_OPS, _Writer
+
+    assert set(_C_OPS) == set(SCALAR_OPS)
+    a, b, c = (Sym("param", ("p", i)) for i in range(3))
+    args = {1: (a,), 2: (a, b), 3: (c, a, b)}
+    w = _Writer({"p": 0})
+    cases = []
+    for op, (_, vectorised) in SCALAR_OPS.items():  # a ufunc or a lambda: its arity
+        n = getattr(vectorised, "nin", None) or vectorised.__code__.co_argcount
+        cases.append(Sym(op, args[n]))
+    outs = [w.value(s) for s in cases]
+    body = "\n".join(w.lines) + "\n" + "\n".join(f"    u[{i}] = {o};" for i, o in enumerate(outs))
+    (tmp_path / "ops.c").write_text("#include <math.h>\nstatic float sdf_mod(float x, float c) "
+                                    "{ return x - c * floor(x / c); }\n"
+                                    "void ops(float *u, const float *params) {\n" + body + "\n}\n")
+    lib = tmp_path / "ops.so"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-shared", "-fPIC", "-o", str(lib),
+                    str(tmp_path / "ops.c"), "-lm"], check=True)
+    fn = ctypes.CDLL(str(lib)).ops
+    for p in ([0.3, 0.7, 1.0], [-0.4, 0.25, 0.0], [0.5, 0.5, 2.0]):
+        params = np.array(p, np.float32)
+        u = np.zeros(len(cases), np.float32)
+        fn(u.ctypes.data_as(ctypes.c_void_p), params.ctypes.data_as(ctypes.c_void_p))
+        want = np.array([eval_sym(s, {"p": params.astype(np.float64)}) for s in cases])
+        for op, got, exp in zip(SCALAR_OPS, u, want):
+            assert got == pytest.approx(exp, rel=1e-5, abs=1e-6, nan_ok=True), (op, p)

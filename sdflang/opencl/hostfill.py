@@ -98,9 +98,10 @@ class _Writer:
                 self.local(f"{a[0]} * {b[1]} - {a[1]} * {b[0]}")]
 
 
-def fill_source(scene, render, slots) -> str:
+def fill_source(scene, render, slots, escape: dict) -> str:
     """The C text of sdf_fill_uniforms for `scene` (its RenderSettings `render`, its compiled
-    code's `slots`), and a kernel `fill_uniforms` running it on the device."""
+    code's `slots`, its escape block's values `escape`: program.escape_values), and a kernel
+    `fill_uniforms` running it on the device."""
     offsets = param_offsets(scene)
     w = _Writer(offsets)
     st = scene.settings
@@ -135,10 +136,7 @@ def fill_source(scene, render, slots) -> str:
         k = w.value(li.intensity)
         rgb = [w.local(f"{c} * {k}") for c in w.vec3(li.color)]
         w.put("LIGHTS", [lit(float(li.kind != "directional")), *v, *rgb], i * LIGHT_STRIDE)
-    # the escape block holds no param: program.uniforms' values, as literals
-    from .program import escape_values
-
-    for name, values in escape_values(scene).items():
+    for name, values in escape.items():  # no param there: literals
         w.put(name, list(values))
     for i, x in enumerate(slots):
         w.lines.append(f"    u[{SCENE_BASE + i}] = {w.value(x)};  /* scene slot {i} */")
