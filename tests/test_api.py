@@ -163,3 +163,15 @@ def test_dir_is_the_public_api():
 def test_public_names_have_real_docstrings(obj):
     doc = inspect.getdoc(obj) or ""
     assert len(doc) > 40 and not doc.startswith(obj.__name__ + "("), doc
+
+
+def test_opencl_eval_of_a_big_batch_on_16_lanes(device):
+    # PoCL's own choice of work-group size for the eval kernels grew with the batch until a big
+    # scene's group overflowed its worker thread's stack (a segfault from some 20000 points)
+    from conftest import ROOT
+    from sdflang.opencl import runtime
+
+    scene = sdflang.load(ROOT / "examples" / "lights.sdf")
+    pts = np.random.default_rng(0).uniform(-5, 5, (100_000, 3))
+    d = runtime.evaluate(scene, pts, scene.param_values(), lanes=16, engine="compiled")
+    np.testing.assert_allclose(d, scene.eval(pts), atol=1e-4 * (1 + np.abs(pts).max()))
