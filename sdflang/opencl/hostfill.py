@@ -124,7 +124,10 @@ def fill_source(scene, render, slots, escape: dict) -> str:
     w.put("AO", [float(render.ao)])
     w.put("FOG", [render.fog])
     w.put("CONTRACT", [0.0])
-    top, bottom = st.background
+    flat = shading.flat_view(scene)  # a 2D scene without a camera: shown flat
+    top, bottom = st.background if flat is None else shading.flat_background(scene)
+    if flat is not None:
+        w.put("FLAT", list(flat))
     w.put("BG_TOP", top)
     w.put("BG_BOTTOM", bottom)
     ls = st.all_lights() if scene.dim == 3 else []
