@@ -95,7 +95,8 @@ def cli():
 
 @cli.command()
 @click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
-def check(scenes):
+@click.option("-q", "--quiet", is_flag=True, help="only the errors and warnings, no `ok` lines")
+def check(scenes, quiet):
     """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
     status = 0
     for path in scenes:
@@ -103,7 +104,7 @@ def check(scenes):
             path = STDIN
         elif not Path(path).is_file():
             what = "a directory, not a scene file" if Path(path).is_dir() else "no such file"
-            click.echo(f"sdflang: error: {path}: {what}", err=True)
+            Console().usage_error(f"{path}: {what}")
             status = 2
             continue
         try:
@@ -113,7 +114,8 @@ def check(scenes):
             continue
         params = f", {len(s.params)} param{'s' if len(s.params) != 1 else ''}" if s.params else ""
         shapes = "no shapes" if s.root is None else f"{s.dim}D scene"
-        click.echo(f"{path}: ok ({shapes}, {s.node_count} IR nodes{params})")
+        if not quiet:
+            click.echo(f"{path}: ok ({shapes}, {s.node_count} IR nodes{params})")
     return status
 
 

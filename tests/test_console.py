@@ -135,3 +135,13 @@ def test_help_shows_every_options_default(capsys):
         line = text[text.index(option):]
         assert "[default: " in line[:400], option
     assert "SDFLANG_BACKGROUND_BUILD" in text and "CI" in text
+
+
+def test_check_quiet_and_a_missing_file_in_the_one_form(work, capsys):
+    assert main(["check", "scene.sdf", "--quiet"]) == 0
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+    assert main(["check", "scene.sdf", "nothere.sdf"]) == 2
+    out = capsys.readouterr()
+    assert out.out.startswith("scene.sdf: ok")
+    assert out.err.startswith("sdflang: error[E030]: nothere.sdf: no such file")
