@@ -133,7 +133,7 @@ def test_the_engines_make_the_same_image(device):
 
 def test_auto_picks_by_size_work_and_what_is_built(device, tmp_path, monkeypatch):
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))  # nothing built on this "machine"
-    small = sdflang.load("sphere(1);")
+    small = sdflang.load("sphere(1.25);")  # a program no other test builds in this process
     big = sdflang.load(big_scene(200), "big.sdf")
     # a machine's first scene: its own program costs what the interpreter would, so compile
     assert not program.tape_is_built(3)
@@ -147,7 +147,7 @@ def test_auto_picks_by_size_work_and_what_is_built(device, tmp_path, monkeypatch
     # once its compiled program is built, auto takes it for any job
     render(small, width=16, height=9, engine="compiled")
     assert program.compiled_is_built(small)
-    assert program.engine_for(sdflang.load("sphere(1);")) == "compiled"
+    assert program.engine_for(sdflang.load("sphere(1.25);")) == "compiled"
     assert render(small, width=16, height=9).engine == "compiled"
 
 
