@@ -94,7 +94,8 @@ def sdflang_parts(scene: Path) -> dict:
     with tempfile.TemporaryDirectory(prefix="sdflang-parts-") as d:
         tmp = Path(d)
         _, _, out = timed([sys.executable, "-c", PARTS, str(scene)], fresh_env(tmp))
-    engine, lanes, *parts = out.split()
+    line = next(ln for ln in out.splitlines() if ln.startswith(("compiled ", "tape ")))
+    engine, lanes, *parts = line.split()
     row = {"engine": engine, "lanes": int(lanes)}
     for p in parts:
         name, v = p.split("=")
