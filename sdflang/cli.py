@@ -125,13 +125,14 @@ def check(scenes, quiet):
               help="a .npy array of numbers of shape (..., 3) ((..., 2) for a 2D scene)")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="by the extension: .npy (the leading axes kept), .txt or .csv (one point "
-              "a line); - or none: print it")
+              "a line); -: print it  [default: print it]")
 @click.option("--backend", type=click.Choice(["opencl", "python"]), default="python",
-              show_default=True)
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="set a param")
+              show_default=True, help="opencl: the kernels (float32); python: the float64 oracle")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="set a param (a vector as 1,2,3 or (1,2,3)); repeatable")
 @click.option("--color", is_flag=True, help="the material colour (N×3 linear RGB) instead")
-@click.option("--device", help="OpenCL device: P:D or part of its name (default $SDFLANG_DEVICE "
-              "or the first CPU)")
+@click.option("--device", help="OpenCL device: P:D or part of its name  [default: "
+              "$SDFLANG_DEVICE, else the first CPU]")
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
@@ -267,7 +268,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
 @cli.command()
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help="the .cl file (- or none: stdout)")
+              help="the .cl file; -: stdout  [default: stdout]")
 def compile(scene, output):
     """Write SCENE as one self-contained OpenCL C file."""
     if not Path(scene).is_file():

@@ -4,6 +4,7 @@ lone --width or --height keeping the scene's aspect ratio."""
 from __future__ import annotations
 
 import io
+import re
 
 import pytest
 
@@ -127,14 +128,21 @@ def test_a_lone_width_or_height_keeps_the_aspect_ratio():
     assert st.height == 1
 
 
-def test_help_shows_every_options_default(capsys):
-    assert main(["render", "--help"]) == 0
+@pytest.mark.parametrize("command, options", [
+    ("render", ("-o, --output", "--width", "--height", "--aa", "--aov", "--backend", "--device",
+                "--view", "--engine")),
+    ("eval", ("-o, --output", "--backend", "--device", "--engine")),
+    ("compile", ("-o, --output",)),
+])
+def test_help_shows_every_options_default(capsys, command, options):
+    assert main([command, "--help"]) == 0
     text = capsys.readouterr().out
-    for option in ("-o, --output", "--width", "--height", "--aa", "--aov", "--backend",
-                   "--device", "--view", "--engine"):
+    for option in options:
         line = text[text.index(option):]
-        assert "[default: " in line[:400], option
-    assert "SDFLANG_BACKGROUND_BUILD" in text and "CI" in text
+        nxt = re.search(r"\n  -", line[2:])  # the next option's line
+        assert "[default: " in line[:nxt.start() + 2 if nxt else 400], option
+    if command == "render":
+        assert "SDFLANG_BACKGROUND_BUILD" in text and "CI" in text
 
 
 def test_check_quiet_and_a_missing_file_in_the_one_form(work, capsys):
