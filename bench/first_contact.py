@@ -49,8 +49,9 @@ rt = runtime.get_runtime()
 mark("opencl_start")
 st = merged_settings(scene)
 n = st.aa
-engine = program.engine_for(scene, None, runtime.render_work(
-    scene, st.width * n, st.height * n, scene.param_values(), st))
+# what the command line's render picks (cli.render): a machine's first scene is compiled
+engine = "compiled" if program.first_of_machine(scene) else program.engine_for(
+    scene, None, runtime.render_work(scene, st.width * n, st.height * n, scene.param_values(), st))
 rt.program(scene, None, engine)
 mark("build")
 runtime.render(scene, 8, 6, scene.param_values(), st, engine=engine)
@@ -76,10 +77,21 @@ def timed(cmd, env, cwd=None) -> tuple[float, float, str]:
 
 
 def fresh_env(tmp: Path) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("POCL_", "PYOPENCL_"))}
-    env.update(SDFLANG_CACHE_DIR=str(tmp / "cache"), SDFLANG_BACKGROUND_BUILD="0",
-               PYTHONPATH=str(ROOT))
+    """A new user's environment (background builds on, as on their machine) with an empty
+    cache directory of its own."""
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("POCL_", "PYOPENCL_", "SDFLANG_")) and k != "CI"}
+    env.update(SDFLANG_CACHE_DIR=str(tmp / "cache"), PYTHONPATH=str(ROOT))
     return env
+
+
+def wait_for_background_builds(cache: Path, limit_s: float = 300.0) -> None:
+    """The background build a first render starts (opencl/prebuild.py) holds a lock file until
+    it is done: wait for it, so that it does not run during the next measurement."""
+    t0 = time.perf_counter()
+    time.sleep(0.5)  # (it takes its lock before the render's process ends; this is slack)
+    while list((cache / "compiled").glob("*.building")) and time.perf_counter() - t0 < limit_s:
+        time.sleep(0.2)
 
 
 def sdflang_first(scene: Path) -> dict:
@@ -87,6 +99,7 @@ def sdflang_first(scene: Path) -> dict:
         tmp = Path(d)
         wall, cpu, out = timed([sys.executable, "-m", "sdflang", "render", str(scene), "-o",
                                 str(tmp / "out.png")], fresh_env(tmp))
+        wait_for_background_builds(tmp / "cache")
     return {"wall_s": wall, "cpu_s": cpu, "said": out.strip().splitlines()}
 
 

@@ -147,8 +147,8 @@ def _forms_for(entry: spec.Entry, args) -> list[int]:
     for k, a in enumerate(named):
         left = {i for i in candidates if a.name in forms[i]}
         if not left:
-            other = next(b for b in named[:k] if not any(b.name in forms[i] and a.name in forms[i]
-                                                         for i in range(len(forms))))
+            other = next((b for b in named[:k] if not any(b.name in forms[i] and a.name in forms[i]
+                                                          for i in range(len(forms)))), named[0])
             raise Bail(dg.ArgumentError(
                 a.span, f"`{other.name}` and `{a.name}` are arguments of different forms of "
                 f"`{entry.name}`",

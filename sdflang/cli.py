@@ -17,6 +17,7 @@ from . import __version__, diagnostics as dg
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
+from .opencl import prebuild
 from .opencl.program import EngineError
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
@@ -82,7 +83,7 @@ def parse_set(values) -> dict:
         try:
             nums = tuple(float(x) for x in text.split(","))
         except ValueError:
-            raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3") from None
+            raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3 or (1,2,3)") from None
         out[name] = nums[0] if len(nums) == 1 else nums
     return out
 
@@ -99,6 +100,8 @@ def cli():
 def check(scenes, quiet):
     """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
     status = 0
+    if list(scenes).count("-") > 1:
+        raise click.UsageError("`-` (stdin) may be given once")
     for path in scenes:
         if path == "-":
             path = STDIN
@@ -130,7 +133,7 @@ def check(scenes, quiet):
               show_default=True, help="opencl: the kernels (float32); python: the float64 oracle")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="set a param (a vector as 1,2,3 or (1,2,3)); repeatable")
-@click.option("--color", is_flag=True, help="the material colour (N×3 linear RGB) instead")
+@click.option("--color", is_flag=True, help="the material colour (linear RGB, (..., 3)) instead")
 @click.option("--device", help="OpenCL device: P:D or part of its name  [default: "
               "$SDFLANG_DEVICE, else the first CPU]")
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
@@ -236,10 +239,13 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to render")])
     console = Console(quiet)
     progress = Progress(console)
+    chosen = engine
+    if engine == "auto" and backend == "opencl" and prebuild.first_compiled(s):
+        chosen = "compiled"  # a machine's first scene; the interpreter is built next
     try:
         r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
                       aov=bool(aovs), device=device, progress=progress, view=view,
-                      engine=engine)
+                      engine=chosen)
     except dg.SdfError as e:
         raise _SceneFailed(e.diagnostics) from None
     except (DeviceError, EngineError) as e:
@@ -259,8 +265,6 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     on = f"{r.device}, {r.engine} engine" if r.engine else r.device
     console.note(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}")
     if r.engine and engine == "auto":
-        from .opencl import prebuild
-
         prebuild.start(s, scene, device, r.engine)  # what the next render will want
     return 0
 
@@ -344,8 +348,8 @@ def _usage_error(e: click.ClickException) -> None:
     ctx = getattr(e, "ctx", None)
     if hint:
         help = f"did you mean {hint}"
-    elif ctx is not None:
-        help = f"`{ctx.command_path} --help` lists what it takes"
+    elif ctx is not None and type(e) is not click.UsageError:  # click's own parse errors:
+        help = f"`{ctx.command_path} --help` lists what it takes"  # not a command's own
     else:
         help = None
     Console().usage_error(message, help)

@@ -20,13 +20,9 @@ _STYLE = {"error": "\x1b[1;31m", "warning": "\x1b[1;33m", "caret": "\x1b[1;31m",
 
 def color_on(stream=None) -> bool:
     """Whether to colour what goes to `stream` (stderr by default)."""
-    stream = stream or sys.stderr
     if os.environ.get("NO_COLOR"):
         return False
-    try:
-        return stream.isatty()
-    except (AttributeError, ValueError):
-        return False
+    return _isatty(stream or sys.stderr)
 
 
 _HEAD = re.compile(r"^(.*?)(error|warning)(\[[EW]\d+\])?(:)(.*)$")

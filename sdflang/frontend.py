@@ -62,11 +62,11 @@ def load(src: str | bytes | os.PathLike, name: str | None = None) -> Scene:
 
 
 def check(src: str | bytes | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
-    """Every diagnostic of a scene, `src` and `name` as for `load`: a list of `Diagnostic`
-    (empty when the scene is fine); `str(d)` or `d.render()` gives the text the command line
-    prints."""
+    """Every diagnostic of a scene, `src` and `name` as for `load`: a list of `Diagnostic`,
+    its errors, then its warnings (empty when the scene is fine); `str(d)` or `d.render()`
+    gives the text the command line prints."""
     try:
-        load(src, name)
+        scene = load(src, name)
     except dg.SdfError as e:
-        return e.diagnostics
-    return []
+        return [*e.diagnostics, *e.warnings]
+    return list(scene.warnings)

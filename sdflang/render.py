@@ -30,10 +30,25 @@ def merged_settings(scene, params: dict | None = None, **overrides):
     st = base.overridden(**overrides)
     w, h = overrides.get("width"), overrides.get("height")
     if w is not None and h is None:
-        st = st.overridden(height=max(1, round(st.width * base.height / base.width)))
+        st = st.overridden(height=_follow(st.width * base.height / base.width, "height", w))
     elif h is not None and w is None:
-        st = st.overridden(width=max(1, round(st.height * base.width / base.height)))
+        st = st.overridden(width=_follow(st.height * base.width / base.height, "width", h))
     return st.resolved(scene.param_values() if params is None else params)
+
+
+MAX_FOLLOWING_SIDE = 16384  # the command line's own limit of --width and --height
+
+
+def _follow(size: float, side: str, given) -> int:
+    """The side that follows the aspect ratio: at least 1 pixel, at most MAX_FOLLOWING_SIDE."""
+    n = max(1, round(size))
+    if n > MAX_FOLLOWING_SIDE:
+        from . import diagnostics as dg
+
+        raise dg.SdfError([dg.UsageErr(None, f"keeping the scene's aspect ratio, {given} makes "
+                                       f"the {side} {n} pixels (at most {MAX_FOLLOWING_SIDE})",
+                                       help=f"give the {side} too")])
+    return n
 
 
 def _downsample(img: np.ndarray, n: int) -> np.ndarray:

@@ -153,3 +153,25 @@ def test_check_quiet_and_a_missing_file_in_the_one_form(work, capsys):
     out = capsys.readouterr()
     assert out.out.startswith("scene.sdf: ok")
     assert out.err.startswith("sdflang: error[E030]: nothere.sdf: no such file")
+
+
+def test_stdin_once_and_a_commands_own_usage_error_without_the_options_hint(work, capsys):
+    assert main(["check", "-", "-"]) == 2
+    assert "`-` (stdin) may be given once" in capsys.readouterr().err
+    assert main(["render", "scene.sdf", "-o", "nodir/x.png"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sdflang: error[E030]: ") and "--help" not in err
+
+
+def test_the_side_that_follows_the_aspect_ratio_is_bounded():
+    tall = sdflang.load("render(width = 100, height = 1000); sphere(1);")
+    with pytest.raises(sdflang.SdfError, match="makes the height 20000 pixels"):
+        merged_settings(tall, width=2000, height=None)
+    assert merged_settings(tall, width=1000, height=None).height == 10000
+
+
+def test_check_returns_the_warnings_too():
+    (w,) = sdflang.check("translate(1, 2) sphere(1);")
+    assert w.code == "W001"
+    diags = sdflang.check("translate(1, 2) sphere(1);\nbox(-1);\n")
+    assert [d.code[0] for d in diags] == ["E", "W"]

@@ -135,13 +135,13 @@ def test_auto_picks_by_size_work_and_what_is_built(device, tmp_path, monkeypatch
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))  # nothing built on this "machine"
     small = sdflang.load("sphere(1.25);")  # a program no other test builds in this process
     big = sdflang.load(big_scene(200), "big.sdf")
-    # a machine's first scene: its own program costs what the interpreter would, so compile
-    assert not program.tape_is_built(3)
-    assert program.engine_for(small) == "compiled"
-    assert program.engine_for(big) == "tape"  # too big to compile at all
-    assert program.tape_is_built(3) is False
-    program.mark_built(program.tape_program(3)[1])  # the interpreter is built from now on
+    # a machine's first scene: the command line's render compiles it (and builds the
+    # interpreter next, in the background); auto itself builds the interpreter
+    assert program.first_of_machine(small) and not program.first_of_machine(big)
     assert program.engine_for(small) == "tape"  # a new scene, a small job: no compile
+    program.mark_built(program.tape_program(3)[1])  # the interpreter is built from now on
+    assert not program.first_of_machine(small)
+    assert program.engine_for(big) == "tape"  # too big to compile at all
     assert program.engine_for(small, work=1e3) == "tape"
     assert program.engine_for(small, work=program.COMPILE_FROM_WORK) == "compiled"
     # once its compiled program is built, auto takes it for any job

@@ -279,10 +279,18 @@ def test_packets_of_8_and_16_lanes_make_the_same_frame(engine, device, monkeypat
     np.testing.assert_allclose(dists["8"], dists["16"], atol=1e-5, rtol=1e-5)
 
 
-def test_the_packet_width_is_the_devices_own(device, monkeypatch):
+def test_the_packet_width_is_the_devices_own_unless_forced(device, monkeypatch):
     monkeypatch.delenv(runtime.ENV_LANES, raising=False)
     native = int(device.device.native_vector_width_float)
     assert device.lanes == (16 if native >= 16 else 8)
+    for forced in ("8", "16"):
+        monkeypatch.setenv(runtime.ENV_LANES, forced)
+        assert device.lanes == int(forced)
+        assert f"-DLANES={forced}" in device.build_options(device.lanes)
+    monkeypatch.setenv(runtime.ENV_LANES, "12")  # not a width the kernels have: the device's
+    assert device.lanes == (16 if native >= 16 else 8)
+    for lanes, (tx, ty, _) in runtime.PACKET_SHAPES.items():
+        assert tx * ty == lanes  # one pixel a lane
 
 
 def test_oracle_trace_is_vectorised_and_matches_kernel_camera():

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..cachedir import cache_dir
-from .program import (compiled_is_built, compiled_source, mark_built, small_enough, source_of,
-                      tape_is_built, tape_program)
+from .program import (compiled_is_built, compiled_source, first_of_machine, mark_built,
+                      small_enough, source_of, tape_is_built, tape_program)
 
 ENV = "SDFLANG_BACKGROUND_BUILD"
 STALE_S = 600  # a lock older than this belongs to a build that died
@@ -51,6 +51,12 @@ def worth_it(scene) -> bool:
     """A compiled build auto would use next time: not built yet, small enough for it."""
     return (allowed() and scene.dim in (2, 3) and small_enough(scene)
             and not compiled_is_built(scene))
+
+
+def first_compiled(scene) -> bool:
+    """Whether the command line's render under auto should compile `scene` because it is this
+    machine's first (program.first_of_machine) and the interpreter's build will follow."""
+    return allowed() and scene.dim in (2, 3) and first_of_machine(scene)
 
 
 def next_build(scene, engine: str) -> str | None:
@@ -108,7 +114,8 @@ def _warm(scene, engine: str, device: str | None) -> None:
 
     rt = runtime.get_runtime(device)
     rt.program(scene, engine="tape", keep=True)  # the interpreter: kept whichever is built
-    rt.program(scene, engine=engine, keep=True)
+    if engine != "tape":
+        rt.program(scene, engine=engine, keep=True)
     params = scene.param_values()
     runtime.render(scene, 8, 6, params, scene.settings.render, device, aov=False,
                    engine=engine)

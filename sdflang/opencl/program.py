@@ -67,18 +67,13 @@ def small_enough(scene) -> bool:
 
 def engine_for(scene, requested: str | None = None, work: float | None = None) -> str:
     """`compiled` or `tape`: the request, else (auto) by the scene's size, whether its compiled
-    program is built already, the `work` of the job at hand (see COMPILE_FROM_WORK), and
-    whether the interpreter is built yet: on a machine that has built neither, the scene's own
-    program costs about as much to build as the interpreter and renders twice as fast, so a
-    machine's first render takes it (and the command line builds the interpreter afterwards,
-    in the background: opencl/prebuild.py)."""
+    program is built already and the `work` of the job at hand (see COMPILE_FROM_WORK)."""
     requested = requested or "auto"
     if requested not in ENGINES:
         raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
     if requested == "auto":
         if small_enough(scene) and (compiled_is_built(scene) or (
-                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)
-                or not tape_is_built(scene.dim)):
+                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)):
             return "compiled"
         try:
             scene_tape(scene)
@@ -92,6 +87,21 @@ def engine_for(scene, requested: str | None = None, work: float | None = None) -
             raise EngineError(f"the scene nests deeper than the tape interpreter's stacks "
                               f"({DEPTH}, {e}): use --engine compiled") from None
     return requested
+
+
+def first_of_machine(scene) -> bool:
+    """Whether `scene` is what a machine that has not built the interpreter yet should compile
+    rather than wait for the interpreter: its own program costs about what the interpreter's
+    build and first launch do and renders about twice as fast. The command line's render takes
+    it so when it will build the interpreter in the background next (opencl/prebuild.py), so
+    that later new scenes start at once; elsewhere auto builds the interpreter."""
+    if not small_enough(scene) or tape_is_built(scene.dim):
+        return False
+    try:
+        scene_tape(scene)
+    except TooDeep:
+        return False
+    return True
 
 
 def compiled_source(scene) -> tuple[str, str]:

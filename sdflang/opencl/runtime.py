@@ -116,6 +116,7 @@ class Runtime:
     programs: dict = field(default_factory=dict)
     builds: int = 0
     buffers: dict = field(default_factory=dict)
+    _native_lanes: int | None = None  # the device's own packet width (lanes), asked once
 
     def buffer(self, role: str, nbytes: int):
         """A device buffer kept for the next frame of the same size (a fresh one each frame
@@ -143,11 +144,13 @@ class Runtime:
         forced = os.environ.get(ENV_LANES, "")
         if forced in ("8", "16"):
             return int(forced)
-        try:
-            width = int(self.device.native_vector_width_float)
-        except Exception:  # noqa: BLE001 - a device that does not say: the widest
-            width = 16
-        return 16 if width >= 16 else 8
+        if self._native_lanes is None:
+            try:
+                width = int(self.device.native_vector_width_float)
+            except Exception:  # noqa: BLE001 - a device that does not say: the widest
+                width = 16
+            self._native_lanes = 16 if width >= 16 else 8
+        return self._native_lanes
 
     def build_options(self, lanes: int) -> list[str]:
         tx, ty, packets = PACKET_SHAPES.get(lanes, PACKET_SHAPES[16])
