@@ -55,6 +55,17 @@ def _load(path: str):
     return scene
 
 
+def _prepare(scene, engine: str, device: str | None, points: int) -> None:
+    """Build the program `eval` will run on, saying so first when this machine has not built
+    it before (as `render` does: opencl/runtime.BUILD_NOTES)."""
+    from .opencl import runtime
+    from .opencl.program import engine_for
+
+    chosen = engine_for(scene, engine, work=points)
+    runtime.get_runtime(device).program(scene, engine=chosen,
+                                        announce=lambda text: Console().note(f"sdflang: {text}…"))
+
+
 def _is_stdout(output) -> bool:
     return output is None or output == "-"
 
@@ -162,6 +173,8 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
                                f"(..., {s.dim}) for this {s.dim}D scene, not {pts.dtype} "
                                f"{pts.shape}")
     try:
+        if backend == "opencl" and s.root is not None:
+            _prepare(s, engine, device, int(np.prod(pts.shape[:-1])))
         fn = s.color if color else s.eval
         result = fn(pts, params=params, backend=backend, device=device, engine=engine)
     except dg.SdfError as e:

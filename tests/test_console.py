@@ -175,3 +175,20 @@ def test_check_returns_the_warnings_too():
     assert w.code == "W001"
     diags = sdflang.check("translate(1, 2) sphere(1);\nbox(-1);\n")
     assert [d.code[0] for d in diags] == ["E", "W"]
+
+
+def test_eval_says_before_a_build_this_machine_has_not_made(work, capsys, monkeypatch, tmp_path):
+    import numpy as np
+
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "cache"))  # nothing built here
+    (work / "e.sdf").write_text("sphere(1.375);\n")  # a program no other test builds
+    np.save(work / "p.npy", np.zeros((4, 3)))
+    assert main(["eval", "e.sdf", "--points", "p.npy", "--backend", "opencl",
+                 "--engine", "compiled"]) == 0
+    out = capsys.readouterr()
+    assert out.err == "sdflang: compiling the scene for this machine (once per scene, a few " \
+                      "seconds)…\n"
+    assert [float(x) for x in out.out.split()] == [-1.375] * 4
+    assert main(["eval", "e.sdf", "--points", "p.npy", "--backend", "opencl",
+                 "--engine", "compiled"]) == 0
+    assert capsys.readouterr().err == ""  # built now: nothing to say
