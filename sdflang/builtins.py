@@ -72,7 +72,8 @@ class Bound:
 
 
 def _bind_names(form, args, call_span, entry_name, sig=None):
-    """Map call arguments to the form's parameter names. Returns (mapping, None, rank) or
+    """Map call arguments to the form's parameter names (a form that has every name given:
+    _forms_for). Returns (mapping, None, rank) or
     (None, diagnostic, rank): the rank says how near the call came to this form (too many
     positional arguments is the farthest, then by how many the form could take)."""
     out: dict = {}
@@ -94,14 +95,7 @@ def _bind_names(form, args, call_span, entry_name, sig=None):
                                       ), (0, n)
     for p, a in zip(params, positional):
         out[p.name] = a
-    names = [p.name for p in form]
-    for a in named:
-        if a.name not in names:
-            hint = dg.similar(a.name, names)
-            return None, dg.ArgumentError(
-                a.span, f"unknown argument `{a.name}`",
-                help=f"did you mean `{hint}`?" if hint else
-                f"the arguments are {', '.join(f'`{n}`' for n in names)}"), (1,)
+    for a in named:  # every name is the form's own: _forms_for passes no other form
         if a.name in out:
             return None, dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"), (2,)
         out[a.name] = a

@@ -113,7 +113,7 @@ def test_the_header_names_each_params_place():
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_every_scalar_op_has_the_runtimes_value_in_c(tmp_path):
     from sdflang.ir import SCALAR_OPS, Sym, eval_sym
-    from sdflang.opencl.hostfill import _C_OPS, _Writer
+    from sdflang.opencl.hostfill import _C_OPS, C_HELPERS, _Writer
 
     assert set(_C_OPS) == set(SCALAR_OPS)
     a, b, c = (Sym("param", ("p", i)) for i in range(3))
@@ -125,8 +125,7 @@ def test_every_scalar_op_has_the_runtimes_value_in_c(tmp_path):
         cases.append(Sym(op, args[n]))
     outs = [w.value(s) for s in cases]
     body = "\n".join(w.lines) + "\n" + "\n".join(f"    u[{i}] = {o};" for i, o in enumerate(outs))
-    (tmp_path / "ops.c").write_text("#include <math.h>\nstatic float sdf_mod(float x, float c) "
-                                    "{ return x - c * floor(x / c); }\n"
+    (tmp_path / "ops.c").write_text("#include <math.h>\n" + C_HELPERS +  # the file's own
                                     "void ops(float *u, const float *params) {\n" + body + "\n}\n")
     lib = tmp_path / "ops.so"
     subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-shared", "-fPIC", "-o", str(lib),

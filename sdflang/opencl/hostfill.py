@@ -31,6 +31,8 @@ _C_OPS = {
     "and": "(float)({} != 0.0f && {} != 0.0f)", "or": "(float)({} != 0.0f || {} != 0.0f)",
     "not": "(float)({} == 0.0f)", "select": "({} != 0.0f ? {} : {})",
 }
+# the C helpers _C_OPS calls, written once for the generated file and the tests
+C_HELPERS = "static float sdf_mod(float x, float c) { return x - c * floor(x / c); }\n"
 
 
 def param_offsets(scene) -> dict[str, int]:
@@ -160,8 +162,7 @@ def fill_source(scene, render, slots, escape: dict) -> str:
 #else
 #define SDF_MEM
 #endif
-static float sdf_mod(float x, float c) {{ return x - c * floor(x / c); }}
-void sdf_fill_uniforms(SDF_MEM float *u, SDF_MEM const float *params) {{
+{C_HELPERS}void sdf_fill_uniforms(SDF_MEM float *u, SDF_MEM const float *params) {{
 {body}
 }}
 // ---- sdf_fill_uniforms: END

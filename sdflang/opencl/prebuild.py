@@ -159,10 +159,10 @@ def main(argv: list[str]) -> int:
     except OSError:
         pass
     device = None
-    if "--device" in argv:
-        i = argv.index("--device")
-        device, argv = argv[i + 1], argv[:i] + argv[i + 2:]
     try:
+        if "--device" in argv:
+            i = argv.index("--device")
+            device, argv = argv[i + 1], argv[:i] + argv[i + 2:]
         if argv[0] == "--interpreter":
             return 0 if build_interpreter(int(argv[1]), argv[2], device) else 1
         return 0 if build(argv[0], argv[1], device) else 1
