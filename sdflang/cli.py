@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -13,7 +14,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, diagnostics as dg
+from . import __version__, atomic, diagnostics as dg
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -21,6 +22,7 @@ from .opencl import prebuild
 from .opencl.program import EngineError
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
+from .stopping import Terminated, terminable
 
 
 class _SceneFailed(Exception):
@@ -70,18 +72,66 @@ def _is_stdout(output) -> bool:
     return output is None or output == "-"
 
 
-def _writable(output: str) -> None:
-    if not Path(output).resolve().parent.is_dir():
-        raise click.UsageError(f"cannot write {output}: its directory does not exist")
+def _target(output: str) -> Path:
+    """`-o OUTPUT` as the path to write, or a usage error before any work is done: an empty
+    name, or a place that cannot be written (atomic.problem)."""
+    _not_empty(output)
+    why = atomic.problem(output)
+    if why:
+        raise click.UsageError(why)
+    return Path(output)
+
+
+def _not_empty(output: str | None) -> None:
+    if output == "":
+        raise click.UsageError("-o takes a file name (or - for stdout), not an empty one")
+
+
+def _same_file(a: Path, b) -> bool:
+    try:
+        return os.path.samefile(a, b)  # through symlinks and hard links
+    except OSError:
+        return False
+
+
+def _not_an_input(out: Path, inputs) -> None:
+    """A usage error when `out` is one of `inputs` ((path, what it is) pairs): a command never
+    overwrites the scene, a file it imports or its points."""
+    for path, what in inputs:
+        if _same_file(out, path):
+            raise click.UsageError(f"cannot write {out}: it is {what}, an input of this command")
+
+
+def _imports(scene) -> list:
+    """The files the loaded `scene` imports, as inputs for `_not_an_input`."""
+    return [(f, f"{_shown(f)}, which the scene imports") for f in scene.files[1:]]
+
+
+def _shown(path: Path) -> str:
+    """`path` relative to the working directory when it is below it."""
+    rel = os.path.relpath(path)
+    return path.as_posix() if rel.startswith("..") else rel
 
 
 # `eval -o`: how each extension is written (text: one point a line, 17 significant digits)
 EVAL_FORMATS = {".npy": "npy", ".txt": "txt", ".csv": "csv"}
 
 
+# a number of --set: the language's (NUMBER in grammar/sdf.lark), with an optional sign
+SET_NUMBER = re.compile(r"[+-]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+
+
+def _set_number(text: str) -> float:
+    text = text.strip()
+    if not SET_NUMBER.fullmatch(text):
+        raise ValueError(text)
+    return float(text)
+
+
 def parse_set(values) -> dict:
     """`NAME=VALUE` options -> {name: float or tuple}; a vector VALUE is written `1,2,3` or
-    `(1,2,3)`."""
+    `(1,2,3)`; each number as the language writes one, with an optional sign (no `1_0`, `inf`
+    or `nan`)."""
     out = {}
     for item in values:
         name, eq, raw = item.partition("=")
@@ -92,8 +142,10 @@ def parse_set(values) -> dict:
         if text.startswith("(") and text.endswith(")"):
             text = text[1:-1]
         try:
-            nums = tuple(float(x) for x in text.split(","))
-        except ValueError:
+            nums = tuple(_set_number(x) for x in text.split(","))
+        except ValueError as e:
+            if e.args and e.args[0].lower().lstrip("+-") in ("inf", "infinity", "nan"):
+                raise click.UsageError(f"--set {name}: `{raw}` is not a finite number") from None
             raise click.UsageError(f"--set {name}: `{raw}` is not a number or a vector like 1,2,3 or (1,2,3)") from None
         out[name] = nums[0] if len(nums) == 1 else nums
     return out
@@ -155,12 +207,15 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
     params = parse_set(sets)
+    _not_empty(output)
+    if not _is_stdout(output):
+        _not_an_input(Path(output), [(scene, "the scene"),
+                                     (points_path, "the points file")])
     fmt = "txt" if _is_stdout(output) else EVAL_FORMATS.get(Path(output).suffix.lower())
     if fmt is None:
         raise click.UsageError(f"cannot write {output}: -o takes a .npy, .txt or .csv file "
                                f"(or - for stdout)")
-    if not _is_stdout(output):
-        _writable(output)
+    out = None if _is_stdout(output) else _target(output)
     try:
         pts = np.load(points_path, allow_pickle=False)
     except OSError as e:
@@ -168,6 +223,8 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     except ValueError:
         raise click.UsageError(f"{points_path} is not a .npy file of numbers") from None
     s = _load(scene)
+    if out is not None:
+        _not_an_input(out, _imports(s))
     if pts.ndim == 0 or pts.shape[-1] != s.dim or not np.issubdtype(pts.dtype, np.number):
         raise click.UsageError(f"{points_path} must hold an array of numbers of shape "
                                f"(..., {s.dim}) for this {s.dim}D scene, not {pts.dtype} "
@@ -182,15 +239,14 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     except (BackendUnavailable, DeviceError, EngineError) as e:
         raise click.UsageError(str(e)) from None
     if fmt == "npy":
-        write_atomic(Path(output), lambda tmp: _save_npy(tmp, result))
+        write_atomic(out, lambda tmp: _save_npy(tmp, result))
         return 0
     rows = result.reshape(-1, 3) if color else result.reshape(-1)
     delimiter = "," if fmt == "csv" else " "
     if _is_stdout(output):
         np.savetxt(sys.stdout, rows, fmt="%.17g", delimiter=delimiter)
     else:
-        write_atomic(Path(output), lambda tmp: np.savetxt(tmp, rows, fmt="%.17g",
-                                                          delimiter=delimiter))
+        write_atomic(out, lambda tmp: np.savetxt(tmp, rows, fmt="%.17g", delimiter=delimiter))
     return 0
 
 
@@ -242,12 +298,15 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     for a in aovs:
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
-    out = Path(output) if output else Path(Path(scene).stem + ".png")
+    _not_empty(output)
+    out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
+    _not_an_input(out, [(scene, "the scene")])
     try:
         image.check_target(out, aovs)
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
     s = _load(scene)
+    _not_an_input(out, _imports(s))
     if s.root is None:
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to render")])
     console = Console(quiet)
@@ -290,14 +349,22 @@ def compile(scene, output):
     """Write SCENE as one self-contained OpenCL C file."""
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
+    out = None
+    if not _is_stdout(output):
+        _not_empty(output)
+        _not_an_input(Path(output), [(scene, "the scene")])
+        if Path(output).suffix.lower() != ".cl":
+            raise click.UsageError(f"cannot write {output}: compile writes OpenCL C, to a .cl "
+                                   f"file (or - for stdout)")
+        out = _target(output)
     s = _load(scene)
     if s.root is None:
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to compile")])
-    if not _is_stdout(output):
-        _writable(output)
+    if out is not None:
+        _not_an_input(out, _imports(s))
     text = s.opencl_source()
-    if not _is_stdout(output):
-        write_atomic(Path(output), lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    if out is not None:
+        write_atomic(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     else:
         click.echo(text, nl=False)
     return 0
@@ -371,7 +438,8 @@ def _usage_error(e: click.ClickException) -> None:
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
     try:
-        rv = cli.main(args=argv, prog_name="sdflang", standalone_mode=False)
+        with terminable():
+            rv = cli.main(args=argv, prog_name="sdflang", standalone_mode=False)
         return rv if isinstance(rv, int) else 0
     except _SceneFailed as f:
         return _report(f.diagnostics)
@@ -386,6 +454,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         return 1
+    except Terminated as t:  # SIGTERM, SIGHUP: every file being written is removed
+        click.echo(f"terminated ({t.name})", err=True)
+        return t.status
+    except atomic.WriteError as e:  # found while writing (a full disk): named as the target
+        Console().usage_error(str(e))
+        return 2
     except Exception as e:  # noqa: BLE001 - the last line of defence: no traceback for users
         click.echo(f"sdflang: internal error: {type(e).__name__}: {e}", err=True)
         return 1

@@ -140,7 +140,8 @@ class Elaborator:
                 raise dg.SdfError([b.diag], self.warnings) from None
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
                      checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes),
-                     warnings=tuple(self.warnings))
+                     warnings=tuple(self.warnings),
+                     files=(*([ctx.path] if ctx.path is not None else []), *self.imports))
 
     def fatal(self, diag):
         """A limit was hit: stop elaborating, reporting what was found so far."""

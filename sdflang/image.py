@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_atomic
+from .atomic import problem, write_atomic
 
 FORMATS = {".png": "uint8", ".jpg": "uint8", ".jpeg": "uint8", ".tif": "uint16",
            ".tiff": "uint16", ".exr": "half"}
@@ -34,8 +34,9 @@ def check_target(path: Path, aovs: tuple = ()) -> str:
                          + ", ".join(sorted({e.lstrip('.') for e in FORMATS})))
     if aovs and ext != ".exr":
         raise ImageError("--aov needs an EXR output (e.g. -o out.exr)")
-    if not path.resolve().parent.is_dir():
-        raise ImageError(f"cannot write {path}: its directory does not exist")
+    why = problem(path)
+    if why:
+        raise ImageError(why)
     return FORMATS[ext]
 
 
@@ -73,13 +74,17 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
     for k, v in (metadata or {}).items():
         spec.attribute(f"sdflang:{k}", str(v))
     def save(tmp: str) -> None:
+        def failed(default: str) -> ImageError:  # OpenImageIO's words name the temporary file
+            said = (oiio.geterror() or default).replace(tmp, str(path))
+            return ImageError(f"cannot write {path}: {said}")
+
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
-            raise ImageError(f"cannot write {path}: {oiio.geterror() or 'OpenImageIO refused'}")
+            raise failed("OpenImageIO refused")
         ok = out.write_image(np.ascontiguousarray(pixels))
         out.close()
         if not ok:
-            raise ImageError(f"cannot write {path}: {oiio.geterror()}")
+            raise failed("OpenImageIO failed")
 
     write_atomic(path, save)
 

@@ -41,6 +41,8 @@ class Scene:
       (`ParamInfo`: default, range); `param_values(overrides)` checks a set of values;
       `settings` holds the camera, lights, background and the render settings
       (`settings.render`, a frozen `RenderSettings`).
+    - `files`: the resolved paths of the files read, the scene's own first (if it is a file),
+      then every file it imports.
     """
 
     root: Node | None
@@ -51,6 +53,7 @@ class Scene:
     source: dg.Source
     node_count: int = 0
     warnings: tuple = ()  # dg.Warn diagnostics: reported, but the scene is fine
+    files: tuple = ()  # Paths: the scene's file, then its imports
 
     # ------------------------------------------------------------------ params
     def param_values(self, overrides: dict | None = None) -> dict[str, np.ndarray]:
