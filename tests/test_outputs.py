@@ -190,6 +190,25 @@ def test_a_read_only_directory_or_target_is_refused_before_any_work(work, capsys
         (work / "ro").chmod(0o700)
 
 
+@pytest.mark.parametrize("i", range(3), ids=["compile", "eval", "render"])
+def test_what_access_refuses_is_refused_before_any_work(work, capsys, monkeypatch, i):
+    """The read-only test's checks, for a root that may write anywhere: what os.access says."""
+    (work / "ro").mkdir()
+    real = os.access
+    denied = {"ro", "locked.cl", "locked.npy", "locked.png"}
+    monkeypatch.setattr(atomic.os, "access", lambda p, mode: real(p, mode) and not (
+        mode & os.W_OK and Path(p).name in denied))
+    _no_work(monkeypatch)
+    args = _commands("ro/out")[i]
+    rc, _, err = cli(capsys, *args)
+    assert rc == 2 and f"cannot write {args[-1]}: its directory is not writable" in err, err
+    args = _commands("locked")[i]
+    (work / args[-1]).write_bytes(b"old")
+    rc, _, err = cli(capsys, *args)
+    assert rc == 2 and f"cannot write {args[-1]}: it is read-only" in err, err
+    assert (work / args[-1]).read_bytes() == b"old"
+
+
 def test_a_write_that_fails_late_names_the_target(work, capsys, monkeypatch):
     import sdflang.cli
 
