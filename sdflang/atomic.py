@@ -128,9 +128,9 @@ def write_atomic(path: Path, write) -> None:
                                    dir=path.parent)
     except OSError as e:
         raise WriteError(path, e) from None
-    os.close(fd)
     try:
         try:
+            os.close(fd)
             write(tmp)
             os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, path)

@@ -85,6 +85,8 @@ def _target(output: str) -> Path:
 def _not_empty(output: str | None) -> None:
     if output == "":
         raise click.UsageError("-o takes a file name (or - for stdout), not an empty one")
+    if output and output.endswith(("/", os.sep)):
+        raise click.UsageError(f"cannot write {output}: -o takes a file name, not a directory")
 
 
 def _same_file(a: Path, b) -> bool:

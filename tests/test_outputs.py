@@ -128,6 +128,19 @@ def test_empty_output_name_is_a_usage_error(work, capsys, monkeypatch, args):
     assert sorted(p.name for p in work.iterdir()) == ["lib.sdf", "pts.npy", "scene.sdf"]
 
 
+@pytest.mark.parametrize("args", [
+    ["compile", "scene.sdf"],
+    ["eval", "scene.sdf", "--points", "pts.npy"],
+    ["render", "scene.sdf", "--backend", "python"],
+], ids=lambda a: a[0])
+def test_an_output_name_ending_in_a_slash_is_a_usage_error(work, capsys, monkeypatch, args):
+    _no_work(monkeypatch)
+    name = {"compile": "x.cl/", "eval": "x.npy/", "render": "x.png/"}[args[0]]
+    rc, _, err = cli(capsys, *args, "-o", name)
+    assert rc == 2 and "-o takes a file name, not a directory" in err, err
+    assert sorted(p.name for p in work.iterdir()) == ["lib.sdf", "pts.npy", "scene.sdf"]
+
+
 @pytest.mark.parametrize("name", ["x.png", "x.npy", "x.c", "x", "x.cl.txt"])
 def test_compile_writes_only_cl_files(work, capsys, monkeypatch, name):
     _no_work(monkeypatch)
