@@ -312,6 +312,7 @@ def _held(work, *args):
 @pytest.mark.parametrize("args", [
     ["render", "scene.sdf", "--backend", "python", "-o", "out.png"],
     ["eval", "scene.sdf", "--points", "pts.npy", "-o", "out.npy"],
+    ["compile", "scene.sdf", "-o", "out.cl"],
 ], ids=lambda a: a[0])
 def test_a_signal_during_the_write_leaves_the_old_file_and_no_temporary_one(work, sig, args):
     out = work / args[-1]
