@@ -75,14 +75,16 @@ def _is_stdout(output) -> bool:
 def _target(output: str) -> Path:
     """`-o OUTPUT` as the path to write, or a usage error before any work is done: an empty
     name, or a place that cannot be written (atomic.problem)."""
-    _not_empty(output)
+    _a_file_name(output)
     why = atomic.problem(output)
     if why:
         raise click.UsageError(why)
     return Path(output)
 
 
-def _not_empty(output: str | None) -> None:
+def _a_file_name(output: str | None) -> None:
+    """A usage error unless `-o`'s OUTPUT (if given) names a file: not '', not a directory's
+    name."""
     if output == "":
         raise click.UsageError("-o takes a file name (or - for stdout), not an empty one")
     if output and output.endswith(("/", os.sep)):
@@ -209,7 +211,7 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     if not Path(scene).is_file():
         raise click.UsageError(f"no such file: {scene}")
     params = parse_set(sets)
-    _not_empty(output)
+    _a_file_name(output)
     if not _is_stdout(output):
         _not_an_input(Path(output), [(scene, "the scene"),
                                      (points_path, "the points file")])
@@ -300,7 +302,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     for a in aovs:
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
-    _not_empty(output)
+    _a_file_name(output)
     out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
     _not_an_input(out, [(scene, "the scene")])
     try:
@@ -353,7 +355,7 @@ def compile(scene, output):
         raise click.UsageError(f"no such file: {scene}")
     out = None
     if not _is_stdout(output):
-        _not_empty(output)
+        _a_file_name(output)
         _not_an_input(Path(output), [(scene, "the scene")])
         if Path(output).suffix.lower() != ".cl":
             raise click.UsageError(f"cannot write {output}: compile writes OpenCL C, to a .cl "
