@@ -76,15 +76,16 @@ class Console:
         self.diagnostic(dg.UsageErr(None, message, help=help))
 
     def note(self, text: str) -> None:
-        """What is happening (a build, the file written): not when quiet."""
+        """What is happening (a build, the file written): not when quiet. Non-printable
+        characters (of a file name) are escaped, as in diagnostics."""
         if not self.quiet:
-            self.write(text)
+            self.write(dg.printable(text))
 
     def status(self, text: str) -> None:
         """The one progress line, rewritten in place (terminals only)."""
         if self.quiet or not self.tty:
             return
-        self.stream.write("\r" + text + "\x1b[K")
+        self.stream.write("\r" + dg.printable(text) + "\x1b[K")
         self.stream.flush()
         self._line = True
 

@@ -200,20 +200,38 @@ class SdfError(Exception):
 # Rendering
 
 
+def printable(text: str, cells: bool = False) -> str:
+    """`text` safe to write to a terminal: every character that is not printable (a control
+    character such as the ESC that starts a terminal's escape sequences, a line break, a
+    bidirectional override) as an escape, `\\x1b`; with `cells`, as one U+FFFD each, tabs
+    kept, so that a source line keeps its columns for the caret. Every part of a diagnostic,
+    note and usage error goes through here: file names and import paths are the user's."""
+    if text.isprintable():
+        return text
+    if cells:
+        return "".join(ch if ch == "\t" or ch.isprintable() else "\ufffd" for ch in text)
+    return "".join(ch if ch.isprintable() else _escape(ch) for ch in text)
+
+
+def _escape(ch: str) -> str:
+    n = ord(ch)
+    return f"\\x{n:02x}" if n < 0x100 else f"\\u{n:04x}" if n < 0x10000 else f"\\U{n:08x}"
+
+
 def render(diag: Diagnostic) -> str:
     """The rustc-style text of one diagnostic (no trailing newline)."""
-    head = f"{diag.severity}[{diag.code}]: {diag.message}"
+    head = f"{diag.severity}[{diag.code}]: {printable(diag.message)}"
+    help = diag.help and printable(diag.help)
     span = diag.span
     if span is None:
-        return f"sdflang: {head}" + (f"\n  = help: {diag.help}" if diag.help else "")
-    lines = [f"{span.source.name}:{span.line}:{span.col}: {head}"]
+        return f"sdflang: {head}" + (f"\n  = help: {help}" if help else "")
+    lines = [f"{printable(span.source.name)}:{span.line}:{span.col}: {head}"]
     text = span.source.text
     line_start = span.start - (span.col - 1)
     line_end = text.find("\n", line_start)
     if line_end < 0:
         line_end = len(text)
-    src_line = "".join(ch if ch == "\t" or ch.isprintable() else "\ufffd"
-                       for ch in text[line_start:line_end])
+    src_line = printable(text[line_start:line_end], cells=True)
     shown = src_line if len(src_line) <= 300 else src_line[: max(300, span.col + 40)] + " …"
     gutter = str(span.line)
     pad = " " * len(gutter)
@@ -222,8 +240,8 @@ def render(diag: Diagnostic) -> str:
     # keep tabs so that the caret lines up under the text as the terminal shows it
     lead = "".join(ch if ch == "\t" else " " for ch in src_line[: span.col - 1])
     lines.append(f"  {pad} | {lead}{'^' * min(width, max(1, len(src_line) - span.col + 1))}")
-    if diag.help:
-        lines.append(f"  {pad} = help: {diag.help}")
+    if help:
+        lines.append(f"  {pad} = help: {help}")
     return "\n".join(lines)
 
 

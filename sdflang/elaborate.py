@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import bvh, foreign, lower, spec
+from . import bvh, files, foreign, lower, spec
 from . import diagnostics as dg
 from .builtins import Bail, bind_call
 from .ir import Interner, Sym
@@ -100,7 +100,8 @@ class FileCtx:
 
 
 class Elaborator:
-    def __init__(self):
+    def __init__(self, roots: files.ImportRoots | None = None):
+        self.roots = roots  # where imports may be read from (None: the first file's directory)
         self.nodes = Interner()
         self.errors: list = []
         self.warnings: list = []
@@ -248,21 +249,37 @@ class Elaborator:
 
     def import_(self, st: ast.Import, scope, ctx):
         base = ctx.path.parent if ctx.path else Path.cwd()
-        path = (base / st.path).resolve()
+        if self.roots is None:
+            self.roots = files.ImportRoots.of(ctx.path)
+        try:
+            path = files.resolve(base / st.path)
+            if path not in self.imports and path not in self.importing:
+                data = self._import_bytes(st, path)
+        except OSError as e:
+            scope.blind = True  # the names it would have brought are unknown
+            raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: "
+                                    f"{files.error_text(e)}")) from None
+        except Bail:
+            scope.blind = True
+            raise
         if path in self.importing:
             chain = " -> ".join(p.name for p in [*self.importing, path])
             scope.blind = True  # the names it defines are not known yet
             raise Bail(dg.ImportErr(st.span, f"import cycle: {chain}"))
         if path not in self.imports:
             try:
-                data = path.read_bytes()
-            except OSError as e:
-                scope.blind = True  # the names it would have brought are unknown
-                raise Bail(dg.ImportErr(st.span, f"cannot read `{st.path}`: {e.strerror or e}")) from None
-            try:
                 src = decode(data, _display_path(ctx.source.name, st.path))
                 prog = parse(src, cached=True)
             except dg.SdfError as e:
+                first = min((d.span for d in e.diagnostics if d.span), key=lambda sp: sp.start,
+                            default=None)
+                if first is not None and not files.looks_like_scene(first.source.text,
+                                                                    first.start):
+                    scope.blind = True  # none of it is shown, not even the names it defines
+                    raise Bail(dg.ImportErr(st.span, f"`{st.path}` does not look like a scene (its "
+                                            f"first statement does not parse, at line "
+                                            f"{first.line}, column {first.col}), so none of it "
+                                            "is shown")) from None
                 for d in e.diagnostics:
                     self.report(d)
                 # the names it would have brought are poisoned, so their uses report nothing
@@ -279,6 +296,23 @@ class Elaborator:
             self.imports[path] = sub
         for name, binding in self.imports[path].names.items():
             scope.define(name, binding, st.span)
+
+    def _import_bytes(self, st: ast.Import, path: Path) -> bytes:
+        """The bytes of `path`, which the import `st` names, if the rules let it be read
+        (files.py): a regular file (first, so that a device is called one), within the size
+        cap, where imports may be read from."""
+        try:
+            files.check_file(path)
+        except files.Refused as e:
+            raise Bail(dg.ImportErr(st.span, f"cannot import `{st.path}`: {e.message}")) from None
+        try:
+            self.roots.check(path, st.path)
+        except files.Refused as e:
+            raise Bail(dg.ImportErr(st.span, e.message, help=e.help)) from None
+        try:
+            return files.read(path)
+        except files.Refused as e:  # it changed since check_file
+            raise Bail(dg.ImportErr(st.span, f"cannot import `{st.path}`: {e.message}")) from None
 
     def for_(self, st: ast.For, scope, ctx, shapes, spans):
         items = self.expr(st.iterable, scope, ctx)

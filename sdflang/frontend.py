@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from . import diagnostics as dg
+from . import files
 from .deep import TooDeep, run_deep
 from .elaborate import Elaborator, FileCtx
 from .scene import Scene
@@ -25,34 +26,44 @@ def _source_of(src: str | bytes | os.PathLike, name: str | None):
     if is_path(src):
         path = Path(src)
         try:
-            data = path.read_bytes()
+            data = files.read(path)
+            resolved = files.resolve(path)
         except OSError as e:
-            raise dg.SdfError([dg.InputError(None, f"cannot read {path}: {e.strerror or e}")]) from None
-        return decode(data, name or str(path)), path.resolve()
+            raise dg.SdfError([dg.InputError(None, f"cannot read {path}: {files.error_text(e)}")]) from None
+        except files.Refused as e:
+            raise dg.SdfError([dg.InputError(None, f"cannot read {path}: {e.message}",
+                                             help=e.help)]) from None
+        return decode(data, name or str(path)), resolved
     return check_text(dg.Source(name or "<input>", str(src))), None
 
 
-def _front(source: dg.Source, path: Path | None) -> Scene:
+def _front(source: dg.Source, path: Path | None, roots: files.ImportRoots) -> Scene:
     prog = parse(source, cached=path is not None)
-    return Elaborator().program(prog, FileCtx(source, path))
+    return Elaborator(roots).program(prog, FileCtx(source, path))
 
 
-def load(src: str | bytes | os.PathLike, name: str | None = None) -> Scene:
+def load(src: str | bytes | os.PathLike, name: str | None = None, *,
+         import_path=()) -> Scene:
     """Parse and elaborate a scene into a `Scene`.
 
     `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline), the
     bytes of a file (UTF-8), or else the source text itself; `name` is the file name
     diagnostics show (default: the path, or `<input>`). Imports are found relative to the
-    file, or to the working directory for bytes and text. A path that cannot be read, and
-    every error in the scene, raise `SdfError` carrying all the diagnostics found
-    (`e.diagnostics`)."""
+    file, or to the working directory for bytes and text, and read only from `.sdf` files
+    under that directory, under a directory of `import_path` (a list of paths) or of
+    $SDFLANG_PATH. A scene file, and each import, is a regular file of at most 16 MiB. A
+    path that cannot be read, and every error in the scene, raise `SdfError` carrying all
+    the diagnostics found (`e.diagnostics`)."""
+    if isinstance(import_path, (str, os.PathLike)):
+        import_path = [import_path]  # one directory
     source, path = _source_of(src, name)
+    roots = files.ImportRoots.of(path, import_path)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
     # collector's passes over them cost a fifth of a big scene's time
     collecting = gc.isenabled()
     gc.disable()
     try:
-        return run_deep(_front, source, path)
+        return run_deep(_front, source, path, roots)
     except TooDeep:
         raise dg.SdfError([dg.LimitError(dg.span_at(source, 0, 0),
                                          "the scene is nested too deeply to compile")]) from None
@@ -61,12 +72,13 @@ def load(src: str | bytes | os.PathLike, name: str | None = None) -> Scene:
             gc.enable()
 
 
-def check(src: str | bytes | os.PathLike, name: str | None = None) -> list[dg.Diagnostic]:
-    """Every diagnostic of a scene, `src` and `name` as for `load`: a list of `Diagnostic`,
-    its errors, then its warnings (empty when the scene is fine); `str(d)` or `d.render()`
-    gives the text the command line prints."""
+def check(src: str | bytes | os.PathLike, name: str | None = None, *,
+          import_path=()) -> list[dg.Diagnostic]:
+    """Every diagnostic of a scene, `src`, `name` and `import_path` as for `load`: a list of
+    `Diagnostic`, its errors, then its warnings (empty when the scene is fine); `str(d)` or
+    `d.render()` gives the text the command line prints."""
     try:
-        scene = load(src, name)
+        scene = load(src, name, import_path=import_path)
     except dg.SdfError as e:
         return [*e.diagnostics, *e.warnings]
     return list(scene.warnings)
