@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, diagnostics as dg
+from . import __version__, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -39,13 +39,42 @@ def _report(diags) -> int:
 STDIN = "<stdin>"  # the name of the scene read from stdin (`check -`)
 
 
+IMPORT_PATH = "sdflang.import_path"  # click's context meta: the command's --import-path
+
+
+def _keep_import_path(ctx, param, value):
+    ctx.meta[IMPORT_PATH] = value
+
+
+def import_path_option(f):
+    """`--import-path DIR` (repeatable) of every command that loads a scene, kept in the
+    context for _load."""
+    return click.option("--import-path", multiple=True, metavar="DIR", expose_value=False,
+                        callback=_keep_import_path, type=click.Path(file_okay=False),
+                        help="one more directory imports may be read from, besides SCENE's "
+                        "own (also $SDFLANG_PATH); repeatable")(f)
+
+
+def _need_scene(path: str) -> None:
+    """A usage error unless `path` can be a scene file: it exists and is a regular file."""
+    why = files.problem(path)
+    if why is not None:
+        raise click.UsageError(f"{path}: {why}")
+
+
 def _load(path: str):
     """The scene of `path`; its warnings are written to stderr (they leave the status alone)."""
+    ctx = click.get_current_context(silent=True)
+    import_path = ctx.meta.get(IMPORT_PATH, ()) if ctx is not None else ()
     try:
         if path == STDIN:
-            scene = load(sys.stdin.buffer.read(), name=STDIN)
+            try:
+                data = files.read_stream(sys.stdin.buffer)
+            except files.Refused as e:
+                raise dg.SdfError([dg.InputError(None, f"cannot read {STDIN}: {e.message}")]) from None
+            scene = load(data, name=STDIN, import_path=import_path)
         else:
-            scene = load(Path(path), name=path)
+            scene = load(Path(path), name=path, import_path=import_path)
     except dg.SdfError as e:
         for w in e.warnings:
             Console().diagnostic(w)
@@ -108,6 +137,7 @@ def cli():
 @cli.command()
 @click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("-q", "--quiet", is_flag=True, help="only the errors and warnings, no `ok` lines")
+@import_path_option
 def check(scenes, quiet):
     """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
     status = 0
@@ -116,9 +146,8 @@ def check(scenes, quiet):
     for path in scenes:
         if path == "-":
             path = STDIN
-        elif not Path(path).is_file():
-            what = "a directory, not a scene file" if Path(path).is_dir() else "no such file"
-            Console().usage_error(f"{path}: {what}")
+        elif (why := files.problem(path)) is not None:
+            Console().usage_error(f"{path}: {why}")
             status = 2
             continue
         try:
@@ -129,7 +158,7 @@ def check(scenes, quiet):
         params = f", {len(s.params)} param{'s' if len(s.params) != 1 else ''}" if s.params else ""
         shapes = "no shapes" if s.root is None else f"{s.dim}D scene"
         if not quiet:
-            click.echo(f"{path}: ok ({shapes}, {s.node_count} IR nodes{params})")
+            click.echo(f"{dg.printable(path)}: ok ({shapes}, {s.node_count} IR nodes{params})")
     return status
 
 
@@ -150,10 +179,10 @@ def check(scenes, quiet):
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
+@import_path_option
 def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
     """Evaluate SCENE's distance (or colour) at the points of a .npy file."""
-    if not Path(scene).is_file():
-        raise click.UsageError(f"no such file: {scene}")
+    _need_scene(scene)
     params = parse_set(sets)
     fmt = "txt" if _is_stdout(output) else EVAL_FORMATS.get(Path(output).suffix.lower())
     if fmt is None:
@@ -229,14 +258,14 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
 @click.option("-q", "--quiet", is_flag=True, help="nothing on stderr but errors and warnings")
+@import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
            quiet):
     """Render SCENE to an image."""
     from . import image
     from .render import render as do_render
 
-    if not Path(scene).is_file():
-        raise click.UsageError(f"no such file: {scene}")
+    _need_scene(scene)
     params = parse_set(sets)
     aovs = tuple(a.strip() for a in aov_list.split(",") if a.strip())
     for a in aovs:
@@ -286,10 +315,10 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="the .cl file; -: stdout  [default: stdout]")
+@import_path_option
 def compile(scene, output):
     """Write SCENE as one self-contained OpenCL C file."""
-    if not Path(scene).is_file():
-        raise click.UsageError(f"no such file: {scene}")
+    _need_scene(scene)
     s = _load(scene)
     if s.root is None:
         raise _SceneFailed([dg.TypeErr(None, f"{scene} has no shapes to compile")])
@@ -387,7 +416,7 @@ def main(argv=None) -> int:
         click.echo("interrupted", err=True)
         return 1
     except Exception as e:  # noqa: BLE001 - the last line of defence: no traceback for users
-        click.echo(f"sdflang: internal error: {type(e).__name__}: {e}", err=True)
+        click.echo(dg.printable(f"sdflang: internal error: {type(e).__name__}: {e}"), err=True)
         return 1
 
 

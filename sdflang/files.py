@@ -86,19 +86,22 @@ def _refuse_size(size: int, cap: int) -> None:
         raise Refused(f"it is more than {size_text(cap)}, the most a scene file may have")
 
 
-def check_file(path: str | os.PathLike, cap: int = MAX_BYTES) -> None:
-    """Refused unless `path` is a regular file of at most `cap` bytes (OSError if it cannot
-    be looked at)."""
+def check_file(path: str | os.PathLike, cap: int | None = None) -> None:
+    """Refused unless `path` is a regular file of at most `cap` bytes (default MAX_BYTES);
+    OSError if it cannot be looked at."""
+    cap = MAX_BYTES if cap is None else cap
     st = os.stat(path)
     _refuse_kind(st.st_mode)
     _refuse_size(st.st_size, cap)
 
 
-def read(path: str | os.PathLike, cap: int = MAX_BYTES) -> bytes:
-    """The bytes of the regular file `path` of at most `cap` bytes; Refused for anything else,
-    OSError if it cannot be read. Nothing is opened that could block: the type is known before
-    the open, and the open does not wait (a file swapped for a FIFO meanwhile is refused by its
-    fstat); at most cap + 1 bytes are read (a file that grows meanwhile is refused too)."""
+def read(path: str | os.PathLike, cap: int | None = None) -> bytes:
+    """The bytes of the regular file `path` of at most `cap` bytes (default MAX_BYTES);
+    Refused for anything else, OSError if it cannot be read. Nothing is opened that could
+    block: the type is known before the open, and the open does not wait (a file swapped for
+    a FIFO meanwhile is refused by its fstat); at most cap + 1 bytes are read (a file that
+    grows meanwhile is refused too)."""
+    cap = MAX_BYTES if cap is None else cap
     check_file(path, cap)
     fd = os.open(path, _OPEN_FLAGS)
     try:
@@ -118,8 +121,9 @@ def read(path: str | os.PathLike, cap: int = MAX_BYTES) -> bytes:
     return b"".join(chunks)
 
 
-def read_stream(stream, cap: int = MAX_BYTES) -> bytes:
-    """At most `cap` bytes of a binary stream (stdin), or Refused."""
+def read_stream(stream, cap: int | None = None) -> bytes:
+    """At most `cap` bytes (default MAX_BYTES) of a binary stream (stdin), or Refused."""
+    cap = MAX_BYTES if cap is None else cap
     data = stream.read(cap + 1)
     _refuse_size(len(data), cap)
     return data

@@ -34,7 +34,7 @@ def work(tmp_path, monkeypatch):
     (["render", "scene.sdf", "--aa", "0"], "invalid value for '--aa': 0 is not in the range",
      "`sdflang render --help` lists what it takes"),
     (["eval", "scene.sdf"], "missing option '--points'", "`sdflang eval --help`"),
-    (["render", "nothere.sdf"], "no such file: nothere.sdf", None),
+    (["render", "nothere.sdf"], "nothere.sdf: no such file", None),
 ])
 def test_every_usage_error_has_one_form(work, capsys, argv, message, help):
     assert main(argv) == 2
