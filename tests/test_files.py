@@ -167,31 +167,31 @@ def test_at_most_the_cap_plus_one_byte_is_ever_read():
 
 
 def test_an_import_outside_the_scenes_tree_is_refused(tmp_path):
-    (tmp_path / "shared").mkdir()
-    (tmp_path / "shared" / "lib.sdf").write_text("let k = 2;\n")
+    (tmp_path / "common").mkdir()
+    (tmp_path / "common" / "lib.sdf").write_text("let k = 2;\n")
     (tmp_path / "proj").mkdir()
     main_file = (tmp_path / "proj" / "main.sdf")
-    main_file.write_text('import "../shared/lib.sdf";\nsphere(k);\n')
+    main_file.write_text('import "../common/lib.sdf";\nsphere(k);\n')
     d = only(check(main_file))
     assert "is not under the scene's directory" in d.message
-    assert f"--import-path {tmp_path / 'shared'}" in d.help and "SDFLANG_PATH" in d.help
+    assert f"--import-path {tmp_path / 'common'}" in d.help and "SDFLANG_PATH" in d.help
 
 
 def test_import_path_and_sdflang_path_allow_a_directory(tmp_path, capsys, monkeypatch):
-    shared = tmp_path / "shared"
-    shared.mkdir()
-    (shared / "lib.sdf").write_text("let k = 2;\n")
+    common = tmp_path / "common"
+    common.mkdir()
+    (common / "lib.sdf").write_text("let k = 2;\n")
     (tmp_path / "proj").mkdir()
     main_file = tmp_path / "proj" / "main.sdf"
-    main_file.write_text('import "../shared/lib.sdf";\nsphere(k);\n')
+    main_file.write_text('import "../common/lib.sdf";\nsphere(k);\n')
     monkeypatch.delenv(files.ENV, raising=False)
-    assert check(main_file, import_path=[shared]) == []
-    assert check(main_file, import_path=str(shared)) == []
-    rc, out, err = cli(capsys, "check", "--import-path", shared, main_file)
+    assert check(main_file, import_path=[common]) == []
+    assert check(main_file, import_path=str(common)) == []
+    rc, out, err = cli(capsys, "check", "--import-path", common, main_file)
     assert rc == 0 and ": ok" in out, err
     rc, _, err = cli(capsys, "check", main_file)
     assert rc == 1 and "error[E020]" in err
-    monkeypatch.setenv(files.ENV, os.pathsep.join([str(tmp_path / "nothere"), str(shared)]))
+    monkeypatch.setenv(files.ENV, os.pathsep.join([str(tmp_path / "nothere"), str(common)]))
     assert check(main_file) == []
     rc, out, err = cli(capsys, "check", main_file)
     assert rc == 0, err
