@@ -307,7 +307,8 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     on = f"{r.device}, {r.engine} engine" if r.engine else r.device
     console.note(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}")
     if r.engine and engine == "auto":
-        prebuild.start(s, scene, device, r.engine)  # what the next render will want
+        prebuild.start(s, scene, device, r.engine,  # what the next render will want
+                       import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
     return 0
 
 

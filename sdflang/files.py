@@ -20,7 +20,7 @@ MAX_BYTES = 16 * 1024 * 1024  # of one scene file, imports included (docs/langua
 ENV = "SDFLANG_PATH"  # more directories imports may read from, os.pathsep-separated
 SUFFIX = ".sdf"
 
-_OPEN_FLAGS = (os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0)
+_OPEN_FLAGS = (os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
                | getattr(os, "O_CLOEXEC", 0))
 
 # what a file that is not a regular file is, by its type

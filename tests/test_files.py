@@ -344,3 +344,19 @@ def test_notes_and_messages_are_escaped_and_source_lines_keep_their_columns():
     assert line == "  1 | \tsphere(\ufffd);" and caret == "    | \t       ^"
     assert help_line == "    = help: remove `\\x1b]0;pwned\\x07`"
     assert dg.printable("plain text") == "plain text"
+
+
+def test_a_background_build_allows_the_same_imports(tmp_path, monkeypatch):
+    from sdflang.opencl import prebuild
+
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(files.ENV, "rel")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(prebuild, "next_build", lambda scene, engine: "compiled")
+    monkeypatch.setattr(prebuild, "compiled_source", lambda scene: ("", "d" * 64))
+    seen = []
+    monkeypatch.setattr(prebuild.subprocess, "Popen", lambda cmd, **kw: seen.append(kw))
+    assert prebuild.start(None, tmp_path / "m.sdf", import_path=["lib"])
+    # the process runs in /: the directories are absolute
+    assert seen[0]["env"][files.ENV] == os.pathsep.join([str(tmp_path / "lib"),
+                                                         str(tmp_path / "rel")])

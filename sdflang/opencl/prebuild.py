@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import files
 from ..cachedir import cache_dir
 from .program import (compiled_is_built, compiled_source, first_of_machine, mark_built,
                       small_enough, source_of, tape_is_built, tape_program)
@@ -71,9 +72,10 @@ def next_build(scene, engine: str) -> str | None:
 
 
 def start(scene, path: str | os.PathLike, device: str | None = None,
-          engine: str = "tape") -> bool:
+          engine: str = "tape", import_path=()) -> bool:
     """Start the background build that follows a render of `scene` (loaded from the file
-    `path`) on `engine` (next_build) unless one is running; True if one was started."""
+    `path`, with the directories `import_path` allowed to its imports) on `engine`
+    (next_build) unless one is running; True if one was started."""
     what = next_build(scene, engine)
     if what is None:
         return False
@@ -95,10 +97,13 @@ def start(scene, path: str | os.PathLike, device: str | None = None,
     cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", *args]
     if device:
         cmd += ["--device", device]
+    # the process loads the scene again: its imports are allowed as they were here
+    allowed = [str(Path(d).resolve()) for d in [*import_path, *files.env_dirs()]]
+    env = {**os.environ, files.ENV: os.pathsep.join(allowed)} if allowed else None
     try:
         subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True,
-                         cwd="/")
+                         cwd="/", env=env)
     except OSError:
         lock.unlink(missing_ok=True)
         return False
