@@ -6,7 +6,8 @@ it could block, or never end). An import is further confined (`ImportRoots`): to
 that, symbolic links resolved, lie under the main scene's directory (the working directory for a
 scene given as text or bytes), or under a directory the user allows with `--import-path`,
 `$SDFLANG_PATH` or `load(..., import_path=[...])`. A refusal is a `Refused` saying which rule
-refused the file and how to allow it.
+refused the file and how to allow it. An imported file that fails to parse and does not look
+like a scene (`looks_like_scene`) is never quoted in a diagnostic.
 """
 from __future__ import annotations
 
