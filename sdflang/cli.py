@@ -250,6 +250,10 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
                                f"(or - for stdout)")
     out = None if _is_stdout(output) else _target(output)
     try:
+        what = files.kind(os.stat(points_path).st_mode)
+        if what is not None:  # a FIFO or a device would block np.load, or never end
+            raise click.UsageError(f"cannot read the points file {points_path}: it is {what}, "
+                                   f"not a regular file")
         pts = np.load(points_path, allow_pickle=False)
     except OSError as e:
         raise click.UsageError(f"cannot read the points file {points_path}: {e.strerror or e}") from None

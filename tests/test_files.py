@@ -105,6 +105,14 @@ def test_a_fifo_or_device_as_the_scene_says_what_it_is(tmp_path, fifo, capsys, m
     assert "FIFO" in d.message
 
 
+def test_a_fifo_as_the_points_file_does_not_block(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.sdf").write_text("sphere(1);\n")
+    os.mkfifo(tmp_path / "p.npy")
+    rc, _, err = cli(capsys, "eval", "s.sdf", "--points", "p.npy", "--backend", "python")
+    assert rc == 2 and "p.npy: it is a FIFO (named pipe), not a regular file" in err, err
+
+
 def test_stdin_is_still_read_by_check_dash(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(b"sphere(1);\n")))
