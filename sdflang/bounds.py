@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import spec
+from .float32 import FLT_MAX
 from .ir import Node, Sym
 
 
@@ -134,8 +135,9 @@ def _rotate(box, m):
 
 
 def finite(box) -> bool:
-    """Whether a box (not None) is bounded on every axis (infinite repetition is not)."""
-    return all(math.isfinite(x) for x in (*box[0], *box[1]))
+    """Whether a box (not None) is bounded on every axis (infinite repetition is not), within
+    float32's range (the kernels' boxes are float32 constants: a larger box is no box)."""
+    return all(abs(x) <= FLT_MAX for x in (*box[0], *box[1]))
 
 
 def _radius_xz(box) -> float:

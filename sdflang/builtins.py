@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from . import diagnostics as dg
-from . import foreign, spec
+from . import float32, foreign, spec
 from .ir import eval_sym
 from .syntax import ast
 from .values import BoolV, EnumV, Fault, ListV, Num, TextureV, describe
@@ -32,30 +32,61 @@ class Bail(Exception):
 
 @dataclass(frozen=True)
 class RuntimeCheck:
-    """A validation whose input depends on params: re-run when param values are set."""
+    """A validation whose input depends on params: re-run when param values are set.
 
-    check: Callable
+    `check` is a parameter's check (`target` names the parameter; its value must also fit in
+    float32, and not round to 0 there when `positive`), or an entry's whole-call check
+    (`target` ""), or None; with `derived`, the constants the kernels derive from the call's
+    arguments are checked (float32.DERIVED). `spans` (one per name, optional) is where to point
+    for each argument; else `span`."""
+
+    check: Callable | None
     values: tuple  # Nums (or None) in the order the check takes them
     names: tuple
     target: str  # the argument the message speaks of
     entry: str
     span: object  # where to point
+    positive: bool = False
+    derived: bool = False
+    spans: tuple = ()
 
-    def run(self, params: dict) -> str | None:
+    def _given(self, params: dict) -> str:
+        """`a` = 1, `b` = 0,1,0: the params these values depend on, with their values."""
+        names = sorted(set().union(*(v.params() for v in self.values if isinstance(v, Num))))
+        return ", ".join(f"`{n}` = " + ",".join(f"{x:g}" for x in params[n]) for n in names)
+
+    def diagnose(self, params: dict) -> dg.Diagnostic | None:
+        """The diagnostic of these param values (name -> float64 components), or None."""
         memo: dict = {}
-        concrete = {n: (None if v is None else tuple(float(eval_sym(x, params, memo)) for x in v.c))
+        concrete = {n: (tuple(float(eval_sym(x, params, memo)) for x in v.c)
+                        if isinstance(v, Num) else None)
                     for n, v in zip(self.names, self.values)}
-        if any(v is not None and not all(math.isfinite(x) for x in v) for v in concrete.values()):
-            return "is not a finite number"
-        return _run_check(self.check, self.target, concrete)
+        where = dict(zip(self.names, self.spans))
 
+        def diag(cls, name, msg):
+            what = f"the argument `{name}` of `{self.entry}`" if name else f"`{self.entry}`"
+            return cls(where.get(name, self.span), f"with {self._given(params)}, {what} {msg}")
 
-def _run_check(check, target, concrete: dict) -> str | None:
-    if len(concrete) == 1 and target in concrete:
-        v = concrete[target]
-        return None if v is None else check(v)
-    found = check(concrete)
-    return None if found is None else found[1]
+        if self.target:
+            msg = float32.problem(concrete[self.target], self.positive)
+            if msg:
+                return diag(dg.ArithmeticErr, self.target, msg)
+        elif any(v is not None and not all(math.isfinite(x) for x in v) for v in concrete.values()):
+            return diag(dg.ArithmeticErr, "", "is given a number that is not finite")
+        if self.check is not None:
+            if self.target:
+                msg = self.check(concrete[self.target])
+                if msg:
+                    return diag(dg.InvalidValue, self.target, msg)
+            else:
+                found = self.check(concrete)
+                if found:
+                    return diag(dg.InvalidValue, *found)
+        if self.derived:
+            found = float32.derived_problem(self.entry, concrete)
+            if found:
+                return diag(dg.ArithmeticErr, *found)
+        return None
 
 
 @dataclass
@@ -290,6 +321,8 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
 
 
 def _concrete(v, defaults: dict):
+    if isinstance(v, ListV):  # a polygon's points: constants (coerce)
+        return tuple(tuple(x.c) for x in v.items)
     if v is None or not isinstance(v, Num):
         return None
     if v.const:
@@ -299,26 +332,49 @@ def _concrete(v, defaults: dict):
 
 
 def _validate(b: Bound, form, defaults: dict, runtime_checks: list):
+    """The parameters' checks, then float32's range (float32.py), then the entry's check and
+    the constants the kernels derive from the arguments, on the known values (a value that
+    depends on a param: on the params' defaults now, and recorded as a RuntimeCheck)."""
+    name = b.entry.name
     for p in form:
         v = b.values[p.name]
-        if p.check is None or not isinstance(v, Num):
+        if not isinstance(v, Num):
+            if isinstance(v, ListV):
+                msg = float32.problem(c for x in v.items for c in x.c)
+                if msg:
+                    raise Bail(dg.ArithmeticErr(b.spans[p.name], f"a point of the argument "
+                                                f"`{p.name}` of `{name}` {msg}"))
             continue
-        msg = p.check(_concrete(v, defaults))
+        concrete = _concrete(v, defaults)
         span = b.spans[p.name]
+        tail = "" if v.const else " (with the params' default values)"
+        msg = p.check(concrete) if p.check is not None else None
         if msg:
-            tail = "" if v.const else " (with the params' default values)"
-            raise Bail(dg.InvalidValue(span, f"the argument `{p.name}` of `{b.entry.name}` {msg}{tail}"))
+            raise Bail(dg.InvalidValue(span, f"the argument `{p.name}` of `{name}` {msg}{tail}"))
+        positive = p.check is spec.positive
+        msg = float32.problem(concrete, positive)
+        if msg:
+            raise Bail(dg.ArithmeticErr(span, f"the argument `{p.name}` of `{name}` {msg}{tail}"))
         if not v.const:
-            runtime_checks.append(RuntimeCheck(p.check, (v,), (p.name,), p.name, b.entry.name, span))
+            runtime_checks.append(RuntimeCheck(p.check, (v,), (p.name,), p.name, name, span,
+                                               positive))
+    names = tuple(p.name for p in form)
+    vals = tuple(b.values[n] for n in names)
+    symbolic = any(isinstance(v, Num) and not v.const for v in vals)
+    concrete = {n: _concrete(v, defaults) for n, v in zip(names, vals)}
     if b.entry.check is not None and b.form == 0:
-        names = tuple(p.name for p in form)
-        vals = tuple(b.values[n] for n in names)
-        concrete = {n: _concrete(v, defaults) for n, v in zip(names, vals)}
         found = b.entry.check(concrete)
         if found:
-            name, msg = found
-            raise Bail(dg.InvalidValue(b.spans[name], f"the argument `{name}` of `{b.entry.name}` {msg}"))
-        if any(isinstance(v, Num) and not v.const for v in vals):
-            runtime_checks.append(RuntimeCheck(b.entry.check, vals, names, "", b.entry.name,
-                                               b.call_span))
-
+            arg, msg = found
+            raise Bail(dg.InvalidValue(b.spans[arg], f"the argument `{arg}` of `{name}` {msg}"))
+    found = float32.derived_problem(name, concrete)
+    if found:
+        arg, msg = found
+        tail = "" if not symbolic else " (with the params' default values)"
+        raise Bail(dg.ArithmeticErr(b.spans[arg], f"the argument `{arg}` of `{name}` {msg}{tail}"))
+    if symbolic:
+        entry_check = b.entry.check if b.form == 0 else None
+        if entry_check is not None or name in float32.DERIVED:
+            runtime_checks.append(RuntimeCheck(entry_check, vals, names, "", name, b.call_span,
+                                               derived=name in float32.DERIVED,
+                                               spans=tuple(b.spans[n] for n in names)))

@@ -21,6 +21,7 @@ from .opencl import prebuild
 from .opencl.program import EngineError
 from .opencl.runtime import DeviceError  # pyopencl itself is imported only when needed
 from .scene import BackendUnavailable
+from .settings import bounds
 
 
 class _SceneFailed(Exception):
@@ -207,13 +208,13 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="png, jpg, tif or exr by the extension  [default: SCENE's stem + .png]")
-@click.option("--width", type=click.IntRange(1, 16384),
+@click.option("--width", type=click.IntRange(*bounds("width")),
               help="pixels; alone, the height follows the scene's aspect ratio  "
                    "[default: the scene's render(width), 640]")
-@click.option("--height", type=click.IntRange(1, 16384),
+@click.option("--height", type=click.IntRange(*bounds("height")),
               help="pixels; alone, the width follows the scene's aspect ratio  "
                    "[default: the scene's render(height), 360]")
-@click.option("--aa", type=click.IntRange(1, 16),
+@click.option("--aa", type=click.IntRange(*bounds("aa")),
               help="N×N samples per pixel  [default: the scene's render(aa), 1]")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="set a param (a vector as 1,2,3 or (1,2,3)); repeatable")

@@ -48,6 +48,7 @@ ENTRY_CHECK_WORDS = {
     "_rect_check": "`round` ≤ min(`size`)/2",
     "_cone_check": "`r1` and `r2` not both 0",
     "_period_check": "`count` is a number or has as many components as `period`",
+    "_render_check": f"`width` × `height` × `aa`² ≤ {spec.MAX_SAMPLES:,}",
 }
 
 UNDOCUMENTED = "(undocumented check"

@@ -13,10 +13,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import bvh, foreign, lower, spec
+from . import bvh, float32, foreign, lower, spec
 from . import diagnostics as dg
-from .builtins import Bail, bind_call
-from .ir import Interner, Sym
+from .builtins import Bail, RuntimeCheck, bind_call
+from .ir import Interner, Sym, eval_sym
 from .scene import ParamInfo, Scene
 from .settings import Settings
 from .shading import MAX_LIGHTS
@@ -226,6 +226,9 @@ class Elaborator:
         if not v.const:
             raise Bail(dg.NotConstant(st.value.span, "the default of a param must be known at "
                                       "compile time"))
+        msg = float32.problem(v.c)
+        if msg:
+            raise Bail(dg.ArithmeticErr(st.value.span, f"the default of `{st.name}` {msg}"))
         lo = hi = None
         if st.lo is not None:
             lo, hi = (self._range_end(x, v, scope, ctx) for x in (st.lo, st.hi))
@@ -306,7 +309,7 @@ class Elaborator:
         args = e.args if isinstance(e, ast.Call) else ()
         b = self.bind(entry, args, e.span, scope, ctx)
         if name == "camera":
-            _check_camera(b)
+            _check_camera(b, self.param_defaults, self.checks)
         self.settings.apply(b)
 
     # ------------------------------------------------------------------ expressions
@@ -747,19 +750,37 @@ def _swizzle(v, name):
     return Num(tuple(v.c["xyz".index(ch)] for ch in name))
 
 
-def _check_camera(b):
-    v = b.values
-    eye, target, up = v["eye"], v["target"], v["up"]
-    if not (eye.const and target.const and up.const):
-        return
-    f = [t - e for t, e in zip(target.c, eye.c)]
+def camera_problem(a: dict):
+    """(argument, message) when the camera's eye, target and up (concrete) give no view, or
+    None."""
+    eye, target, u = a["eye"], a["target"], a["up"]
+    f = [t - e for t, e in zip(target, eye)]
     if not any(f):
-        raise Bail(dg.InvalidValue(b.spans["target"], "the camera's target is its eye"))
-    u = up.c
+        return "target", "is its eye: the camera looks nowhere"
     cr = (f[1] * u[2] - f[2] * u[1], f[2] * u[0] - f[0] * u[2], f[0] * u[1] - f[1] * u[0])
     if max(abs(x) for x in cr) < 1e-12 * max(1.0, max(abs(x) for x in f)):
+        return "up", "is parallel to its view direction"
+    return None
+
+
+def _check_camera(b, defaults: dict, runtime_checks: list):
+    """The camera's view: now (with the params' defaults), and again when the params are
+    set."""
+    names = ("eye", "target", "up")
+    vals = tuple(b.values[n] for n in names)
+    const = all(v.const for v in vals)
+    found = camera_problem({n: tuple(float(eval_sym(x, defaults)) for x in v.c)
+                            for n, v in zip(names, vals)})
+    tail = "" if const else " (with the params' default values)"
+    if found and found[0] == "target":
+        raise Bail(dg.InvalidValue(b.spans["target"], f"the camera's target is its eye{tail}"))
+    if found:
         raise Bail(dg.InvalidValue(b.spans["up"], "the camera's up is parallel to its view "
-                                   "direction"))
+                                   f"direction{tail}"))
+    if const:
+        return
+    runtime_checks.append(RuntimeCheck(camera_problem, vals, names, "", "camera", b.call_span,
+                                       spans=tuple(b.spans[n] for n in names)))
 
 
 _EXPR_HANDLERS = {

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import spec
+
 
 @dataclass
 class Rendered:
@@ -36,7 +38,7 @@ def merged_settings(scene, params: dict | None = None, **overrides):
     return st.resolved(scene.param_values() if params is None else params)
 
 
-MAX_FOLLOWING_SIDE = 16384  # the command line's own limit of --width and --height
+MAX_FOLLOWING_SIDE = spec.MAX_SIDE  # the limit of render(width, height), --width and --height
 
 
 def _follow(size: float, side: str, given) -> int:
@@ -49,6 +51,20 @@ def _follow(size: float, side: str, given) -> int:
                                        f"the {side} {n} pixels (at most {MAX_FOLLOWING_SIDE})",
                                        help=f"give the {side} too")])
     return n
+
+
+def _check_numbers(rgba: np.ndarray) -> None:
+    """SdfError when a pixel is not a number: what overflowing float32 arithmetic makes of a
+    scene whose lights, colours or exposure are near float32's limit (every value that reaches
+    a kernel is within it: float32.py)."""
+    bad = int(np.count_nonzero(np.isnan(rgba)))
+    if bad:
+        from . import diagnostics as dg
+
+        raise dg.SdfError([dg.ArithmeticErr(None, f"{bad} values of the image are not a number "
+                                            "(NaN): the scene's values overflow float32",
+                                            help="lights, colours and exposure far above 1 "
+                                            "overflow first")])
 
 
 def _downsample(img: np.ndarray, n: int) -> np.ndarray:
@@ -151,6 +167,8 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     if exposure != 1.0 or tonemap != "none":  # else the image is already final
         from .shading import tone
 
-        rgba[..., :3] = tone(rgba[..., :3], exposure, tonemap)
+        with np.errstate(over="ignore"):  # too bright for float32 is inf: white
+            rgba[..., :3] = tone(rgba[..., :3], exposure, tonemap)
+    _check_numbers(rgba)
     return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st,
                     engine=engine if backend == "opencl" else "")

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import diagnostics as dg
+from . import diagnostics as dg, float32
 from .ir import Node
 
 
@@ -72,18 +72,15 @@ class Scene:
                 raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` is {kind}")])
             if not np.all(np.isfinite(v)):
                 raise dg.SdfError([dg.UsageErr(None, f"the value of `{name}` is not finite")])
+            if float32.problem(v.tolist()):
+                raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` = {_fmt(v)} is "
+                                               f"{float32.RANGE}")])
             if info.lo is not None and (np.any(v < info.lo) or np.any(v > info.hi)):
                 rng = f"{_fmt(info.lo)} .. {_fmt(info.hi)}"
                 raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` = {_fmt(v)} is outside "
                                                f"its range {rng}")])
             values[name] = v
-        errors = []
-        for check in self.checks:
-            msg = check.run(values)
-            if msg:
-                target = f"`{check.target}` of " if check.target else ""
-                errors.append(dg.InvalidValue(check.span, f"with these param values, the argument "
-                                              f"{target}`{check.entry}` {msg}"))
+        errors = [d for d in (check.diagnose(values) for check in self.checks) if d is not None]
         if errors:
             raise dg.SdfError(errors)
         return values

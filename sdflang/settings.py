@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import diagnostics as dg, spec
+from . import diagnostics as dg, float32, spec
 from .builtins import Bound, default_value
 from .ir import Sym, eval_sym
 from .values import BoolV, EnumV, Num
@@ -73,7 +73,14 @@ class _RenderBase:
         given = {k: v for k, v in overrides.items() if v is not None}
         for name, value in given.items():
             given[name] = _checked(name, value)
-        return dataclasses.replace(self, **given) if given else self
+        if not given:
+            return self
+        new = dataclasses.replace(self, **given)
+        msg = spec.samples_problem(new.width, new.height, new.aa)
+        if msg:
+            raise _usage(f"{new.width} × {new.height} pixels at aa {new.aa} {msg}",
+                         "make the image smaller or lower aa")
+        return new
 
     def resolved(self, params: dict) -> "RenderSettings":
         """A copy in which every setting that depends on a param has its value for `params`."""
@@ -91,6 +98,12 @@ RenderSettings.__doc__ = ("The render settings (the spec table's `render` entry)
                           + ", ".join(f"{p.name} ({p.type})" for p in _RENDER.values())
                           + ". A number setting may be an `ir.Sym` (it depends on a param) "
                           "until `resolved`.")
+
+
+def bounds(name: str) -> tuple[int, int]:
+    """(least, most) of the count setting `name` (width, height, aa, max_steps): the spec
+    table's check, which the scene's `render(...)`, the API and the command line all apply."""
+    return _RENDER[name].check.bounds
 
 
 def _usage(message: str, help: str | None = None):
@@ -130,6 +143,9 @@ def _checked(name: str, value):
     msg = p.check((float(value),)) if p.check else None
     if msg:
         raise _usage(f"{what} {msg}, not {value!r}")
+    msg = float32.problem((float(value),), p.check is spec.positive)
+    if msg:
+        raise _usage(f"{what} {msg}")
     return int(value) if p.type == "count" else float(value)
 
 

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .float32 import FLT_MAX
 from .ir import bare, eval_sym
 
 AMBIENT = 0.15
@@ -185,11 +186,17 @@ def shadow_escape(scene) -> Escape | None:
         above = above and i.above
     else:
         if len(planes) <= MAX_ESCAPE_PLANES and scene.dim == 3:
-            lo = tuple(map(min, zip(*(b[0] for b in boxes)))) if boxes else None
-            hi = tuple(map(max, zip(*(b[1] for b in boxes)))) if boxes else None
+            lo = tuple(map(_down32, map(min, zip(*(b[0] for b in boxes))))) if boxes else None
+            hi = tuple(-_down32(-x) for x in map(max, zip(*(b[1] for b in boxes)))) if boxes else None
             out = Escape(lo, hi, planes, above)
     scene._escape = out
     return out
+
+
+def _down32(x: float) -> float:
+    """A box's low corner as float32 holds it, rounded outwards: -inf below float32's range,
+    at most FLT_MAX (the box only grows: a shadow ray stops no earlier)."""
+    return -math.inf if x < -FLT_MAX else min(x, FLT_MAX)
 
 
 def escaped(p, L, escape):

@@ -87,6 +87,7 @@ def count_between(n, most):
         ok = all(x == math.floor(x) and n <= x <= most for x in v)
         return None if ok else f"must be a whole number from {n} to {most}"
     check.__name__ = f"count_between({n}, {most})"
+    check.bounds = (n, most)  # the command line's options take the same range
     return check
 
 
@@ -112,6 +113,29 @@ def _rect_check(a):
 def _cone_check(a):
     if a["r1"][0] == 0 and a["r2"][0] == 0:
         return "r1", "a cone needs a radius greater than 0 at one end at least"
+    return None
+
+
+# The render settings' bounds (the scene's `render(...)`, the command line and the API): a side
+# of at most MAX_SIDE pixels, at most MAX_AA x MAX_AA samples a pixel, at most MAX_STEPS steps a
+# ray, and at most MAX_SAMPLES samples in all (width * height * aa^2: 8K UHD at aa 1, 4K UHD at
+# aa 2; the image is traced whole at aa times its size, 16 bytes a sample in float32).
+MAX_SIDE, MAX_AA, MAX_STEPS, MAX_SAMPLES = 16384, 16, 10000, 2 ** 25
+
+
+def samples_problem(width, height, aa) -> str | None:
+    """Why an image of width x height pixels at aa x aa samples is too big, or None."""
+    n = int(width) * int(height) * int(aa) ** 2
+    if n <= MAX_SAMPLES:
+        return None
+    return (f"makes the image {n:,} samples (width × height × aa²), more than the "
+            f"{MAX_SAMPLES:,} allowed")
+
+
+def _render_check(a):
+    msg = samples_problem(a["width"][0], a["height"][0], a["aa"][0])
+    if msg:
+        return ("aa" if a["aa"][0] > 1 else "height"), msg
     return None
 
 
@@ -264,10 +288,10 @@ ENTRIES: tuple[Entry, ...] = (
     Entry("background", "setting", ((P("color", "vec3", (0.6, 0.75, 0.95), nonneg),),
                                     (P("top", "vec3", REQUIRED, nonneg), P("bottom", "vec3", REQUIRED, nonneg))),
           "the colour where rays miss, or a vertical gradient"),
-    Entry("render", "setting", ((P("width", "count", 640.0, count_at_least(1)),
-                                 P("height", "count", 360.0, count_at_least(1)),
-                                 P("aa", "count", 1.0, count_at_least(1), "samples per axis"),
-                                 P("max_steps", "count", 256.0, count_at_least(1)),
+    Entry("render", "setting", ((P("width", "count", 640.0, count_between(1, MAX_SIDE)),
+                                 P("height", "count", 360.0, count_between(1, MAX_SIDE)),
+                                 P("aa", "count", 1.0, count_between(1, MAX_AA), "samples per axis"),
+                                 P("max_steps", "count", 256.0, count_between(1, MAX_STEPS)),
                                  P("max_distance", "num", 100.0, positive),
                                  P("epsilon", "num", 1e-4, positive, "hit when d < epsilon*max(1, t)"),
                                  P("shadows", "enum:none|hard|soft", "soft"),
@@ -278,7 +302,8 @@ ENTRIES: tuple[Entry, ...] = (
                                  P("exposure", "num", 1.0, positive, "multiplies the linear image"),
                                  P("tonemap", "enum:none|filmic", "none",
                                    None, "filmic: an ACES-like curve before output")),),
-          "image size and tracer settings (the command line overrides them)"),
+          "image size and tracer settings (the command line overrides them)",
+          check=_render_check),
 )
 
 # Built-in math: name -> (number of arguments, doc). Their meaning is in values.py.

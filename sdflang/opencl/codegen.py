@@ -22,7 +22,8 @@ SCENE_BASE = 136  # U[0:136] is the tracer's header (kernels/trace.cl); scene sl
 
 def lit(x: float) -> str:
     """A float32 literal that reads back as the same float32, printed deterministically."""
-    f = np.float32(x)
+    with np.errstate(over="ignore"):  # the front end refuses such constants (float32.py)
+        f = np.float32(x)
     if not np.isfinite(f):
         raise ValueError(f"non-finite constant {x!r}")
     s = str(f)  # numpy's shortest repr that reads back as the same float32: 0.1, 1e-05, 2.0

@@ -55,6 +55,8 @@ class _Writer:
 
     def value(self, x) -> str:
         if not isinstance(x, Sym):
+            if math.isinf(x):  # an escape box open along an axis (shading.shadow_escape)
+                return "INFINITY" if x > 0 else "(-INFINITY)"
             return lit(float(x))
         stack = [(x, False)]
         while stack:  # post-order without recursion: a Sym can nest deeply

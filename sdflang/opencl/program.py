@@ -242,7 +242,8 @@ def uniforms(scene, params: dict, render, engine: str = "compiled") -> np.ndarra
         put(name, values)
     for i, x in enumerate(slots):
         u[SCENE_BASE + i] = float(eval_sym(x, params, memo))
-    return u.astype(np.float32)
+    with np.errstate(over="ignore"):  # none is beyond float32 (float32.py): else inf
+        return u.astype(np.float32)
 
 
 def escape_values(scene) -> dict[str, tuple]:
