@@ -92,6 +92,12 @@ class Scene:
         if p.ndim == 0 or p.shape[-1] != self.dim:
             raise ValueError(f"points must be an (..., {self.dim}) array for this {self.dim}D "
                              f"scene, not {p.shape}")
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(p) <= float32.FLT_MAX)
+        if bad.any():
+            x = p[bad].flat[0]
+            what = "not a finite number" if not np.isfinite(x) else f"{x:g}, {float32.RANGE}"
+            raise dg.SdfError([dg.UsageErr(None, f"a coordinate of the points is {what}")])
         return p.reshape(-1, self.dim)
 
     def _need_root(self):
@@ -102,7 +108,8 @@ class Scene:
              device: str | None = None, engine: str | None = None) -> np.ndarray:
         """The signed distances at `points`, an array-like of shape (..., dim) (dim 3, or 2 for
         a 2D scene): an array of shape (...), float64 from the python back end (the oracle),
-        float32 from opencl.
+        float32 from opencl. Every coordinate must be finite and within float32's range (at most
+        3.4028235e38 in size, for both back ends), else SdfError.
 
         `params` maps param names to values (a number, or a sequence for a vector param); the
         others keep their defaults. An unknown param, a value of the wrong size or out of its

@@ -206,6 +206,15 @@ def test_the_command_line_refuses_a_degenerate_camera_from_set(tmp_path, capsys)
     assert status == 1 and "error[E014]" in err and "`e` = 0,0,0" in err and not out.exists()
 
 
+@pytest.mark.parametrize("x", [1e39, float("inf"), float("nan")])
+def test_points_beyond_float32_are_refused_for_both_back_ends(x):
+    scene = sdflang.load("sphere;")
+    with pytest.raises(sdflang.SdfError) as e:
+        scene.eval([[x, 0, 0]])
+    (d,) = e.value.diagnostics
+    assert isinstance(d, dg.UsageErr) and "points" in d.message
+
+
 # ------------------------------------------------------------------ no numpy warning reaches a user
 def _run(args, cwd) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONWARNINGS": "default"}
@@ -235,8 +244,14 @@ def test_no_numpy_warning_reaches_a_user_from_the_command_line(tmp_path):
         (["compile", "edge.sdf", "-o", "edge.cl"], 0),
         (["render", "edge.sdf", "-o", "e.png", *small], 0),
         (["eval", "k.sdf", "--points", "p.npy", "--set", "k=1e39"], 2),
+        (["eval", "tex.sdf", "--points", "far.npy", "--color"], 0),
+        (["eval", "tex.sdf", "--points", "beyond.npy"], 2),
     ]
     np.save(tmp_path / "p.npy", np.zeros((2, 3)))
+    (tmp_path / "tex.sdf").write_text("color(noise(0.5)) sphere;\n"
+                                      "translate(2, 0, 0) color(checker(0.5)) sphere;\n")
+    np.save(tmp_path / "far.npy", np.array([[1e20, 1e30, 3e38], [0, 0, 0]]))
+    np.save(tmp_path / "beyond.npy", np.array([[1e300, 0, 0]]))
     for args, status in runs:
         p = _run(args, tmp_path)
         assert p.returncode == status, (args, p.stderr)

@@ -39,7 +39,8 @@ def value_noise(q: np.ndarray) -> np.ndarray:
     i = np.floor(q)
     f = q - i
     u = f * f * (3 - 2 * f)
-    ii = i.astype(np.int64).astype(np.int32)
+    with np.errstate(invalid="ignore"):  # beyond int64 (|q| > 9.2e18): some lattice point
+        ii = i.astype(np.int64).astype(np.int32)
     out = np.zeros(len(q))
     for dx in (0, 1):
         wx = u[:, 0] if dx else 1 - u[:, 0]
