@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import diagnostics as dg
+from . import diagnostics as dg, float32
 from .ir import Node
 
 
@@ -75,18 +75,15 @@ class Scene:
                 raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` is {kind}")])
             if not np.all(np.isfinite(v)):
                 raise dg.SdfError([dg.UsageErr(None, f"the value of `{name}` is not finite")])
+            if float32.problem(v.tolist()):
+                raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` = {_fmt(v)} is "
+                                               f"{float32.RANGE}")])
             if info.lo is not None and (np.any(v < info.lo) or np.any(v > info.hi)):
                 rng = f"{_fmt(info.lo)} .. {_fmt(info.hi)}"
                 raise dg.SdfError([dg.UsageErr(None, f"the param `{name}` = {_fmt(v)} is outside "
                                                f"its range {rng}")])
             values[name] = v
-        errors = []
-        for check in self.checks:
-            msg = check.run(values)
-            if msg:
-                target = f"`{check.target}` of " if check.target else ""
-                errors.append(dg.InvalidValue(check.span, f"with these param values, the argument "
-                                              f"{target}`{check.entry}` {msg}"))
+        errors = [d for d in (check.diagnose(values) for check in self.checks) if d is not None]
         if errors:
             raise dg.SdfError(errors)
         return values
@@ -98,6 +95,12 @@ class Scene:
         if p.ndim == 0 or p.shape[-1] != self.dim:
             raise ValueError(f"points must be an (..., {self.dim}) array for this {self.dim}D "
                              f"scene, not {p.shape}")
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(p) <= float32.FLT_MAX)
+        if bad.any():
+            x = p[bad].flat[0]
+            what = "not a finite number" if not np.isfinite(x) else f"{x:g}, {float32.RANGE}"
+            raise dg.SdfError([dg.UsageErr(None, f"a coordinate of the points is {what}")])
         return p.reshape(-1, self.dim)
 
     def _need_root(self):
@@ -108,7 +111,8 @@ class Scene:
              device: str | None = None, engine: str | None = None) -> np.ndarray:
         """The signed distances at `points`, an array-like of shape (..., dim) (dim 3, or 2 for
         a 2D scene): an array of shape (...), float64 from the python back end (the oracle),
-        float32 from opencl.
+        float32 from opencl. Every coordinate must be finite and within float32's range (at most
+        3.4028235e38 in size, for both back ends), else SdfError.
 
         `params` maps param names to values (a number, or a sequence for a vector param); the
         others keep their defaults. An unknown param, a value of the wrong size or out of its
