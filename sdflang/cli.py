@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, diagnostics as dg
+from . import __version__, cachedir, diagnostics as dg
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -332,7 +332,13 @@ def cache_clear():
     """Delete the cache directory."""
     from .opencl import runtime
 
-    click.echo(f"removed {runtime.clear_cache()}")
+    d, existed, failed = runtime.clear_cache()
+    if failed:
+        more = f" and {len(failed) - 3} more" if len(failed) > 3 else ""
+        Console().write(f"sdflang: did not remove all of {d}: could not remove "
+                        + "; ".join(failed[:3]) + more)
+        return 1
+    click.echo(f"removed {d}" if existed else f"nothing to remove: {d} does not exist")
     return 0
 
 
@@ -396,6 +402,7 @@ def run() -> None:
     process without Python's and OpenCL's teardown (some 45 ms of releasing what the system
     takes back anyway: contexts, programs, buffers, every module)."""
     status = main()
+    cachedir.cleanup()  # a private directory standing in for an unusable cache
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -11,12 +11,17 @@ the interpreter is what is built in the background then (`... prebuild --interpr
 DIGEST`), so that the next new scene starts at once.
 
 One build per program at a time: a lock file beside the program's marker (program.mark_built)
-says one is running. The process holds none of the caller's files: its input and outputs are
+says one is running. And at most SLOTS builds at a time per cache directory: a build holds one
+of SLOTS slot files locked (fcntl.flock: the lock goes with the process, however it ends); a
+build that finds no slot free is dropped, not queued — the next render of its scene, which
+still wants it, starts it again. None is started for a cache that is not kept (an unusable
+cache directory: cachedir.usable_dir). The process holds none of the caller's files: its input and outputs are
 /dev/null and its working directory is /. None is started when $SDFLANG_BACKGROUND_BUILD is 0,
 nor under CI ($CI set) unless it is 1.
 """
 from __future__ import annotations
 
+import fcntl
 import os
 import subprocess
 import sys
@@ -25,17 +30,43 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cachedir import cache_dir
+from .. import cachedir
 from .program import (compiled_is_built, compiled_source, first_of_machine, mark_built,
                       small_enough, source_of, tape_is_built, tape_program)
 
 ENV = "SDFLANG_BACKGROUND_BUILD"
 STALE_S = 600  # a lock older than this belongs to a build that died
+SLOTS = 2  # background builds at a time per cache directory (each is a compiler on a core)
 
 
 def _lock(digest: str) -> Path:
-    """Beside the program's marker (program.mark_compiled_built)."""
-    return cache_dir() / "compiled" / f"{digest[:40]}.building"
+    """Beside the program's marker (program.mark_built)."""
+    return cachedir.root() / "compiled" / f"{digest[:40]}.building"
+
+
+def _slot(i: int) -> Path:
+    return cachedir.root() / "compiled" / f"slot-{i}.lock"
+
+
+def take_slot() -> int | None:
+    """A file descriptor holding one of the SLOTS slots locked (given to the build's process,
+    which keeps it until it ends), or None when every slot is taken."""
+    for i in range(SLOTS):
+        try:
+            fd = os.open(_slot(i), os.O_CREAT | os.O_RDWR | os.O_CLOEXEC, 0o644)
+        except OSError:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return fd
+        except OSError:
+            os.close(fd)
+    return None
+
+
+def _command(args: list[str], device: str | None) -> list[str]:
+    cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", *args]
+    return cmd + ["--device", device] if device else cmd
 
 
 def allowed() -> bool:
@@ -75,7 +106,7 @@ def start(scene, path: str | os.PathLike, device: str | None = None,
     """Start the background build that follows a render of `scene` (loaded from the file
     `path`) on `engine` (next_build) unless one is running; True if one was started."""
     what = next_build(scene, engine)
-    if what is None:
+    if what is None or not cachedir.persistent():
         return False
     if what == "compiled":
         digest = compiled_source(scene)[1]
@@ -92,16 +123,19 @@ def start(scene, path: str | os.PathLike, device: str | None = None,
         os.close(fd)
     except OSError:
         return False  # one is running (or the cache cannot be written: nothing to keep then)
-    cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", *args]
-    if device:
-        cmd += ["--device", device]
+    slot = take_slot()
+    if slot is None:  # SLOTS builds running: this one is dropped (the next render asks again)
+        lock.unlink(missing_ok=True)
+        return False
     try:
-        subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True,
-                         cwd="/")
+        subprocess.Popen(_command(args, device), stdin=subprocess.DEVNULL,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True, close_fds=True, pass_fds=(slot,), cwd="/")
     except OSError:
         lock.unlink(missing_ok=True)
         return False
+    finally:
+        os.close(slot)  # the build's process holds the lock now
     return True
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cachedir import cache_dir
+from .. import cachedir
 from ..ir import eval_sym
 from ..resources import read_text
 from .. import shading
@@ -131,24 +131,19 @@ def source_of(scene, engine: str) -> tuple[str, str]:
 
 
 def _marker(digest: str) -> Path:
-    return cache_dir() / "compiled" / digest[:40]
+    return cachedir.root() / "compiled" / digest[:40]
 
 
 def is_built(digest: str) -> bool:
-    """Whether this machine built the program of this source before (so PoCL has it)."""
-    try:
-        return _marker(digest).exists()
-    except OSError:
-        return False
+    """Whether this machine built the program of this source before (so PoCL has it): its
+    marker holds the source's whole sha256, sealed (cachedir.seal); anything else there is no
+    marker."""
+    return cachedir.read_sealed(_marker(digest)) == digest.encode()
 
 
 def mark_built(digest: str) -> None:
-    try:
-        marker = _marker(digest)
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        marker.touch()
-    except OSError:
-        pass
+    if not is_built(digest):
+        cachedir.write_sealed(_marker(digest), digest.encode())
 
 
 def compiled_is_built(scene) -> bool:

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import shading
-from ..atomic import write_atomic
+from .. import cachedir
 from ..cachedir import cache_dir
+from . import poclcache
 from .layout import FIELDS
 from .program import (PACKET_SHAPES, engine_for, is_built, mark_built, source_of, tape_values,
                       uniforms)
@@ -46,10 +47,21 @@ class DeviceError(Exception):
 
 
 
-def clear_cache() -> Path:
+def clear_cache() -> tuple[Path, bool, list[str]]:
+    """Delete the cache directory: (it, whether there was one, what could not be removed, each
+    with why)."""
     d = cache_dir()
-    shutil.rmtree(d, ignore_errors=True)
-    return d
+    if not os.path.lexists(d):
+        return d, False, []
+    if d.is_symlink() or not d.is_dir():
+        return d, True, [f"{d} (not a directory: left alone)"]
+    failed: list[str] = []
+
+    def onerror(func, path, exc_info):
+        failed.append(f"{path} ({getattr(exc_info[1], 'strerror', None) or exc_info[1]})")
+
+    shutil.rmtree(d, onerror=onerror)
+    return d, True, failed
 
 
 _CL = None
@@ -59,10 +71,7 @@ def _cl():
     """pyopencl, imported after PoCL has been pointed at sdflang's cache directory."""
     global _CL
     if _CL is None:
-        pocl = cache_dir() / "pocl"
-        pocl.mkdir(parents=True, exist_ok=True)
-        os.environ.setdefault("POCL_CACHE_DIR", str(pocl))
-        os.environ.setdefault("POCL_KERNEL_CACHE", "1")
+        poclcache.configure()
         os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
         os.environ.setdefault("PYOPENCL_COMPILER_OUTPUT", "0")
         import pyopencl
@@ -117,6 +126,9 @@ class Runtime:
     builds: int = 0
     buffers: dict = field(default_factory=dict)
     _native_lanes: int | None = None  # the device's own packet width (lanes), asked once
+    # programs built in this process whose PoCL files are still to be recorded (poclcache):
+    # cache key -> the snapshot of PoCL's directories before the build
+    unrecorded: dict = field(default_factory=dict)
 
     def buffer(self, role: str, nbytes: int):
         """A device buffer kept for the next frame of the same size (a fresh one each frame
@@ -195,11 +207,15 @@ class Runtime:
         cl = _cl()
         ident = "\0".join((digest, *options, self.device.name, self.device.driver_version,
                            self.platform.version, cl.VERSION_TEXT))
-        path = cache_dir() / "binaries" / (hashlib.sha256(ident.encode()).hexdigest()[:40] + ".bin")
-        try:
-            binary = path.read_bytes()
-        except OSError:
-            binary = None
+        key = hashlib.sha256(ident.encode()).hexdigest()[:40]
+        path = cachedir.root() / "binaries" / (key + ".bin")
+        binary = cachedir.read_sealed(path)
+        if binary is None and os.path.lexists(path):
+            _remove(path)
+            cachedir.note_once(poclcache.DAMAGED_NOTE.format(what="a program binary"))
+        # PoCL reads its own entries unchecked: they are checked here, before it can
+        poclcache.verify(key, "PoCL's build of a program")
+        self.unrecorded.setdefault(key, poclcache.snapshot())
         if binary:
             try:
                 return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
@@ -211,11 +227,30 @@ class Runtime:
         if keep:
             try:
                 (built,) = prog.get_info(cl.program_info.BINARIES)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                write_atomic(path, lambda tmp: Path(tmp).write_bytes(built))
-            except (OSError, ValueError, cl.Error):
+                cachedir.write_sealed(path, built)
+            except (ValueError, cl.Error):
                 pass  # the cache is an optimisation
         return prog
+
+    def record(self) -> None:
+        """After launches: record the files PoCL wrote for the programs built in this process
+        (poclcache.record), so that the next process checks them before PoCL reads them."""
+        for key, before in list(self.unrecorded.items()):
+            try:
+                poclcache.record(key, before)
+            except OSError:
+                pass  # the cache is an optimisation
+            del self.unrecorded[key]
+
+
+def _remove(path: Path) -> None:
+    try:
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink()
+    except OSError:
+        pass
 
 
 _RUNTIMES: dict = {}
@@ -273,6 +308,7 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), LOCAL_SIZE[:1])
     cl.enqueue_copy(rt.queue, out, obuf)
     rt.queue.finish()
+    rt.record()
     if color:
         return out.reshape(3, npad)[:, :n].T.copy()
     return out[:n].copy()
@@ -361,4 +397,5 @@ def render(scene, width: int, height: int, params: dict, render_settings,
     if aov:
         cl.enqueue_copy(rt.queue, aovs, abuf)
     rt.queue.finish()
+    rt.record()
     return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0, engine)
