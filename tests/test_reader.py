@@ -39,7 +39,7 @@ def test_a_file_is_parsed_once_and_read_back_the_same(cache, parses, tmp_path):
     path = tmp_path / "s.sdf"
     path.write_text("let r = 0.5;\ntranslate(1, 0, 0) sphere(r);\nplane((0, 1, 0), -1);\n")
     first = sdflang.load(path)
-    assert len(parses) == 1 and len(list(cache.glob("*.pickle"))) == 1
+    assert len(parses) == 1 and len(list(cache.glob(f"*{reader.SUFFIX}"))) == 1
     second = sdflang.load(path)
     assert len(parses) == 1  # from the cache
     assert repr(second.root) == repr(first.root) and second.node_count == first.node_count
@@ -76,7 +76,7 @@ def test_syntax_errors_are_never_kept(cache, parses, tmp_path):
     for _ in range(2):
         with pytest.raises(dg.SdfError):
             sdflang.load(path)
-    assert len(parses) == 2 and not list(cache.glob("*.pickle"))
+    assert len(parses) == 2 and not list(cache.glob(f"*{reader.SUFFIX}"))
 
 
 def test_text_given_directly_is_not_kept(cache, parses):
@@ -89,8 +89,8 @@ def test_a_damaged_entry_is_parsed_again(cache, parses, tmp_path):
     path = tmp_path / "s.sdf"
     path.write_text("sphere(1);\n")
     sdflang.load(path)
-    (entry,) = cache.glob("*.pickle")
-    entry.write_bytes(b"not a pickle")
+    (entry,) = cache.glob(f"*{reader.SUFFIX}")
+    entry.write_bytes(b"not an entry")
     assert sdflang.load(path).node_count >= 1
     assert len(parses) == 2
     sdflang.load(path)  # and it was written again whole
@@ -111,7 +111,7 @@ def test_the_cache_keeps_a_bounded_number_of_files(cache, parses, tmp_path, monk
     for i in range(7):
         (tmp_path / f"s{i}.sdf").write_text(f"sphere({i + 1});\n")
         sdflang.load(tmp_path / f"s{i}.sdf")
-    assert len(list(cache.glob("*.pickle"))) <= 4
+    assert len(list(cache.glob(f"*{reader.SUFFIX}"))) <= 4
 
 
 def test_a_second_process_does_not_import_lark(tmp_path):

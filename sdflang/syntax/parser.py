@@ -17,7 +17,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from .. import diagnostics as dg
 from .. import foreign
 from ..diagnostics import Source, Span
-from ..cachedir import cache_dir
+from .. import cachedir
 from ..resources import read_text
 from . import ast
 from .reader import check_text
@@ -30,19 +30,28 @@ _STATEMENT_KEYWORDS = {"LET", "PARAM", "DEF", "FOR", "IMPORT"}
 @functools.cache
 def _lark(start: str = "start") -> lark.Lark:
     """The LALR parser. Building its tables takes a fifth of a second, so they are kept in
-    sdflang's cache directory, under a name that changes with the grammar and lark's version
-    (lark carries on without the file if it cannot read or write it)."""
+    sdflang's cache directory (as JSON, sealed: tables.py, cachedir.seal), under a name that
+    changes with the grammar, lark's version and the form of the file; a file that is not
+    whole or not such tables is built again."""
+    from . import tables
+
     text = read_text("grammar", "sdf.lark")
-    key = hashlib.sha256(f"{lark.__version__}\0{start}\0{text}".encode()).hexdigest()[:20]
-    cache = None
-    try:
-        folder = cache_dir()
-        folder.mkdir(parents=True, exist_ok=True)
-        cache = str(folder / f"parser-{key}.lark")
-    except OSError:
-        pass
-    return lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
-                     maybe_placeholders=True, lexer="basic", cache=cache)
+    key = hashlib.sha256(f"{lark.__version__}\0{start}\0{tables.FORMAT}\0{text}".encode())
+    path = cachedir.root() / f"parser-{key.hexdigest()[:20]}.json"
+    data = cachedir.read_sealed(path)
+    if data is not None:
+        try:
+            return tables.loads(data)
+        except Exception:  # noqa: BLE001 - not tables this version wrote: built again
+            pass
+    parser = lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
+                       maybe_placeholders=True, lexer="basic")
+    if cachedir.persistent():
+        try:
+            cachedir.write_sealed(path, tables.dumps(parser))
+        except (TypeError, ValueError, RecursionError):
+            pass
+    return parser
 
 
 def grammar_text() -> str:

@@ -1,7 +1,9 @@
 """Source files -> AST, keeping what was parsed: bytes are decoded and checked here, and the AST
 of a file is stored in sdflang's cache directory (as Python keeps .pyc files), under a key made
 of the file's name and text and of the parser itself (the grammar, parser.py, ast.py and lark's
-version). A file parsed before with the same key is read back without importing lark at all —
+version). An entry is JSON that can only be read back into the AST's classes (astcode.py:
+reading one runs nothing, whatever a file planted there holds), sealed with its length and
+sha256 (cachedir.seal): a damaged entry is parsed again. A file parsed before with the same key is read back without importing lark at all —
 a tenth of a second of a small scene's start. Only files parse through the cache (text given
 directly does not), and only successful parses are kept; a syntax error is always found anew.
 """
@@ -11,17 +13,16 @@ import functools
 import hashlib
 import importlib.util
 import os
-import pickle
 from pathlib import Path
 
 from .. import diagnostics as dg
-from ..atomic import write_atomic
-from ..cachedir import cache_dir
+from .. import cachedir
 from ..diagnostics import Source
 from ..resources import read_text
-from . import ast
+from . import ast, astcode
 
 FOLDER = "ast"
+SUFFIX = ".ast"
 KEEP = 400  # files; beyond that the oldest half is removed when one more is written
 
 
@@ -56,7 +57,7 @@ def parser_key() -> bytes:
     and AST modules, and lark (its __init__, which carries its version)."""
     h = hashlib.sha256(read_text("grammar", "sdf.lark").encode())
     here = Path(__file__).resolve().parent
-    for name in ("parser.py", "ast.py", "reader.py"):
+    for name in ("parser.py", "ast.py", "reader.py", "astcode.py"):
         h.update((here / name).read_bytes())
     spec = importlib.util.find_spec("lark")
     if spec is not None and spec.origin:
@@ -64,44 +65,20 @@ def parser_key() -> bytes:
     return h.digest()
 
 
-class _Pickler(pickle.Pickler):
-    """Pickles an AST without its Source: every span's source is the one being parsed."""
-
-    def __init__(self, f, source: Source):
-        super().__init__(f, protocol=pickle.HIGHEST_PROTOCOL)
-        self.source = source
-
-    def persistent_id(self, obj):
-        return "source" if obj is self.source else None
-
-
-class _Unpickler(pickle.Unpickler):
-    def __init__(self, f, source: Source):
-        super().__init__(f)
-        self.source = source
-
-    def persistent_load(self, pid):
-        if pid != "source":
-            raise pickle.UnpicklingError(f"unknown reference {pid!r}")
-        return self.source
-
-
 def _entry(source: Source) -> Path:
     h = hashlib.sha256(parser_key())
     h.update(source.name.encode("utf-8", "surrogatepass") + b"\0")
     h.update(source.text.encode("utf-8", "surrogatepass"))
-    return cache_dir() / FOLDER / f"{h.hexdigest()[:32]}.pickle"
+    return cachedir.root() / FOLDER / f"{h.hexdigest()[:32]}{SUFFIX}"
 
 
 def _recall(path: Path, source: Source) -> ast.Program | None:
+    data = cachedir.read_sealed(path)
+    if data is None:
+        return None
     try:
-        with open(path, "rb") as f:
-            prog = _Unpickler(f, source).load()
-    except FileNotFoundError:
-        return None
-    except Exception:  # noqa: BLE001 - a damaged or foreign entry is parsed again
-        return None
-    if not isinstance(prog, ast.Program):
+        prog = astcode.decode(data, source)
+    except (ValueError, RecursionError):  # not an entry this reader made: parsed again
         return None
     try:
         os.utime(path)  # the oldest entries are the ones removed
@@ -110,22 +87,27 @@ def _recall(path: Path, source: Source) -> ast.Program | None:
     return prog
 
 
-def _keep(path: Path, source: Source, prog: ast.Program) -> None:
+def _keep(path: Path, prog: ast.Program) -> None:
+    if not cachedir.persistent():
+        return
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-
-        def write(tmp):
-            with open(tmp, "wb") as f:
-                _Pickler(f, source).dump(prog)
-
-        write_atomic(path, write)
-        entries = list(path.parent.glob("*.pickle"))
+        data = astcode.encode(prog)
+    except (RecursionError, TypeError):
+        return  # the cache is an optimisation: a scene that cannot be kept is parsed next time
+    if not cachedir.write_sealed(path, data):
+        return
+    try:
+        entries = [p for p in path.parent.iterdir()]
+        stale = [p for p in entries if p.suffix != SUFFIX]  # another format's: never read
+        entries = [p for p in entries if p.suffix == SUFFIX]
         if len(entries) > KEEP:
             entries.sort(key=lambda p: p.stat().st_mtime)
-            for old in entries[: len(entries) // 2]:
+            stale += entries[: len(entries) // 2]
+        for old in stale:
+            if not old.name.startswith("."):  # (a temporary file being written)
                 old.unlink(missing_ok=True)
-    except (OSError, RecursionError, pickle.PicklingError):
-        pass  # the cache is an optimisation: a scene that cannot be kept is parsed next time
+    except OSError:
+        pass
 
 
 def parse(source: Source, cached: bool = False) -> ast.Program:
@@ -142,5 +124,5 @@ def parse(source: Source, cached: bool = False) -> ast.Program:
         from .parser import parse as parse_text
 
         prog = parse_text(source)
-        _keep(path, source, prog)
+        _keep(path, prog)
     return prog
