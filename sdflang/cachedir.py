@@ -46,6 +46,12 @@ def note_once(text: str) -> None:
     Console().note(f"sdflang: {text}")
 
 
+def damaged(what: str) -> None:
+    """Say (once) that a damaged entry of the cache was found, and removed: `what` is made
+    again from its source."""
+    note_once(f"removed a damaged cache entry ({what}); making it again")
+
+
 def _why_unusable(d: Path) -> str | None:
     """Why `d` cannot be the cache directory, or None when it can."""
     try:
@@ -147,6 +153,17 @@ def write_sealed(path: Path, data: bytes) -> bool:
         return True
     except OSError:
         return False
+
+
+def remove(path: Path) -> None:
+    """Remove an entry, whatever it is (a directory in the place of a file too)."""
+    try:
+        if os.path.isdir(path) and not os.path.islink(path):
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            os.unlink(path)
+    except OSError:
+        pass
 
 
 def _printable(text: str) -> str:

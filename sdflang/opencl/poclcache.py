@@ -30,15 +30,14 @@ LAYOUT = "pocl-1"
 _SUMS = LAYOUT + ".sums"
 _TOUCHED = "last_accessed"  # PoCL's; touched at every use, never read
 _MANAGED: list = []  # [the PoCL cache directory sdflang set], once set
-DAMAGED_NOTE = "removed a damaged cache entry ({what}); building it again"
 
 
 def configure() -> None:
     """Point PoCL at sdflang's directory for it (before pyopencl is imported): the cache on,
     or, in a private directory standing in for an unusable cache, off."""
-    if "POCL_CACHE_DIR" in os.environ:
-        return  # the user's own: theirs to look after
     d = cachedir.root() / LAYOUT
+    if os.environ.get("POCL_CACHE_DIR", str(d)) != str(d):
+        return  # the user's own: theirs to look after (a build's process inherits sdflang's)
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError:
@@ -157,15 +156,25 @@ def verify(key: str, what: str) -> None:
     them: remove every one that differs (PoCL then builds it again) and say so once. A
     damaged manifest cannot say which directories are the program's: then every directory no
     whole manifest vouches for is removed."""
+    try:
+        _verify(key, what)
+    except OSError:  # a cache that cannot be checked is not trusted
+        base = _pocl()
+        if base is not None:
+            for d in snapshot():
+                shutil.rmtree(base / d, ignore_errors=True)
+
+
+def _verify(key: str, what: str) -> None:
     base = _pocl()
     if base is None:
         return
     try:
         m = _load(key)
     except _Damaged:
-        _manifest(key).unlink(missing_ok=True)
+        cachedir.remove(_manifest(key))
         _purge_unclaimed(base)
-        cachedir.note_once(DAMAGED_NOTE.format(what=what))
+        cachedir.damaged(what)
         return
     bad = [d for d, files in m.items() if (base / d).is_dir() and not _intact(base / d, files)]
     if not bad:
@@ -174,7 +183,7 @@ def verify(key: str, what: str) -> None:
         shutil.rmtree(base / d, ignore_errors=True)
         del m[d]
     _store(key, m)
-    cachedir.note_once(DAMAGED_NOTE.format(what=what))
+    cachedir.damaged(what)
 
 
 def _purge_unclaimed(base: Path) -> None:

@@ -53,6 +53,7 @@ def take_slot() -> int | None:
     which keeps it until it ends), or None when every slot is taken."""
     for i in range(SLOTS):
         try:
+            _slot(i).parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(_slot(i), os.O_CREAT | os.O_RDWR | os.O_CLOEXEC, 0o644)
         except OSError:
             return None

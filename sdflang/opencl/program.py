@@ -3,6 +3,7 @@ generated scene functions, and the uniform buffer that feeds it."""
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -138,7 +139,13 @@ def is_built(digest: str) -> bool:
     """Whether this machine built the program of this source before (so PoCL has it): its
     marker holds the source's whole sha256, sealed (cachedir.seal); anything else there is no
     marker."""
-    return cachedir.read_sealed(_marker(digest)) == digest.encode()
+    marker = _marker(digest)
+    if cachedir.read_sealed(marker) == digest.encode():
+        return True
+    if os.path.lexists(marker):
+        cachedir.remove(marker)
+        cachedir.damaged("a build marker")
+    return False
 
 
 def mark_built(digest: str) -> None:

@@ -211,8 +211,8 @@ class Runtime:
         path = cachedir.root() / "binaries" / (key + ".bin")
         binary = cachedir.read_sealed(path)
         if binary is None and os.path.lexists(path):
-            _remove(path)
-            cachedir.note_once(poclcache.DAMAGED_NOTE.format(what="a program binary"))
+            cachedir.remove(path)
+            cachedir.damaged("a program binary")
         # PoCL reads its own entries unchecked: they are checked here, before it can
         poclcache.verify(key, "PoCL's build of a program")
         self.unrecorded.setdefault(key, poclcache.snapshot())
@@ -241,16 +241,6 @@ class Runtime:
             except OSError:
                 pass  # the cache is an optimisation
             del self.unrecorded[key]
-
-
-def _remove(path: Path) -> None:
-    try:
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path, ignore_errors=True)
-        else:
-            path.unlink()
-    except OSError:
-        pass
 
 
 _RUNTIMES: dict = {}

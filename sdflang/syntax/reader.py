@@ -74,11 +74,16 @@ def _entry(source: Source) -> Path:
 
 def _recall(path: Path, source: Source) -> ast.Program | None:
     data = cachedir.read_sealed(path)
-    if data is None:
-        return None
     try:
+        if data is None:
+            raise ValueError("not whole")
         prog = astcode.decode(data, source)
-    except (ValueError, RecursionError):  # not an entry this reader made: parsed again
+    except RecursionError:  # nested beyond this stack (a deeper one than the writer's)
+        return None
+    except ValueError:  # not an entry this reader made: parsed again
+        if os.path.lexists(path):
+            cachedir.remove(path)
+            cachedir.damaged("a parsed file")
         return None
     try:
         os.utime(path)  # the oldest entries are the ones removed
