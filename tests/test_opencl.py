@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdflang
+from sdflang import cachedir
 from sdflang.opencl import runtime
 from sdflang.oracle import trace
 from sdflang.render import render
@@ -221,11 +222,16 @@ def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device,
     assert made == ["source", "source", "binary"]
     np.testing.assert_array_equal(again, first)
     # a binary the device refuses is built again from the source, and replaced
-    binary.write_bytes(b"not a program")
+    binary.write_bytes(cachedir.seal(b"not a program"))
     monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
     runtime.get_runtime().program(scene, engine="compiled", keep=True)
     assert made == ["source", "source", "binary", "binary", "source"]
     assert binary.stat().st_size > 1000
+    # one that is not whole is never given to the device (tests/test_cache.py)
+    binary.write_bytes(binary.read_bytes()[:-1])
+    monkeypatch.setitem(runtime._RUNTIMES, device.ident, fresh())
+    runtime.get_runtime().program(scene, engine="compiled", keep=True)
+    assert made[5:] == ["source"]
 
 
 def test_standalone_compile_output_runs_on_a_plain_host(device, tmp_path):

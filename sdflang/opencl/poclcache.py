@@ -52,8 +52,13 @@ def _pocl() -> Path | None:
     return _MANAGED[0] if _MANAGED else None
 
 
+def _sums() -> Path:
+    """Beside the PoCL cache directory sdflang set (in this process: the first one)."""
+    return _MANAGED[0].parent / _SUMS
+
+
 def _manifest(key: str) -> Path:
-    return cachedir.root() / _SUMS / f"{key}.json"
+    return _sums() / f"{key}.json"
 
 
 def snapshot() -> dict[str, int]:
@@ -189,7 +194,7 @@ def _verify(key: str, what: str) -> None:
 def _purge_unclaimed(base: Path) -> None:
     claimed: set = set()
     try:
-        names = os.listdir(cachedir.root() / _SUMS)
+        names = os.listdir(_sums())
     except OSError:
         names = []
     for name in names:
