@@ -98,7 +98,8 @@ def persistent() -> bool:
 
 
 def cleanup() -> None:
-    """Remove the private directories made in place of an unusable cache."""
+    """Remove the private directories made in place of an unusable cache: at the end of the
+    process (cli.run, which ends it without Python's exit handlers; else at exit)."""
     for configured, (d, kept) in list(_USABLE.items()):
         if not kept:
             shutil.rmtree(d, ignore_errors=True)

@@ -222,8 +222,7 @@ def test_an_unusable_cache_in_process(tmp_path, monkeypatch, capsys):
     assert main(["check", str(tmp_path / "s.sdf")]) == 0
     assert main(["check", str(tmp_path / "s.sdf")]) == 0
     assert capsys.readouterr().err.count("cannot use the cache directory") == 1
-    assert not cachedir.persistent()
-    cachedir.cleanup()
+    assert not cachedir.persistent()  # (its private directory goes at exit)
 
 
 # ------------------------------------------------------------------- nothing read runs code
@@ -400,4 +399,3 @@ def test_no_background_build_for_a_cache_that_is_not_kept(builds, tmp_path, monk
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "file" / "cache"))
     ((scene, path),) = _new_scenes(tmp_path, 1)
     assert not prebuild.start(scene, path, engine="tape") and not builds
-    cachedir.cleanup()

@@ -27,6 +27,7 @@ from pathlib import Path
 from .. import cachedir
 
 LAYOUT = "pocl-1"
+OLD_LAYOUTS = ("pocl",)  # PoCL's directories of earlier versions, never read: removed
 _SUMS = LAYOUT + ".sums"
 _TOUCHED = "last_accessed"  # PoCL's; touched at every use, never read
 _MANAGED: list = []  # [the PoCL cache directory sdflang set], once set
@@ -43,6 +44,9 @@ def configure() -> None:
     except OSError:
         pass
     os.environ["POCL_CACHE_DIR"] = str(d)
+    for old in OLD_LAYOUTS:
+        if os.path.lexists(d.parent / old):
+            cachedir.remove(d.parent / old)
     os.environ.setdefault("POCL_KERNEL_CACHE", "1" if cachedir.persistent() else "0")
     if cachedir.persistent():
         _MANAGED.append(d)
