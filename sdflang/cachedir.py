@@ -78,13 +78,35 @@ def usable_dir() -> tuple[Path, bool]:
         if why is None:
             got = (configured, True)
         else:
-            private = Path(tempfile.mkdtemp(prefix="sdflang-cache-"))
-            atexit.register(shutil.rmtree, private, True)
             note_once(f"cannot use the cache directory {_printable(str(configured))} ({why}); "
                       f"working without a cache")
-            got = (private, False)
+            got = (private_dir(), False)
         _USABLE[configured] = got
     return got
+
+
+def usable_subdir(name: str) -> Path | None:
+    """The directory `name` in root(), made if need be (anything else in its place, sdflang's
+    own, removed), or None if it cannot be made there."""
+    d = root() / name
+    try:
+        if os.path.lexists(d) and not d.is_dir():
+            remove(d)
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return d if d.is_dir() and os.access(d, os.W_OK | os.X_OK) else None
+
+
+_PRIVATE: list = []
+
+
+def private_dir() -> Path:
+    """A private temporary directory, removed at the end of the process (cleanup)."""
+    d = Path(tempfile.mkdtemp(prefix="sdflang-cache-"))
+    atexit.register(shutil.rmtree, d, True)
+    _PRIVATE.append(d)
+    return d
 
 
 def root() -> Path:
@@ -102,8 +124,9 @@ def cleanup() -> None:
     process (cli.run, which ends it without Python's exit handlers; else at exit)."""
     for configured, (d, kept) in list(_USABLE.items()):
         if not kept:
-            shutil.rmtree(d, ignore_errors=True)
             del _USABLE[configured]
+    while _PRIVATE:
+        shutil.rmtree(_PRIVATE.pop(), ignore_errors=True)
 
 
 def seal(data: bytes) -> bytes:
@@ -147,6 +170,8 @@ def write_sealed(path: Path, data: bytes) -> bool:
     from .atomic import write_atomic
 
     try:
+        if os.path.lexists(path.parent) and not path.parent.is_dir():
+            remove(path.parent)  # (sdflang's own folder of entries: something else in its way)
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.is_dir() and not path.is_symlink():  # not an entry: in the entry's way
             shutil.rmtree(path)

@@ -165,6 +165,21 @@ def test_a_damaged_pocl_entry_without_a_binary_is_built_from_the_source(built, k
     assert r.stderr.count(NOTE) == 1, r.stderr
 
 
+def test_files_in_the_place_of_the_cache_s_folders(built, tmp_path):
+    base, expected = built
+    cache = tmp_path / "cache"
+    shutil.copytree(base / "cache", cache, symlinks=True)
+    _scene(tmp_path)
+    for name in ("binaries", "compiled", "pocl-1", "pocl-1.sums", "ast"):
+        shutil.rmtree(cache / name)
+        (cache / name).write_text("not a folder")
+    for _ in range(2):  # the folders are made again (the second run reads what the first kept)
+        r = _eval(cache, tmp_path)
+        assert r.returncode == 0 and r.stdout == expected, (r.returncode, r.stderr)
+        assert "internal error" not in r.stderr
+    assert all((cache / name).is_dir() for name in ("pocl-1", "pocl-1.sums", "ast"))
+
+
 def test_an_entry_with_the_right_length_and_a_wrong_checksum_is_refused(tmp_path):
     blob = bytearray(cachedir.seal(b"program binary"))
     assert cachedir.unseal(bytes(blob)) == b"program binary"

@@ -39,16 +39,16 @@ def configure() -> None:
     d = cachedir.root() / LAYOUT
     if os.environ.get("POCL_CACHE_DIR", str(d)) != str(d):
         return  # the user's own: theirs to look after (a build's process inherits sdflang's)
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        pass
+    kept = cachedir.persistent() and cachedir.usable_subdir(LAYOUT) is not None
+    if not kept:  # PoCL needs a directory to work in even with its cache off
+        d = cachedir.private_dir() / LAYOUT
+        d.mkdir()
     os.environ["POCL_CACHE_DIR"] = str(d)
     for old in OLD_LAYOUTS:
         if os.path.lexists(d.parent / old):
             cachedir.remove(d.parent / old)
-    os.environ.setdefault("POCL_KERNEL_CACHE", "1" if cachedir.persistent() else "0")
-    if cachedir.persistent():
+    os.environ["POCL_KERNEL_CACHE"] = "1" if kept else "0"
+    if kept:
         _MANAGED.append(d)
 
 
