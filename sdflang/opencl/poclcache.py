@@ -211,13 +211,14 @@ def _purge_unclaimed(base: Path) -> None:
             shutil.rmtree(base / d, ignore_errors=True)
 
 
-def record(key: str, before: dict[str, int]) -> None:
+def record(key: str, before: dict[str, int]) -> dict[str, int]:
     """After a program's build and launches: add to its manifest the directories PoCL used for
     it since `before` (a snapshot) and every file in them the manifest does not list yet (a
-    listed file keeps the checksum it had: one changed since is caught by the next verify)."""
+    listed file keeps the checksum it had: one changed since is caught by the next verify).
+    Returns the snapshot taken now, the `before` of the next record."""
     base = _pocl()
     if base is None:
-        return
+        return before
     try:
         m = _load(key)
     except _Damaged:
@@ -239,6 +240,7 @@ def record(key: str, before: dict[str, int]) -> None:
                 changed = True
     if changed:
         _store(key, m)
+    return now
 
 
 def _store(key: str, m: dict) -> None:

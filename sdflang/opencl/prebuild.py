@@ -14,10 +14,10 @@ One build per program at a time: a lock file beside the program's marker (progra
 says one is running. And at most SLOTS builds at a time per cache directory: a build holds one
 of SLOTS slot files locked (fcntl.flock: the lock goes with the process, however it ends); a
 build that finds no slot free is dropped, not queued — the next render of its scene, which
-still wants it, starts it again. None is started for a cache that is not kept (an unusable
-cache directory: cachedir.usable_dir). The process holds none of the caller's files: its input and outputs are
-/dev/null and its working directory is /. None is started when $SDFLANG_BACKGROUND_BUILD is 0,
-nor under CI ($CI set) unless it is 1.
+still wants it, starts it again. The process holds none of the caller's files: its input and
+outputs are /dev/null and its working directory is /. None is started when
+$SDFLANG_BACKGROUND_BUILD is 0, nor under CI ($CI set) unless it is 1, nor for a cache that is
+not kept (an unusable cache directory: cachedir.usable_dir).
 """
 from __future__ import annotations
 

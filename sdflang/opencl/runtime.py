@@ -126,9 +126,10 @@ class Runtime:
     builds: int = 0
     buffers: dict = field(default_factory=dict)
     _native_lanes: int | None = None  # the device's own packet width (lanes), asked once
-    # programs built in this process whose PoCL files are still to be recorded (poclcache):
-    # cache key -> the snapshot of PoCL's directories before the build
-    unrecorded: dict = field(default_factory=dict)
+    # programs built in this process, whose PoCL files are recorded after each launch
+    # (poclcache): cache key -> the snapshot of PoCL's directories before (the build, then
+    # the last record)
+    watched: dict = field(default_factory=dict)
 
     def buffer(self, role: str, nbytes: int):
         """A device buffer kept for the next frame of the same size (a fresh one each frame
@@ -215,7 +216,7 @@ class Runtime:
             cachedir.damaged("a program binary")
         # PoCL reads its own entries unchecked: they are checked here, before it can
         poclcache.verify(key, "PoCL's build of a program")
-        self.unrecorded.setdefault(key, poclcache.snapshot())
+        self.watched.setdefault(key, poclcache.snapshot())
         if binary:
             try:
                 return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
@@ -234,13 +235,13 @@ class Runtime:
 
     def record(self) -> None:
         """After launches: record the files PoCL wrote for the programs built in this process
-        (poclcache.record), so that the next process checks them before PoCL reads them."""
-        for key, before in list(self.unrecorded.items()):
+        (poclcache.record: a launch of a kernel in a new shape adds one), so that the next
+        process checks them before PoCL reads them."""
+        for key, before in list(self.watched.items()):
             try:
-                poclcache.record(key, before)
+                self.watched[key] = poclcache.record(key, before)
             except OSError:
                 pass  # the cache is an optimisation
-            del self.unrecorded[key]
 
 
 _RUNTIMES: dict = {}
