@@ -180,6 +180,40 @@ def test_files_in_the_place_of_the_cache_s_folders(built, tmp_path):
     assert all((cache / name).is_dir() for name in ("pocl-1", "pocl-1.sums", "ast"))
 
 
+def test_what_a_process_killed_while_writing_leaves(built, tmp_path):
+    """Half-written files where writers put them before renaming them into place (atomic.py's
+    temporaries beside the entry; PoCL's `….temp` and `tempfile_…`) are never read."""
+    base, expected = built
+    cache = tmp_path / "cache"
+    shutil.copytree(base / "cache", cache, symlinks=True)
+    _scene(tmp_path)
+    for kind in ("binary", "ast", "manifest", "program.bc", "kernel.so"):
+        for p in KINDS[kind](cache):
+            half = p.read_bytes()[: p.stat().st_size // 2]
+            (p.parent / f".{p.name}.k1ll3d{p.suffix}").write_bytes(half)
+            (p.parent / f"{p.name}_k1ll3d.temp").write_bytes(half)
+    r = _eval(cache, tmp_path)
+    assert r.returncode == 0 and r.stdout == expected and r.stderr == "", r.stderr
+
+
+@pytest.mark.parametrize("after_s", [1.0, 2.5])
+def test_a_build_killed_part_way(built, after_s, tmp_path):
+    _, expected = built
+    _scene(tmp_path)
+    cache = tmp_path / "cache"
+    p = subprocess.Popen([sys.executable, "-c", BUILD, "scene.sdf"], env=_env(cache),
+                         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        p.wait(after_s)
+    except subprocess.TimeoutExpired:
+        p.kill()
+    p.wait()
+    for _ in range(2):
+        r = _eval(cache, tmp_path)
+        assert r.returncode == 0 and r.stdout == expected, (r.returncode, r.stderr)
+        assert "internal error" not in r.stderr
+
+
 def test_an_entry_with_the_right_length_and_a_wrong_checksum_is_refused(tmp_path):
     blob = bytearray(cachedir.seal(b"program binary"))
     assert cachedir.unseal(bytes(blob)) == b"program binary"
