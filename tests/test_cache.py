@@ -21,7 +21,7 @@ import pytest
 import sdflang
 from sdflang import cachedir
 from sdflang.cli import main
-from sdflang.opencl import poclcache, prebuild, program
+from sdflang.opencl import prebuild, program
 from sdflang.syntax import reader
 from sdflang.syntax.ast import Node
 

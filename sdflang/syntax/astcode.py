@@ -2,11 +2,12 @@
 ever be read back into the AST's own classes — reading an entry runs nothing, whatever the
 file holds.
 
-A node is a list: its class's index in CLASSES, then its fields in declaration order; a tuple (of
-nodes) is a list that starts with -1; a span is [start, end, line, column] in the source being read (the
-one the entry was made for); strings, numbers, booleans and null are themselves. Decoding
-checks every field against the annotation of the class (a node, a tuple, a string, a number,
-a boolean, or absent where the annotation allows) and raises ValueError on anything else.
+A node is a list: its class's index in CLASSES, then its fields in declaration order; a tuple
+(of nodes) is a list that starts with -1; a span is [start, end, line, column] in the source
+being read (the one the entry was made for); strings, numbers, booleans and null are
+themselves. Decoding checks every field against the annotation of the class (a node, a tuple,
+a string, a number, a boolean, or absent where the annotation allows) and raises ValueError on
+anything else.
 """
 from __future__ import annotations
 

@@ -1,11 +1,12 @@
 """Source files -> AST, keeping what was parsed: bytes are decoded and checked here, and the AST
 of a file is stored in sdflang's cache directory (as Python keeps .pyc files), under a key made
 of the file's name and text and of the parser itself (the grammar, parser.py, ast.py and lark's
-version). An entry is JSON that can only be read back into the AST's classes (astcode.py:
-reading one runs nothing, whatever a file planted there holds), sealed with its length and
-sha256 (cachedir.seal): a damaged entry is parsed again. A file parsed before with the same key is read back without importing lark at all —
+version). A file parsed before with the same key is read back without importing lark at all —
 a tenth of a second of a small scene's start. Only files parse through the cache (text given
 directly does not), and only successful parses are kept; a syntax error is always found anew.
+An entry is JSON that can only be read back into the AST's classes (astcode.py: reading one
+runs nothing, whatever a file planted there holds), sealed with its length and sha256
+(cachedir.seal): a damaged entry is removed, said once, and the file parsed again.
 """
 from __future__ import annotations
 
