@@ -335,8 +335,7 @@ def cache_clear():
     d, existed, failed = runtime.clear_cache()
     if failed:
         more = f" and {len(failed) - 3} more" if len(failed) > 3 else ""
-        Console().write(f"sdflang: did not remove all of {d}: could not remove "
-                        + "; ".join(failed[:3]) + more)
+        Console().write(f"sdflang: did not remove {d}: " + "; ".join(failed[:3]) + more)
         return 1
     click.echo(f"removed {d}" if existed else f"nothing to remove: {d} does not exist")
     return 0

@@ -54,11 +54,12 @@ def clear_cache() -> tuple[Path, bool, list[str]]:
     if not os.path.lexists(d):
         return d, False, []
     if d.is_symlink() or not d.is_dir():
-        return d, True, [f"{d} (not a directory: left alone)"]
+        return d, True, ["it is not a directory (left alone)"]
     failed: list[str] = []
 
     def onerror(func, path, exc_info):
-        failed.append(f"{path} ({getattr(exc_info[1], 'strerror', None) or exc_info[1]})")
+        why = getattr(exc_info[1], "strerror", None) or exc_info[1]
+        failed.append(f"could not remove {path} ({why})")
 
     shutil.rmtree(d, onerror=onerror)
     return d, True, failed
