@@ -264,6 +264,22 @@ def test_a_read_only_cache(tmp_path):
         cache.chmod(0o755)
 
 
+def test_a_read_only_cache_as_seen_by_any_user(tmp_path, monkeypatch, capsys):
+    """What a read-only directory is to a user who is not root (os.access says so), in this
+    process: nothing is written there, and one line says so."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(cache))
+    real = os.access
+    monkeypatch.setattr(cachedir.os, "access",
+                        lambda p, mode: False if Path(p) == cache else real(p, mode))
+    (tmp_path / "s.sdf").write_text("sphere(1);\n")
+    assert main(["check", str(tmp_path / "s.sdf")]) == 0
+    err = capsys.readouterr().err
+    assert "cannot use the cache directory" in err and "(it is not writable)" in err
+    assert not list(cache.iterdir())
+
+
 def test_an_unusable_cache_in_process(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "file" / "cache"))
     (tmp_path / "file").write_text("")
