@@ -214,6 +214,20 @@ def test_a_build_killed_part_way(built, after_s, tmp_path):
         assert "internal error" not in r.stderr
 
 
+def test_pocl_s_old_temporaries_are_swept(built, tmp_path):
+    base, expected = built
+    cache = tmp_path / "cache"
+    shutil.copytree(base / "cache", cache, symlinks=True)
+    _scene(tmp_path)
+    old, new = cache / "pocl-1" / "tempfile_old", cache / "pocl-1" / "tempfile_new"
+    old.write_bytes(b"")
+    new.write_bytes(b"")
+    os.utime(old, (1e9, 1e9))
+    r = _eval(cache, tmp_path)
+    assert r.returncode == 0 and r.stdout == expected, r.stderr
+    assert not old.exists() and new.exists()
+
+
 def test_an_entry_with_the_right_length_and_a_wrong_checksum_is_refused(tmp_path):
     blob = bytearray(cachedir.seal(b"program binary"))
     assert cachedir.unseal(bytes(blob)) == b"program binary"

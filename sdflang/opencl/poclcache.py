@@ -50,6 +50,25 @@ def configure() -> None:
     os.environ["POCL_KERNEL_CACHE"] = "1" if kept else "0"
     if kept:
         _MANAGED.append(d)
+        _sweep(d)
+
+
+STALE_TEMP_S = 3600
+
+
+def _sweep(d: Path) -> None:
+    """Remove the temporaries PoCL leaves at the top of its directory (an empty `tempfile_…`
+    per process) once they are an hour old: without this they pile up for ever."""
+    import time
+
+    old = time.time() - STALE_TEMP_S
+    try:
+        for e in os.scandir(d):
+            if e.name.startswith("tempfile_") and e.is_file(follow_symlinks=False) \
+                    and e.stat(follow_symlinks=False).st_mtime < old:
+                os.unlink(e.path)
+    except OSError:
+        pass
 
 
 def _pocl() -> Path | None:
