@@ -7,8 +7,8 @@ its own, named with a layout version (LAYOUT: a new version leaves every older e
 and records, after a program has been built and its kernels launched, the length and sha256 of
 every file PoCL wrote for it (a manifest per program, sealed: cachedir.seal). Before the next
 process lets PoCL near that program, the files are checked against the manifest; a directory
-with any difference is removed, so PoCL builds it again from the source, and the user is told
-once.
+with any difference is removed, so PoCL builds it again (from sdflang's binary of the program,
+itself checked, or else from the source), and the user is told once.
 
 Which of PoCL's directories a program uses is seen, not computed: PoCL touches a directory's
 `last_accessed` file whenever it uses the program in it, so the directories new or touched
@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import stat
 from pathlib import Path
@@ -161,10 +162,18 @@ def _load(key: str) -> dict:
     except ValueError:
         m = None
     if not isinstance(m, dict) or not all(
-            isinstance(v, dict) and all(isinstance(e, list) and len(e) == 2 for e in v.values())
-            for v in m.values()):
+            _NAME.fullmatch(d) and isinstance(v, dict) and all(
+                _FILE.fullmatch(rel) and ".." not in rel.split("/") and isinstance(e, list)
+                and len(e) == 2 and type(e[0]) is int and isinstance(e[1], str)
+                for rel, e in v.items())
+            for d, v in m.items()):
         raise _Damaged
     return m
+
+
+# what a manifest may name: a program directory ("device/program") and a file in it
+_NAME = re.compile(r"[A-Za-z0-9_-]+/[A-Za-z0-9_-]+")
+_FILE = re.compile(r"[A-Za-z0-9_.+-]+(/[A-Za-z0-9_.+-]+)*")
 
 
 def _intact(d: Path, files: dict) -> bool:
@@ -243,7 +252,7 @@ def record(key: str, before: dict[str, int]) -> dict[str, int]:
     except _Damaged:
         m = {}
     now = snapshot()
-    dirs = set(m) | {d for d, t in now.items() if before.get(d) != t}
+    dirs = set(m) | {d for d, t in now.items() if before.get(d) != t and _NAME.fullmatch(d)}
     changed = False
     for d in sorted(dirs):
         if not (base / d).is_dir():
@@ -251,8 +260,8 @@ def record(key: str, before: dict[str, int]) -> dict[str, int]:
             continue
         listed = m.setdefault(d, {})
         for rel, st in _files(base / d).items():
-            if rel in listed or not stat.S_ISREG(st.st_mode):
-                continue
+            if rel in listed or not stat.S_ISREG(st.st_mode) or not _FILE.fullmatch(rel):
+                continue  # (a name a manifest may not hold is left to PoCL: never seen yet)
             digest = _sha256(str(base / d / rel))
             if digest is not None:
                 listed[rel] = [st.st_size, digest]
