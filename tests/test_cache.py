@@ -214,6 +214,23 @@ def test_a_build_killed_part_way(built, after_s, tmp_path):
         assert "internal error" not in r.stderr
 
 
+def test_a_manifest_naming_something_outside_pocl_s_directory(built, tmp_path):
+    import json
+
+    base, expected = built
+    cache = tmp_path / "cache"
+    shutil.copytree(base / "cache", cache, symlinks=True)
+    _scene(tmp_path)
+    victim = tmp_path / "victim"
+    (victim / "x").mkdir(parents=True)
+    for p in KINDS["manifest"](cache):
+        m = {"../../victim": {"x": [1, "0" * 64]}, "EI/../../victim": {}}
+        p.write_bytes(cachedir.seal(json.dumps(m).encode()))
+    r = _eval(cache, tmp_path)
+    assert r.returncode == 0 and r.stdout == expected, r.stderr
+    assert r.stderr.count(NOTE) == 1 and (victim / "x").is_dir()
+
+
 def test_pocl_s_old_temporaries_are_swept(built, tmp_path):
     base, expected = built
     cache = tmp_path / "cache"
