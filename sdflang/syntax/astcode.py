@@ -28,8 +28,16 @@ _TUPLE = -1
 _KINDS = {"Node": ("node", False), "Node | None": ("node", True), "tuple": ("tuple", False),
           "tuple | None": ("tuple", True), "str": ("str", False), "str | None": ("str", True),
           "float": ("float", False), "bool": ("bool", False), "Span | None": ("span", True)}
+
+
+def _kind(cls, f) -> tuple[str, str, bool]:
+    if f.type not in _KINDS:
+        raise TypeError(f"astcode has no form for {cls.__name__}.{f.name}: {f.type}")
+    return (f.name, *_KINDS[f.type])
+
+
 # per class: [(field name, kind, None allowed)]
-_FIELDS = [[(f.name, *_KINDS[f.type]) for f in dataclasses.fields(c)] for c in CLASSES]
+_FIELDS = [[_kind(c, f) for f in dataclasses.fields(c)] for c in CLASSES]
 
 
 def encode(prog: ast.Program) -> bytes:
