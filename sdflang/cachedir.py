@@ -36,6 +36,15 @@ _USABLE: dict = {}  # configured path -> (directory used, whether it is the conf
 _NOTED: set = set()
 
 
+_QUIET: list = [False]
+
+
+def quiet_notes(quiet: bool) -> bool:
+    """The command line's --quiet: no notes (the option's callback; returns `quiet`)."""
+    _QUIET[0] = bool(quiet)
+    return bool(quiet)
+
+
 def note_once(text: str) -> None:
     """A one-line note on stderr, once per process for the same text (not under --quiet)."""
     if text in _NOTED:
@@ -43,7 +52,7 @@ def note_once(text: str) -> None:
     _NOTED.add(text)
     from .console import Console
 
-    Console().note(f"sdflang: {text}")
+    Console(quiet=_QUIET[0]).note(f"sdflang: {text}")
 
 
 def damaged(what: str) -> None:

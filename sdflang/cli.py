@@ -103,11 +103,13 @@ def parse_set(values) -> dict:
 @click.version_option(__version__, prog_name="sdflang")
 def cli():
     """sdflang: compile signed-distance-field scenes (.sdf files)."""
+    cachedir.quiet_notes(False)  # until a command's --quiet says otherwise
 
 
 @cli.command()
 @click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("-q", "--quiet", is_flag=True, help="only the errors and warnings, no `ok` lines")
+@click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
+              help="only the errors and warnings, no `ok` lines")
 def check(scenes, quiet):
     """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
     status = 0
@@ -228,7 +230,8 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
-@click.option("-q", "--quiet", is_flag=True, help="nothing on stderr but errors and warnings")
+@click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
+              help="nothing on stderr but errors and warnings")
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
            quiet):
     """Render SCENE to an image."""

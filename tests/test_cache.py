@@ -245,6 +245,19 @@ def test_pocl_s_old_temporaries_are_swept(built, tmp_path):
     assert not old.exists() and new.exists()
 
 
+def test_quiet_keeps_the_note_off_stderr(built, tmp_path):
+    base, expected = built
+    cache = tmp_path / "cache"
+    shutil.copytree(base / "cache", cache, symlinks=True)
+    _scene(tmp_path)
+    for p in KINDS["ast"](cache):
+        _flip(p)
+    r = _run(["render", "scene.sdf", "-o", "out.png", "--width", "8", "--height", "6",
+              "--engine", "compiled", "--quiet"], cache, tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert not KINDS["ast"](cache)[0].is_dir()  # and the entry was made again
+
+
 def test_an_entry_with_the_right_length_and_a_wrong_checksum_is_refused(tmp_path):
     blob = bytearray(cachedir.seal(b"program binary"))
     assert cachedir.unseal(bytes(blob)) == b"program binary"
