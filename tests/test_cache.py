@@ -102,6 +102,7 @@ KINDS = {
     "kernel.so": lambda c: list(c.glob("pocl-1/**/*.so")),
     "ast": lambda c: list(c.glob("ast/*.ast")),
     "manifest": lambda c: list(c.glob("pocl-1.sums/*.json")),
+    "tables": lambda c: list(c.glob("parser-*.json")),  # (read when a file is parsed anew)
 }
 
 
@@ -140,6 +141,8 @@ def test_a_damaged_entry_is_made_again_and_said_once(built, kind, damage, tmp_pa
     assert entries
     for p in entries:
         DAMAGE[damage](p)
+    if kind == "tables":
+        shutil.rmtree(cache / "ast")
     r = _eval(cache, tmp_path)
     assert r.returncode == 0, (r.returncode, r.stderr)  # a signal: negative
     assert "internal error" not in r.stderr

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import re
 
 import lark
@@ -44,6 +45,9 @@ def _lark(start: str = "start") -> lark.Lark:
             return tables.loads(data)
         except Exception:  # noqa: BLE001 - not tables this version wrote: built again
             pass
+    if os.path.lexists(path):
+        cachedir.remove(path)
+        cachedir.damaged("the parser's tables")
     parser = lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
                        maybe_placeholders=True, lexer="basic")
     if cachedir.persistent():
