@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, diagnostics as dg, files
+from . import __version__, atomic, cachedir, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -189,11 +189,13 @@ def parse_set(values) -> dict:
 @click.version_option(__version__, prog_name="sdflang")
 def cli():
     """sdflang: compile signed-distance-field scenes (.sdf files)."""
+    cachedir.quiet_notes(False)  # until a command's --quiet says otherwise
 
 
 @cli.command()
 @click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("-q", "--quiet", is_flag=True, help="only the errors and warnings, no `ok` lines")
+@click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
+              help="only the errors and warnings, no `ok` lines")
 @import_path_option
 def check(scenes, quiet):
     """Report every error in SCENE… (nothing is rendered); `-` reads a scene from stdin."""
@@ -322,7 +324,8 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
-@click.option("-q", "--quiet", is_flag=True, help="nothing on stderr but errors and warnings")
+@click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
+              help="nothing on stderr but errors and warnings")
 @import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
            quiet):
@@ -438,7 +441,12 @@ def cache_clear():
     """Delete the cache directory."""
     from .opencl import runtime
 
-    click.echo(f"removed {runtime.clear_cache()}")
+    d, existed, failed = runtime.clear_cache()
+    if failed:
+        more = f" and {len(failed) - 3} more" if len(failed) > 3 else ""
+        Console().write(f"sdflang: did not remove {d}: " + "; ".join(failed[:3]) + more)
+        return 1
+    click.echo(f"removed {d}" if existed else f"nothing to remove: {d} does not exist")
     return 0
 
 
@@ -509,6 +517,7 @@ def run() -> None:
     process without Python's and OpenCL's teardown (some 45 ms of releasing what the system
     takes back anyway: contexts, programs, buffers, every module)."""
     status = main()
+    cachedir.cleanup()  # a private directory standing in for an unusable cache
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
