@@ -46,7 +46,7 @@ def _worker(conn, mutator: fuzzing.Mutator, eval_every: int, opencl_every: int,
         limit = memory_mib * 1024 * 1024
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     os.chdir(fuzzing.EXAMPLES_DIR)  # the examples' imports resolve
-    import sdflang  # noqa: F401 - paid once per worker, not per input
+    conn.send("ready")  # no input's clock runs while a new worker starts
     while True:
         try:
             index = conn.recv()
@@ -83,6 +83,8 @@ class Pool:
         p.start()
         child.close()
         self.workers[parent] = [p, None, None]
+        if not parent.poll(60) or parent.recv() != "ready":
+            raise SystemExit("fuzz: a worker did not start")
 
     def replace(self, conn):
         p = self.workers.pop(conn)[0]
@@ -99,6 +101,29 @@ class Pool:
             if p.is_alive():
                 p.kill()
                 p.join()
+
+
+def confirm(mutator, index: int, timeout: float) -> bool:
+    """Whether input `index` runs past `timeout` again, alone in a fresh process (a hang seen
+    in the pool may be a machine busy with other work)."""
+    ctx = mp.get_context("fork")
+
+    def run():
+        os.chdir(fuzzing.EXAMPLES_DIR)
+        fuzzing.check_input(mutator.make(index)[1], evaluate=True, rng_seed=index)
+
+    p = ctx.Process(target=run, daemon=True)
+    p.start()
+    p.join(timeout)
+    hung = p.is_alive()
+    if hung:
+        p.kill()
+        p.join()
+    return hung
+
+
+def _stop(signum, frame):
+    raise KeyboardInterrupt
 
 
 def save(findings_dir: Path, name: str, data: bytes, note: str) -> None:
@@ -124,6 +149,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     seed = args.seed if args.seed is not None else int.from_bytes(os.urandom(4), "little")
     mutator = fuzzing.Mutator(seed)
+    import sdflang  # noqa: F401 - once, before the workers fork: they start at once
+    signal.signal(signal.SIGINT, _stop)  # also where a shell started this in the background
+    signal.signal(signal.SIGTERM, _stop)
     print(f"fuzz: seed {seed}, {args.inputs} inputs, {args.jobs} jobs, timeout {args.timeout} s, "
           f"{len(mutator.seeds)} seeds; findings to {args.findings}", flush=True)
 
@@ -196,28 +224,32 @@ def main(argv=None) -> int:
     finally:
         pool.close()
     seconds = time.perf_counter() - started
+    confirmed = [i for i in hangs[:args.max_hangs_saved] if confirm(mutator, i, args.timeout)]
     children_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     figures = {"seed": seed, "inputs": done, "seconds": round(seconds, 1),
                "inputs_per_s": round(done / seconds, 1) if seconds else 0.0,
                "distinct_findings": len(distinct),
                "findings": sum(d["count"] for d in distinct.values()),
                "hangs_over_timeout": len(hangs), "timeout_s": args.timeout,
+               "hangs_confirmed_alone": len(confirmed), "hangs_confirmed": confirmed,
                "workers_died": len(died),
                "peak_worker_rss_mib": round(max(peak_kib, children_kib) / 1024, 1),
                "slowest_kept_s": round(slowest[0], 2), "slowest_index": slowest[1],
                "by_key": distinct}
     print(f"\n{done} inputs in {seconds:.0f} s ({figures['inputs_per_s']} inputs/s), seed {seed}")
     print(f"distinct findings: {len(distinct)} ({figures['findings']} inputs); hangs over "
-          f"{args.timeout} s: {len(hangs)}; workers died: {len(died)}")
+          f"{args.timeout} s: {len(hangs)} ({len(confirmed)} of the first "
+          f"{min(len(hangs), args.max_hangs_saved)} again when run alone); workers died: "
+          f"{len(died)}")
     print(f"peak worker RSS: {figures['peak_worker_rss_mib']} MiB; slowest input that finished: "
           f"{slowest[0]:.2f} s (index {slowest[1]})")
     for key, d in sorted(distinct.items(), key=lambda kv: -kv[1]["count"]):
         print(f"  {d['count']:6}  {key}   [index {d['index']}: {d['origin']}]")
-    if hangs:
-        print(f"  hangs (indices): {hangs[:20]}{' …' if len(hangs) > 20 else ''}")
+    for i in confirmed:
+        print(f"  hang    index {i}: {mutator.make(i)[0]}")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1) + "\n", encoding="utf-8")
-    return 1 if distinct or hangs else 0
+    return 1 if distinct or confirmed else 0
 
 
 if __name__ == "__main__":

@@ -323,7 +323,7 @@ def diagnostic_problems(diagnostics, allow_unpositioned=("E003", "E002", "E020")
             continue
         bad = sorted({c for c in text_out if not c.isprintable() and c not in PRINTABLE_OK})
         if bad:
-            problems.append(f"control characters {bad!r} in the message of {d.code}")
+            problems.append(f"control characters in the message of {d.code}: {bad!r}")
         if not isinstance(d.message, str) or not d.message:
             problems.append(f"empty message: {d!r}")
         span = d.span
