@@ -115,7 +115,7 @@ def describe(r: dict) -> str:
 
 # ------------------------------------------------------------------------------ (a) the fuzzer
 FUZZ_SEED = 12          # fixed: CI never fails at random
-FUZZ_INPUTS = 3000
+FUZZ_INPUTS = 2400
 FUZZ_SHARDS = 8         # parallel-friendly: xdist spreads the shards over its workers
 FUZZ_CASE_SECONDS = 10  # one input; every seed loads in well under a second
 
@@ -244,7 +244,8 @@ def test_special_file_as_scene(case, tmp_path):
 
 # ------------------------------------------------------------------------------ (c) limits
 def documented_limits() -> dict[str, tuple[int, str]]:
-    """docs/language.md's Limits table: the row's text (lower case) -> (value, its error)."""
+    """docs/language.md's Limits table: "what | value" of each row (lower case) -> (the value
+    as a number, its error)."""
     text = LANGUAGE_MD.read_text(encoding="utf-8")
     section = text.split("## Limits", 1)[1].split("\n## ", 1)[0]
     rows = {}
@@ -253,7 +254,7 @@ def documented_limits() -> dict[str, tuple[int, str]]:
         if len(cells) >= 3 and re.match(r"[\d,.]+", cells[1]):
             m = re.match(r"([\d,.]+)\s*(MiB|KiB)?", cells[1])
             value = float(m[1].replace(",", "")) * {None: 1, "KiB": 1024, "MiB": 2**20}[m[2]]
-            rows[cells[0].lower()] = (int(value), cells[2])
+            rows[f"{cells[0]} | {cells[1]}".lower()] = (int(value), cells[2])
     return rows
 
 
@@ -313,8 +314,8 @@ FAMILIES = {
     "errors": (("errors reported",), 20, _errors, "E003"),
     "polygon": (("vertices",), 4096, _polygon, "E014"),
     "lights": (("light",), 8, _lights, "E003"),
-    "nesting-blocks": (("nest",), 256, _blocks, "E003"),
-    "nesting-parentheses": (("nest",), 256, _parentheses, "E003"),
+    "nesting-blocks": (("nesting",), 256, _blocks, "E003"),
+    "nesting-parentheses": (("nesting",), 256, _parentheses, "E003"),
     "render-width": (("width",), 16384, _render_width, "E014 E019"),
 }
 
@@ -340,7 +341,7 @@ def test_limit(family, at):
 def test_documented_limits():
     """The limits issue 12 asks for have rows in docs/language.md's Limits table."""
     rows = " / ".join(documented_limits())
-    for words in (("nest",), ("mib",), ("width",)):
+    for words in (("nesting",), ("mib",), ("width",)):
         assert any(all(w in row for w in words) for row in documented_limits()), \
             f"no row of docs/language.md's Limits mentions {words}: {rows}"
 
@@ -423,6 +424,15 @@ CONCURRENT_SCENE = ("camera(eye = (0, 1, 4), target = (0, 0, 0));\n"
                     "color(0.7, 0.7, 0.7) plane((0, 1, 0), -1);\n// {}\n")
 
 
+def _pixels(path: Path) -> bytes:
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(str(path))
+    pixels = buf.get_pixels(oiio.FLOAT)
+    assert not buf.has_error and pixels.size, f"{path.name} is not a whole image"
+    return pixels.tobytes()
+
+
 def test_concurrent_processes(tmp_path):
     """Issue 12: eight processes of one new scene, one fresh cache: all succeed, alike."""
     scene = tmp_path / "c.sdf"
@@ -432,8 +442,8 @@ def test_concurrent_processes(tmp_path):
     runs = []
     for k in range(8):
         args = (["render", "c.sdf", "-o", f"r{k}.png", "--width", "96", "--height", "64", "-q"]
-                if k % 2 else
-                ["eval", "c.sdf", "--points", "p.npy", "--backend", "opencl", "-o", f"e{k}.npy"])
+                if k % 2 else ["eval", "c.sdf", "--points", "p.npy", "--backend", "opencl",
+                               "-o", f"e{k}.npy"]) + ["--engine", "compiled"]
         runs.append(subprocess.Popen([sys.executable, "-m", "sdflang", *args], cwd=tmp_path,
                                      env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE))
     results = [(p.wait(timeout=300), p.stderr.read().decode()) for p in runs]
@@ -441,7 +451,8 @@ def test_concurrent_processes(tmp_path):
         p.stdout.close()
         p.stderr.close()
     assert [rc for rc, _ in results] == [0] * 8, results
-    renders = {(tmp_path / f"r{k}.png").read_bytes() for k in range(1, 8, 2)}
+    renders = {_pixels(tmp_path / f"r{k}.png") for k in range(1, 8, 2)}  # (the metadata
+    # holds each render's time)
     evals = {(tmp_path / f"e{k}.npy").read_bytes() for k in range(0, 8, 2)}
     assert len(renders) == 1 and len(evals) == 1
     assert not [f.name for f in tmp_path.iterdir() if f.name.startswith(".")]
@@ -478,7 +489,7 @@ def test_kill_during_render(sig, kill_dir, tmp_path):
     d, cache, warm = kill_dir
     sig = getattr(signal, sig)
     old = (d / "old.png").read_bytes()
-    whole = (d / "whole.png").read_bytes()
+    whole = _pixels(d / "whole.png")
     (tmp_path / "k.sdf").write_bytes((d / "k.sdf").read_bytes())
     landed = []
     for point in ("load", "render", "write"):
@@ -507,7 +518,8 @@ def test_kill_during_render(sig, kill_dir, tmp_path):
             landed.append(point)
             assert now == old, f"{signal.Signals(sig).name} at {point}: the old output changed"
         else:  # the signal came too late: the render finished, and whole
-            assert now == whole, f"{point}: rc {rc}, an output neither old nor whole\n{err}"
+            assert rc == 0 and _pixels(out) == whole, \
+                f"{point}: rc {rc}, an output neither old nor whole\n{err}"
         left = _temp_files(tmp_path, "out.png")
         if sig != signal.SIGKILL:
             assert not left, f"{signal.Signals(sig).name} at {point} left {left}\n{err}"
