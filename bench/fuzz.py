@@ -27,80 +27,12 @@ import resource
 import signal
 import sys
 import time
-from dataclasses import asdict
-from multiprocessing.connection import wait
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 import fuzzing  # noqa: E402 - tests/fuzzing.py, found through the path above
-
-
-def _worker(conn, mutator: fuzzing.Mutator, eval_every: int, opencl_every: int,
-            memory_mib: int) -> None:
-    """Run inputs by index until the parent closes the pipe: reply (index, finding, kept
-    as a Scene?, seconds, own peak RSS in KiB)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the run
-    if memory_mib:
-        limit = memory_mib * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    os.chdir(fuzzing.EXAMPLES_DIR)  # the examples' imports resolve
-    conn.send("ready")  # no input's clock runs while a new worker starts
-    while True:
-        try:
-            index = conn.recv()
-        except EOFError:
-            return
-        _, data = mutator.make(index)
-        start = time.perf_counter()
-        evaluate = eval_every > 0 and index % eval_every == 0
-        opencl = opencl_every > 0 and index % opencl_every == 0
-        finding = fuzzing.check_input(data, evaluate=evaluate or opencl, rng_seed=index,
-                                      opencl=opencl)
-        elapsed = time.perf_counter() - start
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        conn.send((index, asdict(finding) if finding else None, elapsed, rss))
-
-
-class Pool:
-    """J workers, each with its own pipe, so that one stuck on an input can be killed alone."""
-
-    def __init__(self, args, mutator):
-        self.ctx = mp.get_context("fork")
-        self.args, self.mutator = args, mutator
-        self.workers: dict = {}  # connection -> [process, index or None, deadline]
-        for _ in range(args.jobs):
-            self._start()
-
-    def _start(self):
-        parent, child = self.ctx.Pipe()
-        eval_every = round(1 / self.args.eval_fraction) if self.args.eval_fraction > 0 else 0
-        opencl_every = (round(1 / self.args.opencl_fraction)
-                        if self.args.opencl and self.args.opencl_fraction > 0 else 0)
-        p = self.ctx.Process(target=_worker, args=(child, self.mutator, eval_every,
-                                                   opencl_every, self.args.memory), daemon=True)
-        p.start()
-        child.close()
-        self.workers[parent] = [p, None, None]
-        if not parent.poll(60) or parent.recv() != "ready":
-            raise SystemExit("fuzz: a worker did not start")
-
-    def replace(self, conn):
-        p = self.workers.pop(conn)[0]
-        if p.is_alive():
-            p.kill()
-        p.join()
-        conn.close()
-        self._start()
-
-    def close(self):
-        for conn, (p, _, _) in list(self.workers.items()):
-            conn.close()
-            p.join(timeout=2)
-            if p.is_alive():
-                p.kill()
-                p.join()
 
 
 def confirm(mutator, index: int, timeout: float) -> bool:
@@ -149,72 +81,48 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     seed = args.seed if args.seed is not None else int.from_bytes(os.urandom(4), "little")
     mutator = fuzzing.Mutator(seed)
-    import sdflang  # noqa: F401 - once, before the workers fork: they start at once
     signal.signal(signal.SIGINT, _stop)  # also where a shell started this in the background
     signal.signal(signal.SIGTERM, _stop)
     print(f"fuzz: seed {seed}, {args.inputs} inputs, {args.jobs} jobs, timeout {args.timeout} s, "
           f"{len(mutator.seeds)} seeds; findings to {args.findings}", flush=True)
 
-    pool = Pool(args, mutator)
-    next_index, done, started = 0, 0, time.perf_counter()
+    pool = fuzzing.WorkerPool(
+        mutator, jobs=args.jobs, timeout=args.timeout,
+        eval_every=round(1 / args.eval_fraction) if args.eval_fraction > 0 else 0,
+        opencl_every=(round(1 / args.opencl_fraction)
+                      if args.opencl and args.opencl_fraction > 0 else 0),
+        memory_mib=args.memory)
+    done, started = 0, time.perf_counter()
     distinct: dict[str, dict] = {}
     hangs, died, peak_kib, slowest = [], [], 0, (0.0, -1)
     last_report = started
     try:
-        while done < args.inputs:
-            now = time.perf_counter()
-            for conn, slot in pool.workers.items():  # feed idle workers
-                if slot[1] is None and next_index < args.inputs:
-                    conn.send(next_index)
-                    slot[1], slot[2] = next_index, now + args.timeout
-                    next_index += 1
-            busy = [s[2] for s in pool.workers.values() if s[1] is not None]
-            ready = wait(list(pool.workers), timeout=max(0.0, min(busy) - now) if busy else 1)
-            for conn in ready:
-                slot = pool.workers[conn]
-                try:
-                    index, finding, elapsed, rss = conn.recv()
-                except (EOFError, OSError):  # the worker died on its input: a signal
-                    index, code = slot[1], slot[0].exitcode
-                    pool.replace(conn)
-                    if index is None:
-                        continue
+        for index, outcome, elapsed, rss in pool.run(range(args.inputs)):
+            done += 1
+            peak_kib = max(peak_kib, rss)
+            if outcome == "hang":
+                hangs.append(index)
+                if len(hangs) <= args.max_hangs_saved:
                     origin, data = mutator.make(index)
-                    key = f"died: exit {code} ({origin.split(' | ')[0]})"
+                    save(args.findings, f"hang-{index}", data, f"hang: over {args.timeout} s\n"
+                         f"seed {seed} index {index}\nmade from: {origin}\n")
+            elif outcome is not None:
+                if isinstance(outcome, str):  # the worker died on it
                     died.append(index)
-                    if key not in distinct:
-                        distinct[key] = {"count": 0, "index": index, "origin": origin}
-                        save(args.findings, f"died-{index}", data,
-                             f"{key}\nseed {seed} index {index}\nmade from: {origin}\n")
-                    distinct[key]["count"] += 1
-                    done += 1
-                    continue
-                slot[1] = slot[2] = None
-                done += 1
-                peak_kib = max(peak_kib, rss)
+                    key, name, what, detail = f"{outcome} (a signal?)", f"died-{index}", outcome, ""
+                else:
+                    key = fuzzing.Finding(**outcome).key
+                    name, what, detail = (f"{outcome['kind']}-{index}", outcome["what"],
+                                          outcome["detail"])
+                if key not in distinct:
+                    origin, data = mutator.make(index)
+                    distinct[key] = {"count": 0, "index": index, "origin": origin, "what": what}
+                    save(args.findings, name, data, f"{key}\n{what}\nseed {seed} index "
+                         f"{index}\nmade from: {origin}\n\n{detail}\n")
+                distinct[key]["count"] += 1
+            else:
                 slowest = max(slowest, (elapsed, index))
-                if finding:
-                    key = fuzzing.Finding(**finding).key
-                    if key not in distinct:
-                        origin, data = mutator.make(index)
-                        distinct[key] = {"count": 0, "index": index, "origin": origin,
-                                         "what": finding["what"]}
-                        save(args.findings, f"{finding['kind']}-{index}", data,
-                             f"{key}\n{finding['what']}\nseed {seed} index {index}\n"
-                             f"made from: {origin}\n\n{finding['detail']}\n")
-                    distinct[key]["count"] += 1
             now = time.perf_counter()
-            for conn, slot in list(pool.workers.items()):  # kill the stuck ones
-                if slot[1] is not None and now > slot[2]:
-                    index = slot[1]
-                    pool.replace(conn)
-                    done += 1
-                    hangs.append(index)
-                    if len(hangs) <= args.max_hangs_saved:
-                        origin, data = mutator.make(index)
-                        save(args.findings, f"hang-{index}", data,
-                             f"hang: over {args.timeout} s\nseed {seed} index {index}\n"
-                             f"made from: {origin}\n")
             if now - last_report > 30:
                 last_report = now
                 print(f"  {done} inputs, {len(distinct)} distinct findings, {len(hangs)} hangs, "

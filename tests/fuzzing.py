@@ -16,12 +16,17 @@ the parent that killed its worker.
 """
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import random
 import re
+import resource
+import signal
+import time
 import traceback
 import warnings
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from multiprocessing.connection import wait
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -298,14 +303,14 @@ PRINTABLE_OK = {"\n", "\t"}
 
 
 def _where(exc: BaseException) -> str:
+    """file:line of the innermost frame inside sdflang (else the innermost frame)."""
     frames = traceback.extract_tb(exc.__traceback__)
-    ours = [f for f in frames if "sdflang" in f.filename.replace(os.sep, "/").split("/")[-2:-1]
-            or "/sdflang/" in f.filename.replace(os.sep, "/")]
+    ours = [f for f in frames if "/sdflang/" in f.filename.replace(os.sep, "/")]
     f = (ours or frames or [None])[-1]
     if f is None:
         return "?"
     path = f.filename.replace(os.sep, "/")
-    short = path[path.rfind("sdflang/"):] if "sdflang/" in path else Path(path).name
+    short = path[path.rfind("sdflang/"):] if "/sdflang/" in path else Path(path).name
     return f"{short}:{f.lineno}"
 
 
@@ -394,3 +399,109 @@ def check_input(data: bytes, evaluate: bool = True, rng_seed: int = 0,
                 return Finding("warning", f"RuntimeWarning: {w.message}",
                                f"{Path(w.filename).name}:{w.lineno}", str(w.message))
     return None
+
+
+# ------------------------------------------------------------------------------ the workers
+def _worker(conn, mutator: Mutator, eval_every: int, opencl_every: int, memory_mib: int) -> None:
+    """Run inputs by index until the pipe closes; reply (index, finding as a dict or None,
+    seconds, own peak RSS in KiB)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the run
+    if memory_mib:
+        limit = memory_mib * 1024 * 1024
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    os.chdir(EXAMPLES_DIR)  # the examples' imports resolve
+    conn.send("ready")  # no input's clock runs while a worker starts
+    while True:
+        try:
+            index = conn.recv()
+        except EOFError:
+            return
+        _, data = mutator.make(index)
+        start = time.perf_counter()
+        opencl = opencl_every > 0 and index % opencl_every == 0
+        finding = check_input(data, evaluate=opencl or (eval_every > 0 and index % eval_every == 0),
+                              rng_seed=index, opencl=opencl)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        conn.send((index, asdict(finding) if finding else None, time.perf_counter() - start, rss))
+
+
+class WorkerPool:
+    """`jobs` forked worker processes, each with its own pipe, so that one stuck on an input can
+    be killed alone (the front end runs on a thread of its own: only a process can be stopped).
+    `run(indices)` yields (index, outcome, seconds, worker's peak RSS in KiB) in the order they
+    finish; outcome is a finding as a dict, None (the promise kept), "hang" (killed after
+    `timeout`) or "died: exit N" (the worker ended on the input, e.g. by a signal)."""
+
+    def __init__(self, mutator: Mutator, jobs: int = 1, timeout: float = 5.0, eval_every: int = 4,
+                 opencl_every: int = 0, memory_mib: int = 3072):
+        import sdflang  # noqa: F401 - once, before the workers fork: they start at once
+
+        self.ctx = mp.get_context("fork")
+        self.mutator, self.timeout = mutator, timeout
+        self.options = (eval_every, opencl_every, memory_mib)
+        self.workers: dict = {}  # connection -> [process, index or None, deadline]
+        for _ in range(jobs):
+            self._start()
+
+    def _start(self):
+        parent, child = self.ctx.Pipe()
+        p = self.ctx.Process(target=_worker, args=(child, self.mutator, *self.options),
+                             daemon=True)
+        p.start()
+        child.close()
+        if not parent.poll(120) or parent.recv() != "ready":
+            raise RuntimeError("a fuzz worker did not start")
+        self.workers[parent] = [p, None, None]
+
+    def _replace(self, conn):
+        p = self.workers.pop(conn)[0]
+        if p.is_alive():
+            p.kill()
+        p.join()
+        conn.close()
+        self._start()
+
+    def run(self, indices):
+        todo = iter(indices)
+        pending = True
+        while True:
+            now = time.perf_counter()
+            for conn, slot in self.workers.items():  # feed the idle workers
+                if slot[1] is None and pending:
+                    index = next(todo, None)
+                    if index is None:
+                        pending = False
+                        break
+                    conn.send(index)
+                    slot[1], slot[2] = index, now + self.timeout
+            busy = [s[2] for s in self.workers.values() if s[1] is not None]
+            if not busy and not pending:
+                return
+            for conn in wait(list(self.workers), timeout=max(0.0, min(busy) - now)):
+                slot = self.workers[conn]
+                index = slot[1]
+                try:
+                    reply = conn.recv()
+                except (EOFError, OSError):  # the worker died on its input
+                    code = slot[0].exitcode
+                    self._replace(conn)
+                    if index is not None:
+                        yield index, f"died: exit {code}", 0.0, 0
+                    continue
+                slot[1] = slot[2] = None
+                yield reply
+            now = time.perf_counter()
+            for conn, slot in list(self.workers.items()):  # kill the stuck ones
+                if slot[1] is not None and now > slot[2]:
+                    index = slot[1]
+                    self._replace(conn)
+                    yield index, "hang", self.timeout, 0
+
+    def close(self):
+        for conn, (p, _, _) in list(self.workers.items()):
+            conn.close()
+            p.join(timeout=2)
+            if p.is_alive():
+                p.kill()
+                p.join()
+        self.workers.clear()

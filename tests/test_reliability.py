@@ -120,38 +120,30 @@ FUZZ_SHARDS = 8         # parallel-friendly: xdist spreads the shards over its w
 FUZZ_CASE_SECONDS = 10  # one input; every seed loads in well under a second
 
 
-class _Hang(Exception):
-    pass
-
-
-def _alarm(signum, frame):
-    raise _Hang()
-
-
 @pytest.mark.parametrize("shard", range(FUZZ_SHARDS))
-def test_fixed_seed_fuzz(shard, monkeypatch):
-    monkeypatch.chdir(fuzzing.EXAMPLES_DIR)  # the examples' imports resolve
+def test_fixed_seed_fuzz(shard):
+    """One shard of the fixed-seed run, in one worker process (tests/fuzzing.py's WorkerPool:
+    an input that runs away is killed with its process, not left running on a thread)."""
     mutator = fuzzing.Mutator(FUZZ_SEED)
+    pool = fuzzing.WorkerPool(mutator, jobs=1, timeout=FUZZ_CASE_SECONDS, eval_every=4,
+                              memory_mib=MEMORY_MIB)
     found: dict[str, str] = {}
-    old = signal.signal(signal.SIGALRM, _alarm)
     try:
-        for index in range(shard, FUZZ_INPUTS, FUZZ_SHARDS):
+        for index, outcome, _, _ in pool.run(range(shard, FUZZ_INPUTS, FUZZ_SHARDS)):
+            if outcome is None:
+                continue
             origin, data = mutator.make(index)
-            signal.setitimer(signal.ITIMER_REAL, FUZZ_CASE_SECONDS)
-            try:
-                finding = fuzzing.check_input(data, evaluate=index % 4 == 0, rng_seed=index)
-            except _Hang:
-                finding = fuzzing.Finding("hang", f"over {FUZZ_CASE_SECONDS} s", origin, "")
-            finally:
-                signal.setitimer(signal.ITIMER_REAL, 0)
-            if finding and finding.key not in found:
-                found[finding.key] = (f"input {index} ({origin}): {finding.what}\n"
-                                      f"{data[:300]!r}\n{finding.detail[-1500:]}")
+            if isinstance(outcome, str):  # a hang, or the worker died
+                key, what = outcome.split(":")[0], outcome
+            else:
+                key, what = fuzzing.Finding(**outcome).key, outcome["what"] + "\n" + \
+                    outcome["detail"][-1500:]
+            found.setdefault(key, f"input {index} ({origin}): {what}\n{data[:300]!r}")
     finally:
-        signal.signal(signal.SIGALRM, old)
+        pool.close()
     assert not found, (f"{len(found)} distinct findings (python bench/fuzz.py --seed "
-                       f"{FUZZ_SEED} reproduces them; keep each under tests/crashes/):\n\n"
-                       + "\n\n".join(f"{k}\n{v}" for k, v in found.items()))
+                       f"{FUZZ_SEED} --inputs {FUZZ_INPUTS} finds them too; keep each under "
+                       "tests/crashes/):\n\n" + "\n\n".join(f"{k}\n{v}" for k, v in found.items()))
 
 
 def test_fuzz_inputs_are_deterministic():
