@@ -176,15 +176,15 @@ def test_reproducers_have_headers():
 
 
 def check_expected(r: dict, expect: str, forbid=()) -> None:
-    """`expect`: `ok` (loads and evaluates), `any` (the promise only), or the codes of which
-    the first error must be one (`E016`, `E014 E019`)."""
+    """`expect`: what may happen, `ok` (loads and evaluates), `any` (the promise only) or
+    the codes the first error may have (`E016`, `E014 E019`, `ok E003`)."""
     assert r["status"] not in ("crash", "hang", "died"), describe(r)
     assert not r["problems"], describe(r)
-    if expect == "ok":
-        assert r["status"] == "ok", describe(r)
-    elif expect != "any":
-        assert r["status"] == "error", f"expected {expect}: {describe(r)}"
-        assert r["codes"][0] in expect.split(), f"expected {expect}: {describe(r)}"
+    allowed = expect.split()
+    if r["status"] == "ok":
+        assert "ok" in allowed or "any" in allowed, f"expected {expect}: {describe(r)}"
+    elif "any" not in allowed:
+        assert r["codes"][0] in allowed, f"expected {expect}: {describe(r)}"
     for text in forbid:  # a string, or /a regular expression/
         found = (re.search(text[1:-1], r.get("text", "")) if len(text) > 2 and text[0] == "/"
                  == text[-1] else text in r.get("text", ""))
