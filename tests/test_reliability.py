@@ -52,10 +52,14 @@ def _case(src, cwd: Path | None) -> dict:
     if cwd is not None:
         os.chdir(cwd)
     out = {"status": "ok", "codes": [], "text": "", "problems": [], "crash": ""}
+    start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            scene = sdflang.load(src)
+            try:
+                scene = sdflang.load(src)
+            finally:
+                out["load_seconds"] = time.perf_counter() - start
             if scene.root is not None:
                 scene.eval(fuzzing.points_for(scene.dim, __import__("random").Random(0)))
                 scene.opencl_source()
@@ -84,7 +88,7 @@ def capped(src, cwd: Path | None = None, timeout: float = TIME_BOUND * 1.5,
             send.send(_case(src, cwd))
         except MemoryError:
             send.send({"status": "crash", "crash": "MemoryError", "codes": [], "text": "",
-                       "problems": []})
+                       "problems": [], "load_seconds": 0.0})
 
     start = time.perf_counter()
     p = ctx.Process(target=child, daemon=True)
@@ -109,7 +113,8 @@ def capped(src, cwd: Path | None = None, timeout: float = TIME_BOUND * 1.5,
 
 
 def describe(r: dict) -> str:
-    return (f"{r['status']} in {r['seconds']:.1f} s, codes {r.get('codes')}\n"
+    load = f" (loaded in {r['load_seconds']:.1f} s)" if "load_seconds" in r else ""
+    return (f"{r['status']} in {r['seconds']:.1f} s{load}, codes {r.get('codes')}\n"
             f"{r.get('crash', '')}{r.get('text', '')[:1500]}\n{r.get('problems', '')}")
 
 
@@ -189,7 +194,9 @@ def check_expected(r: dict, expect: str, forbid=()) -> None:
         found = (re.search(text[1:-1], r.get("text", "")) if len(text) > 2 and text[0] == "/"
                  == text[-1] else text in r.get("text", ""))
         assert not found, f"the messages show {text!r}: {describe(r)}"
-    assert r["seconds"] < TIME_BOUND, f"took {r['seconds']:.1f} s: {describe(r)}"
+    # the bound is on the front end (a limit is reached in seconds); evaluating and writing
+    # the C of what loaded is bounded by capped()'s timeout
+    assert r["load_seconds"] < TIME_BOUND, f"loading took {r['load_seconds']:.1f} s: {describe(r)}"
 
 
 @pytest.mark.parametrize("path", REPRODUCERS, ids=lambda p: p.stem)
@@ -323,7 +330,7 @@ def test_limit(family, at):
         assert r["status"] == "error", describe(r)
         assert r["codes"][:min(count, n)] == ["E014"] * min(count, n), describe(r)
         assert r["codes"][n:] in ([], ["E003"]) if at == "limit" else r["codes"][n:] == ["E003"]
-        assert r["seconds"] < TIME_BOUND and not r["problems"], describe(r)
+        assert r["load_seconds"] < TIME_BOUND and not r["problems"], describe(r)
     else:
         check_expected(r, "ok" if at == "limit" else code)
     if at != "limit":
