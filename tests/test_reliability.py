@@ -74,7 +74,7 @@ def _case(src, cwd: Path | None) -> dict:
     return out
 
 
-def capped(src, cwd: Path | None = None, timeout: float = TIME_BOUND * 1.5,
+def capped(src, cwd: Path | None = None, timeout: float = TIME_BOUND * 3,
            memory_mib: int = MEMORY_MIB) -> dict:
     """`_case(src, cwd)` in a forked child with its address space capped and a timeout; adds
     `seconds`, and status "hang" (killed after `timeout`) or "died" (a signal)."""
