@@ -241,6 +241,21 @@ def test_special_file_as_scene(case, tmp_path):
     assert "no such file" not in r["text"].lower(), describe(r)
 
 
+@pytest.mark.parametrize("case", ["fifo", "/dev/zero"])
+def test_special_file_as_scene_on_the_command_line(case, tmp_path):
+    """Issue 12 §3: `sdflang check` of a FIFO or a device says which rule refused it (today:
+    "no such file")."""
+    _special_files(tmp_path)
+    try:
+        p = cli(tmp_path, "check", "fifo.sdf" if case == "fifo" else case, timeout=TIME_BOUND * 3,
+                memory_mib=MEMORY_MIB)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"`sdflang check {case}` still running after {TIME_BOUND * 3:.0f} s")
+    assert p.returncode in (1, 2), p.stderr[-2000:]  # a scene error, or a usage error
+    assert "E020" in p.stderr or "regular file" in p.stderr, p.stderr[-2000:]
+    assert "no such file" not in p.stderr.lower() and "internal error" not in p.stderr, p.stderr
+
+
 # ------------------------------------------------------------------------------ (c) limits
 def documented_limits() -> dict[str, tuple[int, str]]:
     """docs/language.md's Limits table: "what | value" of each row (lower case) -> (the value
