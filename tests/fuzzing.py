@@ -402,13 +402,24 @@ def check_input(data: bytes, evaluate: bool = True, rng_seed: int = 0,
 
 
 # ------------------------------------------------------------------------------ the workers
+def cap_memory(mib: int) -> None:
+    """Let this process's address space grow by at most `mib` MiB from its size now (a forked
+    child starts with its parent's mappings: an OpenCL runtime alone maps gigabytes)."""
+    try:
+        with open("/proc/self/statm") as f:
+            now = int(f.read().split()[0]) * resource.getpagesize()
+    except OSError:
+        now = 0
+    limit = now + mib * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
 def _worker(conn, mutator: Mutator, eval_every: int, opencl_every: int, memory_mib: int) -> None:
     """Run inputs by index until the pipe closes; reply (index, finding as a dict or None,
     seconds, own peak RSS in KiB)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the run
     if memory_mib:
-        limit = memory_mib * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        cap_memory(memory_mib)
     os.chdir(EXAMPLES_DIR)  # the examples' imports resolve
     conn.send("ready")  # no input's clock runs while a worker starts
     while True:

@@ -40,7 +40,8 @@ ROOT = Path(__file__).resolve().parent.parent
 CRASHES = ROOT / "tests" / "crashes"
 LANGUAGE_MD = ROOT / "docs" / "language.md"
 TIME_BOUND = 10.0        # seconds: reaching any limit, loading any reproducer
-MEMORY_MIB = 2048        # address space of a capped child (a 16 MiB file must fit well inside)
+MEMORY_MIB = 2048        # MiB a capped child may add to its address space (a 16 MiB file fits
+                         # well inside; a runaway input fails with MemoryError, not the machine)
 
 
 # ------------------------------------------------------------------------------ a capped child
@@ -82,8 +83,7 @@ def capped(src, cwd: Path | None = None, timeout: float = TIME_BOUND * 3,
     recv, send = ctx.Pipe(duplex=False)
 
     def child():
-        limit = memory_mib * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        fuzzing.cap_memory(memory_mib)
         try:
             send.send(_case(src, cwd))
         except MemoryError:
@@ -420,7 +420,7 @@ def cli_env(cache: Path) -> dict:
 
 
 def _cap(memory_mib):
-    def pre():
+    def pre():  # in the new process before it runs Python: its size is small and known
         limit = memory_mib * 1024 * 1024
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     return pre
