@@ -20,6 +20,8 @@ from ..diagnostics import Source, Span
 from ..cachedir import cache_dir
 from ..resources import read_text
 from . import ast
+from . import guard
+from .guard import Guard, TooBig
 from .reader import check_text
 
 MAX_ERRORS = 20
@@ -42,7 +44,7 @@ def _lark(start: str = "start") -> lark.Lark:
     except OSError:
         pass
     return lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
-                     maybe_placeholders=True, lexer="basic", cache=cache)
+                     maybe_placeholders=True, lexer="basic", cache=cache, postlex=Guard())
 
 
 def grammar_text() -> str:
@@ -464,11 +466,23 @@ def parse(source: Source) -> ast.Program:
     (reader.parse is the entry point that keeps parsed files.)"""
     check_text(source)
     text = source.text
+    over = guard.past_limit(text)
+    if over is not None:
+        raise dg.SdfError([dg.LimitError(dg.span_at(source, *over), f"the file has more than "
+                                         f"{guard.MAX_TOKENS} tokens", help=guard.TOKENS_HELP)])
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as first:
         raise dg.SdfError(_collect_errors(source, first)) from None
+    except TooBig as e:
+        raise dg.SdfError([_limit_diag(source, e, 0)]) from None
     return _ToAst(source).transform(tree)
+
+
+def _limit_diag(source: Source, e: TooBig, base: int) -> dg.Diagnostic:
+    tok = e.token
+    return dg.LimitError(dg.span_at(source, base + tok.start_pos, base + tok.end_pos), e.message,
+                         help=e.help)
 
 
 def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnostic]:
@@ -483,6 +497,9 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
             break
         try:
             _lark().parse(text[resume:])
+            break
+        except TooBig as e:
+            errors.append(_limit_diag(source, e, resume))
             break
         except UnexpectedInput as e:
             d = _syntax_diag(source, e, resume)
