@@ -26,7 +26,13 @@ from .values import (APPLICABLE, BoolV, ChainV, Fault, ListV, MaterialV, Modifie
                      ShapeV, call_function, describe, elementwise, sop)
 
 MAX_DEPTH = 256
-MAX_NODES = 1_000_000
+# one budget of work for the whole scene (every file it imports included), in steps of about
+# half a microsecond: each expression evaluated, list item, `range` item, loop iteration and
+# `def` call is one step; a built-in applied (a shape, modifier, operator or material: an IR
+# node made, with its arguments bound and checked) is NODE_STEPS. Sized so that reaching it takes
+# a few seconds, and the benchmark's largest generated scene (20,000 instances) stays inside.
+MAX_STEPS = 5_000_000
+NODE_STEPS = 25
 MAX_ITERATIONS = 100_000
 MAX_ERRORS = 20
 # names that are both a math function and a modifier (the modifier where something follows)
@@ -51,10 +57,16 @@ _POISON = object()
 
 
 class Scope:
+    """The names of a file, a block, a loop body or a call. A name found in an enclosing scope
+    (or found in none) is remembered here, so that a lookup costs one or two dict probes
+    however deeply the scopes nest. That is sound because an enclosing scope gains no names
+    while this one is in use: this scope lives within one statement of each enclosing one."""
+
     def __init__(self, parent: "Scope | None" = None):
         self.parent = parent
         self.names: dict = {}
         self.spans: dict = {}
+        self.found: dict = {}  # name -> its binding in an enclosing scope, or None
         # an import here failed before its names were known: unknown names are not reported
         self.blind = False
 
@@ -69,12 +81,15 @@ class Scope:
         self.spans[name] = span
 
     def lookup(self, name: str):
-        s = self
-        while s is not None:
-            if name in s.names:
-                return s.names[name]
-            s = s.parent
-        return None
+        names = self.names
+        if name in names:
+            return names[name]
+        found = self.found
+        if name in found:
+            return found[name]
+        binding = None if self.parent is None else self.parent.lookup(name)
+        found[name] = binding
+        return binding
 
     def is_blind(self) -> bool:
         s = self
@@ -113,6 +128,7 @@ class Elaborator:
         self.importing: list = []
         self._reported: set = set()
         self.steps = 0
+        self._stmt_span = None  # the top-level statement being elaborated (where a limit is hit)
         # id(AST node) -> (the node, its value) for number and number-vector literals; holding
         # the node keeps its id from being reused by another while the elaboration runs
         self._literals: dict = {}
@@ -169,6 +185,8 @@ class Elaborator:
     def statements(self, stmts, scope: Scope, ctx: FileCtx, top=False, names_only=False):
         shapes, spans = [], []
         for st in stmts:
+            if top:
+                self._stmt_span = st.span
             try:
                 self.statement(st, scope, ctx, top, names_only, shapes, spans)
             except Bail as b:
@@ -289,6 +307,7 @@ class Elaborator:
         if ctx.iterations > MAX_ITERATIONS:
             self.fatal(dg.LimitError(st.span, f"more than {MAX_ITERATIONS} loop iterations in "
                                      f"this file{self._inside()}"))
+        self._count(len(items.items))
         for item in items.items:
             var = Scope(scope)
             var.define(st.var, item, st.var_span)
@@ -311,6 +330,9 @@ class Elaborator:
 
     # ------------------------------------------------------------------ expressions
     def expr(self, e, scope: Scope, ctx: FileCtx):
+        self.steps += 1
+        if self.steps > MAX_STEPS:
+            self._over_budget()
         try:
             return _EXPR_HANDLERS[type(e)](self, e, scope, ctx)
         except Fault as f:
@@ -359,6 +381,7 @@ class Elaborator:
         return out
 
     def _list(self, e, scope, ctx):
+        self._count(len(e.items))
         return ListV(tuple(self.expr(it, scope, ctx) for it in e.items))
 
     def _unary(self, e, scope, ctx):
@@ -391,7 +414,7 @@ class Elaborator:
         acc = values[-1]
         for it, f in zip(reversed(items[:-1]), reversed(values[:-1])):
             acc = lower.apply(self.nodes, f, acc, items[-1].span, it.span, self.warn)
-            self._count()
+            self._count(NODE_STEPS)
         return acc
 
     def applied(self, e, scope, ctx):
@@ -423,7 +446,7 @@ class Elaborator:
         else:
             raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
                                   f"not {describe(head)}"))
-        self._count()
+        self._count(NODE_STEPS)
         values = [self.applied(it, scope, ctx) for it in items[:-1]] + [result]
         return self.apply_all(tuple(items[:-1]) + (e,), values)
 
@@ -532,7 +555,7 @@ class Elaborator:
             raise Bail(dg.SettingError(e.span, f"`{name}` is a scene setting; it may only stand "
                                        "at the top level as a statement of its own"))
         b = self.bind(entry, args, e.span, scope, ctx)
-        self._count()
+        self._count(NODE_STEPS)
         if entry.kind in ("shape3", "shape2"):
             return lower.shape(self.nodes, b)
         if entry.kind == "operator":
@@ -596,10 +619,14 @@ class Elaborator:
         start, stop, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (*nums[:2], nums[2] if len(nums) == 3 else 1.0)
         if step == 0:
             raise Bail(dg.InvalidValue(args[2].value.span, "the step of `range` must not be 0"))
-        n = max(0, math.ceil((stop - start) / step))
-        if n > MAX_ITERATIONS:
-            raise Bail(dg.LimitError(e.span, f"`range` of {n} items is more than the "
-                                     f"{MAX_ITERATIONS} loop iterations allowed"))
+        # stop/step - start/step, not (stop - start)/step: both are finite where the difference
+        # is not (`range(-1e308, 1e308)`); a quotient that overflows is just too many items
+        count = stop / step - start / step
+        if not count <= MAX_ITERATIONS:  # also inf, and the nan of inf - inf
+            raise Bail(dg.LimitError(e.span, f"`range` of {_item_count(count)} items is more "
+                                     f"than the {MAX_ITERATIONS} loop iterations allowed"))
+        n = max(0, math.ceil(count))
+        self._count(n)
         out = []
         for k in range(n):
             x = start + k * step
@@ -662,20 +689,35 @@ class Elaborator:
         finally:
             self.calls.pop()
 
-    def _count(self):
-        """One step of expansion (an IR node made, shared or not, or a def called): the cap on
-        IR nodes counts these, so that work shared away by hash-consing is still bounded."""
-        self.steps += 1
-        if self.steps > MAX_NODES:
-            where = self.calls[0][1] if self.calls else None
-            self.fatal(dg.LimitError(where, f"the expansion makes more than {MAX_NODES} IR nodes "
-                                     f"and calls{self._inside()}"))
+    def _count(self, n: int = 1):
+        """`n` steps of expansion (IR nodes made, shared or not, list or range items, loop
+        iterations, a def called): counted before the work is done, so that work shared away by
+        hash-consing is still bounded and a limit is met before the work that would pass it."""
+        self.steps += n
+        if self.steps > MAX_STEPS:
+            self._over_budget()
+
+    def _over_budget(self):
+        where = self.calls[0][1] if self.calls else self._stmt_span
+        self.fatal(dg.LimitError(where, f"the expansion takes more than {MAX_STEPS} steps "
+                                 f"(expressions evaluated, IR nodes made, list and range items, "
+                                 f"loop iterations, `def` calls){self._inside()}"))
 
     def _inside(self) -> str:
         return f" (while expanding `{self.calls[-1][0]}`)" if self.calls else ""
 
 
 # ---------------------------------------------------------------------- helpers
+def _item_count(count: float) -> str:
+    """The number of items of a `range` too long, as a reader takes it in: `200000`,
+    `about 3e+12`, `more than 1e+308`."""
+    if not math.isfinite(count):
+        return "more than 1e+308"
+    if count < 1e9:
+        return str(math.ceil(count))
+    return f"about {count:.3g}"
+
+
 def _defined_names(st) -> list[str]:
     if isinstance(st, (ast.Let, ast.Def, ast.Param)):
         return [st.name]
