@@ -27,12 +27,14 @@ from .values import (APPLICABLE, BoolV, ChainV, Fault, ListV, MaterialV, Modifie
 
 MAX_DEPTH = 256
 # one budget of work for the whole scene (every file it imports included), in steps of about
-# half a microsecond: each expression evaluated, list item, `range` item, loop iteration and
-# `def` call is one step; a built-in applied (a shape, modifier, operator or material: an IR
-# node made, with its arguments bound and checked) is NODE_STEPS. Sized so that reaching it takes
-# a few seconds, and the benchmark's largest generated scene (20,000 instances) stays inside.
+# half a microsecond: each expression evaluated, list item, loop iteration and `def` call is one
+# step; a `range` item (a value kept as long as its list: some 180 bytes) is RANGE_ITEM_STEPS; a
+# built-in applied (a shape, modifier, operator or material: an IR node made, with its arguments
+# bound and checked) is NODE_STEPS. Sized so that reaching it takes a few seconds, and the
+# benchmark's largest generated scene (20,000 instances, 4 million steps) stays inside.
 MAX_STEPS = 5_000_000
 NODE_STEPS = 25
+RANGE_ITEM_STEPS = 4
 MAX_ITERATIONS = 100_000
 MAX_ERRORS = 20
 # names that are both a math function and a modifier (the modifier where something follows)
@@ -626,7 +628,7 @@ class Elaborator:
             raise Bail(dg.LimitError(e.span, f"`range` of {_item_count(count)} items is more "
                                      f"than the {MAX_ITERATIONS} loop iterations allowed"))
         n = max(0, math.ceil(count))
-        self._count(n)
+        self._count(n * RANGE_ITEM_STEPS)
         out = []
         for k in range(n):
             x = start + k * step

@@ -1,0 +1,238 @@
+"""The limits of docs/language.md's Limits table: each at the limit (it passes), one past it (the
+error, its code and position) and far past it (the error within a generous time bound, and for
+the cases that once ran out of memory, within a cap on the process's memory)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+import sdflang
+from sdflang import elaborate
+from sdflang.builtins import MAX_POLYGON_POINTS
+from sdflang.diagnostics import Source
+from sdflang.syntax import guard
+from sdflang.syntax.parser import parse
+
+MIB = 1024 * 1024
+SLOW = 30  # seconds: far more than any limit should cost (a few seconds on a quiet machine)
+
+
+def err(src):
+    with pytest.raises(sdflang.SdfError) as e:
+        sdflang.load(src)
+    return e.value.diagnostics[0]
+
+
+def timed_err(src, bound=SLOW):
+    t = time.perf_counter()
+    d = err(src)
+    took = time.perf_counter() - t
+    assert took < bound, f"{took:.1f} s to reach {d.code}: {d.message}"
+    return d
+
+
+_CHILD = textwrap.dedent(r"""
+    import json, resource, sys, time
+    resource.setrlimit(resource.RLIMIT_AS, (int(sys.argv[2]) * 1024 * 1024,) * 2)
+    import sdflang
+    from pathlib import Path
+    path = Path(sys.argv[1])
+    out = []
+    for src in ([path] if sys.argv[3] == "file" else [path.read_text()]):
+        t = time.perf_counter()
+        try:
+            sdflang.load(src)
+            res = {"ok": True}
+        except sdflang.SdfError as e:
+            d = e.diagnostics[0]
+            res = {"code": d.code, "line": d.span and d.span.line, "col": d.span and d.span.col,
+                   "message": d.message}
+        res["s"] = time.perf_counter() - t
+        out.append(res)
+    # the peak of this process's memory (getrusage's ru_maxrss would start at its parent's)
+    hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM:")][0]
+    out[-1]["peak_mib"] = int(hwm.split()[1]) / 1024
+    print(json.dumps(out[-1]))
+""")
+
+
+def in_child(tmp_path, text, how="text", mem_mib=1536):
+    """Load `text` (as text, or as a file) in a fresh process whose address space is capped."""
+    path = tmp_path / "big.sdf"
+    path.write_text(text)
+    env = dict(os.environ, SDFLANG_CACHE_DIR=str(tmp_path / "cache"))
+    p = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(mem_mib), how],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+# ----------------------------------------------------------------------------- block comments
+def test_block_comment_of_16_mib_takes_little_memory(tmp_path):
+    # the old terminal kept a backtracking frame per character: 3.6 GB for this comment
+    r = in_child(tmp_path, "/*" + "x\n" * (8 * MIB) + "*/ sphere;")
+    assert r.get("ok") and r["s"] < SLOW and r["peak_mib"] < 400, r
+
+
+def test_block_comment_of_stars_takes_little_memory(tmp_path):
+    r = in_child(tmp_path, "/*" + "* " * (8 * MIB) + "*/ sphere;")
+    assert r.get("ok") and r["peak_mib"] < 400, r
+
+
+def test_unterminated_block_comment_is_positioned(tmp_path):
+    r = in_child(tmp_path, "sphere;\n  /*" + "* x" * (5 * MIB))
+    assert (r["code"], r["line"], r["col"]) == ("E001", 2, 3) and "never closed" in r["message"], r
+    assert r["peak_mib"] < 400, r
+
+
+@pytest.mark.parametrize("text", ["/**/ sphere;", "/***/ sphere;", "/* a ** b * / c */ sphere;",
+                                  "/* x\n * y\n **/ sphere; /* * */"])
+def test_block_comments_still_end_at_the_first_close(text):
+    assert sdflang.load(text).eval([[0, 0, 0]])[0] == -1
+    assert err(text.replace("sphere;", "sphere; */ box;", 1)).code == "E001"
+
+
+# ----------------------------------------------------------------------------- bracket nesting
+@pytest.mark.parametrize("opening, closing, body", [("union { ", " }", "sphere;"),
+                                                    ("(", ")", "1"), ("[", "]", "1")])
+def test_nesting_limit(opening, closing, body):
+    def nested(n):
+        inner = opening * n + body + closing * n
+        return inner if opening == "union { " else f"let a = {inner};\nsphere;"
+    n = guard.MAX_NESTING
+    sdflang.load(nested(n))
+    d = err(nested(n + 1))
+    assert d.code == "E003" and "256" in d.message
+    at = nested(n + 1).index(opening.strip()[-1]) + n * len(opening)  # the 257th opening
+    assert d.span.start == at and d.span.end == at + 1
+    d = timed_err(nested(40 * n), bound=10)
+    assert d.code == "E003" and d.span.start == at
+
+
+def test_deep_scopes_without_brackets_look_names_up_at_once():
+    # `for` bodies nest scopes without brackets; each level looks up `x`, defined at the top
+    # (the scope walk made this quadratic: 10 s to elaborate, not counting the parse; now 0.2 s)
+    from sdflang.deep import run_deep
+    n = 12000
+    src = Source("<input>", "let x = 1;\n" + "".join(f"for a{i} in [x] " for i in range(n))
+                 + "sphere;")
+    prog = parse(src)
+    t = time.perf_counter()
+    run_deep(elaborate.Elaborator().program, prog, elaborate.FileCtx(src, None))
+    assert time.perf_counter() - t < 2
+
+
+# ----------------------------------------------------------------------------- tokens
+def test_token_limit(monkeypatch):
+    monkeypatch.setattr(guard, "MAX_TOKENS", 1000)
+    sdflang.load("sphere;" * 500)  # 1000 tokens
+    d = err("sphere;" * 500 + "\nbox;")
+    assert d.code == "E003" and "1000 tokens" in d.message
+    assert (d.span.line, d.span.col, d.span.end - d.span.start) == (2, 1, 3)
+
+
+def test_token_limit_holds_while_parsing_too(monkeypatch):
+    # the count made while parsing is the exact one; the count before parsing only makes a file
+    # far past the limit fail fast
+    monkeypatch.setattr(guard, "MAX_TOKENS", 1000)
+    monkeypatch.setattr(guard, "past_limit", lambda text: None)
+    sdflang.load("sphere;" * 500)
+    d = err("sphere;" * 500 + "\nbox;")
+    assert d.code == "E003" and (d.span.line, d.span.col) == (2, 1)
+
+
+@pytest.mark.parametrize("how", ["text", "file"])
+def test_16_mib_of_shapes_stops_at_the_token_limit(tmp_path, how):
+    r = in_child(tmp_path, "sphere(1);\n" * (16 * MIB // 11), how)
+    assert r["code"] == "E003" and "tokens" in r["message"], r
+    assert r["line"] == guard.MAX_TOKENS // 5 + 1 and r["s"] < SLOW and r["peak_mib"] < 600, r
+
+
+# ----------------------------------------------------------------------------- expansion steps
+def _steps(src):
+    e = elaborate.Elaborator()
+    s = Source("<input>", src)
+    e.program(parse(s), elaborate.FileCtx(s, None))
+    return e.steps
+
+
+@pytest.mark.parametrize("src", [
+    "let a = range(50);\nlet b = range(60);\nsphere;",
+    "for i in range(30) translate(i, 0, 0) sphere;",
+    "def f(x) = [x, x, x];\nfor i in range(20) let a = f(i);\nsphere;",
+])
+def test_step_budget_is_exact(monkeypatch, src):
+    used = _steps(src)
+    monkeypatch.setattr(elaborate, "MAX_STEPS", used)
+    sdflang.load(src)
+    monkeypatch.setattr(elaborate, "MAX_STEPS", used - 1)
+    d = err(src)
+    assert d.code == "E003" and f"{used - 1} steps" in d.message and d.span is not None
+
+
+def test_range_items_count_in_the_budget():
+    # 13 million range items: once 2.4 GB and 20 s
+    d = timed_err("".join(f"let a{i} = range(100000);\n" for i in range(130)))
+    assert d.code == "E003" and "steps" in d.message
+    per_let = 100_000 * elaborate.RANGE_ITEM_STEPS + 2  # the items, the call, its argument
+    assert d.span.line == elaborate.MAX_STEPS // per_let + 1 and d.span.col == 1
+
+
+def test_a_range_in_a_long_loop_counts_in_the_budget():
+    # 10^10 range items in 46 bytes: once hours
+    d = timed_err("for i in range(100000) let a = range(100000);\n")
+    assert d.code == "E003" and "steps" in d.message and (d.span.line, d.span.col) == (1, 1)
+
+
+def test_many_shapes_reach_the_budget_in_seconds():
+    # 100,000 iterations of three shapes each: the old node cap took 49 s to reach
+    d = timed_err("for i in range(100000) union { sphere(i + 1); translate(i, 0, 0) box(i + 1);"
+                  " rotate(i, 0, 0) torus(i + 2, 1); }")
+    assert d.code == "E003" and "steps" in d.message and d.span.line == 1
+
+
+# ----------------------------------------------------------------------------- loops, ranges
+def test_loop_iteration_limit():
+    sdflang.load("for i in range(100000) let a = i;\nsphere;")
+    d = err("for i in range(100001) let a = i;\nsphere;")
+    assert d.code == "E003" and (d.span.line, d.span.col) == (1, 10) and "100001 items" in d.message
+    d = timed_err("for i in range(4000000) sphere;", bound=5)
+    assert d.code == "E003" and "4000000 items" in d.message
+
+
+@pytest.mark.parametrize("call, shown", [
+    ("range(0, 1, 1e-320)", "more than 1e+308"), ("range(-1e308, 1e308)", "more than 1e+308"),
+    ("range(1e308)", "about 1e+308"), ("range(0, 3e12)", "about 3e+12"),
+])
+def test_huge_ranges_are_positioned_and_readable(call, shown):
+    d = err(f"for i in {call} sphere;")
+    assert d.code == "E003" and (d.span.line, d.span.col) == (1, 10)
+    assert f"`range` of {shown} items" in d.message and len(d.message) < 100
+
+
+def test_ranges_still_count_right():
+    s = sdflang.load("for i in range(5, 0, -2) translate(i, 0, 0) sphere(0.5);")
+    assert [s.eval([[x, 0, 0]])[0] < 0 for x in (5, 4, 3, 1)] == [True, False, True, True]
+    assert sdflang.load("for i in range(0, 1e308, -1e308) sphere;").root is None  # no items
+
+
+# ----------------------------------------------------------------------------- polygons
+def _polygon(n):
+    return "polygon([" + ", ".join(f"({math.cos(i / n * 6.283):.4f}, {math.sin(i / n * 6.283):.4f})"
+                                   for i in range(n)) + "]);"
+
+
+def test_polygon_vertex_limit():
+    n = MAX_POLYGON_POINTS
+    assert sdflang.load(_polygon(n)).dim == 2
+    d = err(_polygon(n + 1))
+    assert d.code == "E014" and (d.span.line, d.span.col) == (1, 9)
+    d = timed_err(_polygon(40 * n))  # a literal list that long passes the token limit first
+    assert d.code == "E003" and "tokens" in d.message
