@@ -236,3 +236,16 @@ def test_polygon_vertex_limit():
     assert d.code == "E014" and (d.span.line, d.span.col) == (1, 9)
     d = timed_err(_polygon(40 * n))  # a literal list that long passes the token limit first
     assert d.code == "E003" and "tokens" in d.message
+
+
+# ----------------------------------------------------------------------------- syntax errors
+def test_recovering_from_many_syntax_errors_scans_a_big_text_once():
+    # each of the 20 errors once scanned the whole text again, character by character
+    from sdflang.syntax import parser
+    text = "sphere(1);\n" * 200_000 + "let a = ;\n" * 30
+    t = time.perf_counter()
+    for i in range(40):
+        assert parser._unclosed(text, 11 * i * 1000 + 8) == 11 * i * 1000 + 6  # in `sphere(1`
+        assert parser._next_statement(text, len(text) - 10 * (i % 30) - 3) == \
+            len(text) - 10 * (i % 30) - 1
+    assert time.perf_counter() - t < 5

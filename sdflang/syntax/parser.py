@@ -6,6 +6,7 @@ top-level statement, so that several independent mistakes are all reported.
 """
 from __future__ import annotations
 
+import bisect
 import functools
 import hashlib
 import re
@@ -255,55 +256,53 @@ def _display_names() -> dict[str, str]:
     return names
 
 
-def _scan(text: str):
-    """Yield (offset, char) of the brackets and `;` outside comments and strings."""
-    i, n = 0, len(text)
-    while i < n:
-        ch = text[i]
-        if ch == "/" and text.startswith("//", i):
-            j = text.find("\n", i)
-            i = n if j < 0 else j
-            continue
-        if ch == "/" and text.startswith("/*", i):
-            j = text.find("*/", i + 2)
-            i = n if j < 0 else j + 2
-            continue
-        if ch == '"':
-            j = text.find('"', i + 1)
-            nl = text.find("\n", i + 1)
-            i = n if j < 0 else (j + 1 if nl < 0 or j < nl else nl)
-            continue
-        if ch in "()[]{};":
-            yield i, ch
-        i += 1
+# what the recovery from a syntax error looks at: brackets and `;` outside comments and strings
+_PUNCTUATION = re.compile(r'''//[^\n]*+|/\*[^*]*+\*++(?:[^/*][^*]*+\*++)*+/|/\*[\s\S]*+|"[^"]*+\Z|"[^"\n]*+"?|[()\[\]{};]''')
+
+
+@functools.lru_cache(maxsize=1)
+def _punctuation(text: str):
+    """The brackets and `;` of `text` outside comments and strings, once per text (recovering
+    from each of 20 syntax errors in a big file would otherwise scan it 20 times): their offsets
+    and characters; after each, the offset index of the innermost bracket then open (-1 for
+    none); and the depth `_next_statement` counts (a stray closing bracket leaves it at 0)."""
+    offsets, chars, inner, depths = [], [], [], []
+    up: dict = {}
+    cur, depth = -1, 0
+    for m in _PUNCTUATION.finditer(text):
+        ch = m.group()
+        if len(ch) != 1:
+            continue  # a comment or a string
+        k = len(offsets)
+        if ch in _OPEN:
+            up[k], cur = cur, k
+            depth += 1
+        elif ch != ";":
+            if cur != -1:
+                cur = up[cur]
+            depth = max(0, depth - 1)
+        offsets.append(m.start())
+        chars.append(ch)
+        inner.append(cur)
+        depths.append(depth)
+    return offsets, chars, inner, depths
 
 
 def _unclosed(text: str, upto: int) -> int | None:
     """Offset of the innermost bracket still open at `upto`, or None."""
-    stack = []
-    for i, ch in _scan(text[:upto]):
-        if ch in _OPEN:
-            stack.append(i)
-        elif ch in ")]}" and stack:
-            stack.pop()
-    return stack[-1] if stack else None
+    offsets, _, inner, _ = _punctuation(text)
+    k = bisect.bisect_left(offsets, upto) - 1
+    at = inner[k] if k >= 0 else -1
+    return offsets[at] if at >= 0 else None
 
 
 def _next_statement(text: str, after: int) -> int | None:
     """Offset where the next top-level statement after offset `after` begins, or None."""
-    depth = 0
-    started = False
-    for i, ch in _scan(text):
-        if ch in _OPEN:
-            depth += 1
-        elif ch in ")]}":
-            depth = max(0, depth - 1)
-        if i < after:
-            continue
-        started = True
-        if depth == 0 and ch in ";}":
-            return i + 1
-    return None if not started else None
+    offsets, chars, _, depths = _punctuation(text)
+    for k in range(bisect.bisect_left(offsets, after), len(offsets)):
+        if depths[k] == 0 and chars[k] in ";}":
+            return offsets[k] + 1
+    return None
 
 
 def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnostic:
