@@ -44,6 +44,8 @@ CASES = {
     "range_tiny_step": lambda: "for i in range(0, 1, 1e-320) sphere;\n",
     "range_huge_span": lambda: "for i in range(-1e308, 1e308) sphere;\n",
     "range_1e308": lambda: "for i in range(1e308) sphere;\n",
+    # not past a limit: the largest file the token limit lets through, 13 tokens a line
+    "at_token_limit": lambda: "translate(1, 0, 0) sphere(0.5);\n" * (500_000 // 13),
 }
 
 _CHILD = r"""
