@@ -621,13 +621,14 @@ class Elaborator:
         start, stop, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (*nums[:2], nums[2] if len(nums) == 3 else 1.0)
         if step == 0:
             raise Bail(dg.InvalidValue(args[2].value.span, "the step of `range` must not be 0"))
-        # stop/step - start/step, not (stop - start)/step: both are finite where the difference
-        # is not (`range(-1e308, 1e308)`); a quotient that overflows is just too many items
-        count = stop / step - start / step
+        # where stop - start overflows (`range(-1e308, 1e308)`), stop/step - start/step does
+        # not; a quotient that overflows (`range(0, 1, 1e-320)`) is just too many items
+        diff = stop - start
+        count = diff / step if math.isfinite(diff) else stop / step - start / step
         if not count <= MAX_ITERATIONS:  # also inf, and the nan of inf - inf
             raise Bail(dg.LimitError(e.span, f"`range` of {_item_count(count)} items is more "
                                      f"than the {MAX_ITERATIONS} loop iterations allowed"))
-        n = max(0, math.ceil(count))
+        n = math.ceil(count) if count > 0 else 0  # not ceil(-inf): a range going away from stop
         self._count(n * RANGE_ITEM_STEPS)
         out = []
         for k in range(n):

@@ -220,7 +220,8 @@ def test_huge_ranges_are_positioned_and_readable(call, shown):
 def test_ranges_still_count_right():
     s = sdflang.load("for i in range(5, 0, -2) translate(i, 0, 0) sphere(0.5);")
     assert [s.eval([[x, 0, 0]])[0] < 0 for x in (5, 4, 3, 1)] == [True, False, True, True]
-    assert sdflang.load("for i in range(0, 1e308, -1e308) sphere;").root is None  # no items
+    for empty in ("range(0, 1e308, -1e308)", "range(-1e308, 1e308, -1)", "range(1e308, -1e308)"):
+        assert sdflang.load(f"for i in {empty} sphere;").root is None  # no items
 
 
 # ----------------------------------------------------------------------------- polygons
