@@ -6,7 +6,18 @@ import sys
 import threading
 
 STACK_BYTES = 512 * 1024 * 1024
-RECURSION_LIMIT = 100_000
+RECURSION_LIMIT = 100_000  # frames on a STACK_BYTES stack (fewer on a smaller one)
+STACKS = (STACK_BYTES, 64 * 1024 * 1024, 8 * 1024 * 1024)
+
+
+def _started(target, stack: int) -> threading.Thread:
+    old_size = threading.stack_size(stack)
+    try:
+        t = threading.Thread(target=target, name="sdflang-deep", daemon=True)
+        t.start()
+    finally:
+        threading.stack_size(old_size)
+    return t
 
 
 class TooDeep(Exception):
@@ -28,16 +39,24 @@ def run_deep(fn, *args, **kwargs):
         except BaseException as e:  # noqa: BLE001 - carried to the calling thread
             box["error"] = e
 
-    old_size = threading.stack_size(STACK_BYTES)
     old_limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old_limit, RECURSION_LIMIT))
     try:
-        t = threading.Thread(target=target, name="sdflang-deep", daemon=True)
-        t.start()
+        for stack in STACKS:  # a smaller stack where the address space is capped (ulimit -v)
+            sys.setrecursionlimit(max(old_limit, RECURSION_LIMIT * stack // STACK_BYTES))
+            try:
+                t = _started(target, stack)
+            except (RuntimeError, MemoryError):  # "can't start new thread"
+                continue
+            t.join()
+            break
+        else:  # no thread at all: here, as deep as this thread's stack allows
+            sys.setrecursionlimit(old_limit)
+            try:
+                target()
+            finally:
+                _local.inside = False
     finally:
-        threading.stack_size(old_size)
-    t.join()
-    sys.setrecursionlimit(old_limit)
+        sys.setrecursionlimit(old_limit)
     if "error" in box:
         raise box["error"]
     return box["value"]

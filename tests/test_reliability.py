@@ -237,7 +237,7 @@ def test_special_file_as_scene(case, tmp_path):
     path = case if case.startswith("/") else tmp_path / {"fifo": "fifo.sdf",
                                                          "symlink-to-dev-zero": "zero.sdf"}[case]
     r = capped(Path(path), cwd=tmp_path)
-    check_expected(r, "E020")
+    check_expected(r, "E002")  # the scene itself: it cannot be read as a program
     assert "no such file" not in r["text"].lower(), describe(r)
 
 
@@ -291,8 +291,8 @@ def _range(n):
     return f"let a = range({n});\nsphere(1);\n"
 
 
-def _loop(n):  # n iterations, each making a shape
-    return f"for i in range({n}) {{ translate(i, 0, 0) sphere(0.25); }}\n"
+def _loop(n):  # n iterations, each making a shape (one: more would reach the step budget first)
+    return f"for i in range({n}) sphere(0.25);\n"
 
 
 def _errors(n):
@@ -309,8 +309,8 @@ def _lights(n):
     return "light(direction = (0, -1, 0));\n" * n + "sphere(1);\n"
 
 
-def _blocks(n):
-    return "union {\n" * n + "sphere(1);\n" + "}\n" * n
+def _blocks(n):  # n brackets open at once: n - 1 blocks, then the call's parenthesis
+    return "union {\n" * (n - 1) + "sphere(1);\n" + "}\n" * (n - 1)
 
 
 def _parentheses(n):
@@ -323,10 +323,10 @@ def _render_width(n):
 
 FAMILIES = {
     "recursion": (("recursion",), 256, _recursion, "E021"),
-    "range-items": (("range",), 100_000, _range, "E003"),
+    "range-items": (("items of one `range`",), 100_000, _range, "E003"),
     "loop-iterations": (("loop iterations",), 100_000, _loop, "E003"),
     "errors": (("errors reported",), 20, _errors, "E003"),
-    "polygon": (("vertices",), 4096, _polygon, "E014"),
+    "polygon": (("vertices",), 4096, _polygon, "E014 E003"),
     "lights": (("light",), 8, _lights, "E003"),
     "nesting-blocks": (("nesting",), 256, _blocks, "E003"),
     "nesting-parentheses": (("nesting",), 256, _parentheses, "E003"),
@@ -371,7 +371,8 @@ def _padded(size: int) -> bytes:
 
 @pytest.mark.parametrize("at", ["limit", "limit+1", "40x"])
 def test_file_size_limit(at, tmp_path):
-    """Issue 12 §1: a size cap on every file read (16 MiB); past it E020 without reading it."""
+    """Issue 12 §1: a size cap on every file read (16 MiB); a scene past it is E002, refused
+    without reading it (an import past it is E020: tests/test_files.py)."""
     n = limit("mib", default=16 * 2**20)
     f = tmp_path / "big.sdf"
     if at == "40x":  # sparse: refused by its size, never read (today: 640 MiB read)
@@ -379,7 +380,7 @@ def test_file_size_limit(at, tmp_path):
             out.truncate(40 * n)
     else:
         f.write_bytes(_padded(n if at == "limit" else n + 1))
-    check_expected(capped(f, cwd=tmp_path), "ok" if at == "limit" else "E020")
+    check_expected(capped(f, cwd=tmp_path), "ok" if at == "limit" else "E002")
 
 
 def test_sixteen_megabyte_block_comment():
@@ -401,7 +402,7 @@ def test_work_budget(name, tmp_path):
                      f": sphere(0.1); }}\ng({depth});\n", encoding="utf-8")
     else:  # 1.5 million statements under the file size cap, 5 million over it
         f.write_bytes(b"sphere(1);\n" * (1_500_000 if name == "wide-file" else 5_000_000))
-    check_expected(capped(f, cwd=tmp_path), "E003" if name != "50-megabytes" else "E020 E003")
+    check_expected(capped(f, cwd=tmp_path), "E003" if name != "50-megabytes" else "E002")
 
 
 def test_cli_render_size_cap(tmp_path):

@@ -6,6 +6,7 @@ top-level statement, so that several independent mistakes are all reported.
 """
 from __future__ import annotations
 
+import bisect
 import functools
 import hashlib
 import os
@@ -21,6 +22,8 @@ from ..diagnostics import Source, Span
 from .. import cachedir
 from ..resources import read_text
 from . import ast
+from . import guard
+from .guard import Guard, TooBig
 from .reader import check_text
 
 MAX_ERRORS = 20
@@ -42,14 +45,14 @@ def _lark(start: str = "start") -> lark.Lark:
     data = cachedir.read_sealed(path)
     if data is not None:
         try:
-            return tables.loads(data)
+            return tables.loads(data, postlex=Guard())
         except Exception:  # noqa: BLE001 - not tables this version wrote: built again
             pass
     if os.path.lexists(path):
         cachedir.remove(path)
         cachedir.damaged("the parser's tables")
     parser = lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
-                       maybe_placeholders=True, lexer="basic")
+                       maybe_placeholders=True, lexer="basic", postlex=Guard())
     if cachedir.persistent():
         try:
             cachedir.write_sealed(path, tables.dumps(parser))
@@ -266,55 +269,53 @@ def _display_names() -> dict[str, str]:
     return names
 
 
-def _scan(text: str):
-    """Yield (offset, char) of the brackets and `;` outside comments and strings."""
-    i, n = 0, len(text)
-    while i < n:
-        ch = text[i]
-        if ch == "/" and text.startswith("//", i):
-            j = text.find("\n", i)
-            i = n if j < 0 else j
-            continue
-        if ch == "/" and text.startswith("/*", i):
-            j = text.find("*/", i + 2)
-            i = n if j < 0 else j + 2
-            continue
-        if ch == '"':
-            j = text.find('"', i + 1)
-            nl = text.find("\n", i + 1)
-            i = n if j < 0 else (j + 1 if nl < 0 or j < nl else nl)
-            continue
-        if ch in "()[]{};":
-            yield i, ch
-        i += 1
+# what the recovery from a syntax error looks at: brackets and `;` outside comments and strings
+_PUNCTUATION = re.compile(r'''//[^\n]*+|/\*[^*]*+\*++(?:[^/*][^*]*+\*++)*+/|/\*[\s\S]*+|"[^"]*+\Z|"[^"\n]*+"?|[()\[\]{};]''')
+
+
+@functools.lru_cache(maxsize=1)
+def _punctuation(text: str):
+    """The brackets and `;` of `text` outside comments and strings, once per text (recovering
+    from each of 20 syntax errors in a big file would otherwise scan it 20 times): their offsets
+    and characters; after each, the offset index of the innermost bracket then open (-1 for
+    none); and the depth `_next_statement` counts (a stray closing bracket leaves it at 0)."""
+    offsets, chars, inner, depths = [], [], [], []
+    up: dict = {}
+    cur, depth = -1, 0
+    for m in _PUNCTUATION.finditer(text):
+        ch = m.group()
+        if len(ch) != 1:
+            continue  # a comment or a string
+        k = len(offsets)
+        if ch in _OPEN:
+            up[k], cur = cur, k
+            depth += 1
+        elif ch != ";":
+            if cur != -1:
+                cur = up[cur]
+            depth = max(0, depth - 1)
+        offsets.append(m.start())
+        chars.append(ch)
+        inner.append(cur)
+        depths.append(depth)
+    return offsets, chars, inner, depths
 
 
 def _unclosed(text: str, upto: int) -> int | None:
     """Offset of the innermost bracket still open at `upto`, or None."""
-    stack = []
-    for i, ch in _scan(text[:upto]):
-        if ch in _OPEN:
-            stack.append(i)
-        elif ch in ")]}" and stack:
-            stack.pop()
-    return stack[-1] if stack else None
+    offsets, _, inner, _ = _punctuation(text)
+    k = bisect.bisect_left(offsets, upto) - 1
+    at = inner[k] if k >= 0 else -1
+    return offsets[at] if at >= 0 else None
 
 
 def _next_statement(text: str, after: int) -> int | None:
     """Offset where the next top-level statement after offset `after` begins, or None."""
-    depth = 0
-    started = False
-    for i, ch in _scan(text):
-        if ch in _OPEN:
-            depth += 1
-        elif ch in ")]}":
-            depth = max(0, depth - 1)
-        if i < after:
-            continue
-        started = True
-        if depth == 0 and ch in ";}":
-            return i + 1
-    return None if not started else None
+    offsets, chars, _, depths = _punctuation(text)
+    for k in range(bisect.bisect_left(offsets, after), len(offsets)):
+        if depths[k] == 0 and chars[k] in ";}":
+            return offsets[k] + 1
+    return None
 
 
 def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnostic:
@@ -477,11 +478,23 @@ def parse(source: Source) -> ast.Program:
     (reader.parse is the entry point that keeps parsed files.)"""
     check_text(source)
     text = source.text
+    over = guard.past_limit(text)
+    if over is not None:
+        raise dg.SdfError([dg.LimitError(dg.span_at(source, *over), f"the file has more than "
+                                         f"{guard.MAX_TOKENS} tokens", help=guard.TOKENS_HELP)])
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as first:
         raise dg.SdfError(_collect_errors(source, first)) from None
+    except TooBig as e:
+        raise dg.SdfError([_limit_diag(source, e, 0)]) from None
     return _ToAst(source).transform(tree)
+
+
+def _limit_diag(source: Source, e: TooBig, base: int) -> dg.Diagnostic:
+    tok = e.token
+    return dg.LimitError(dg.span_at(source, base + tok.start_pos, base + tok.end_pos), e.message,
+                         help=e.help)
 
 
 def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnostic]:
@@ -496,6 +509,9 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
             break
         try:
             _lark().parse(text[resume:])
+            break
+        except TooBig as e:
+            errors.append(_limit_diag(source, e, resume))
             break
         except UnexpectedInput as e:
             d = _syntax_diag(source, e, resume)

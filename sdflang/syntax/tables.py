@@ -16,16 +16,18 @@ _TUPLE, _ITEMS = "\0tuple", "\0items"  # a tuple; a dict whose keys are not all 
 
 def dumps(parser: lark.Lark) -> bytes:
     data, memo = parser.memo_serialize([TerminalDef, Rule])
-    data["options"] = {k: v for k, v in data["options"].items() if k != "cache"}
+    # the options given again at load (loads' keywords: the postlex hook) are not data
+    data["options"] = {k: v for k, v in data["options"].items() if k not in ("cache", "postlex")}
     return json.dumps(_plain({"data": data, "memo": memo}), separators=(",", ":")).encode()
 
 
-def loads(blob: bytes) -> lark.Lark:
-    """The parser `dumps` wrote; ValueError (or lark's own errors) for anything else."""
+def loads(blob: bytes, **options) -> lark.Lark:
+    """The parser `dumps` wrote, with lark's load-time `options` (a `postlex` hook); ValueError
+    (or lark's own errors) for anything else."""
     d = json.loads(blob, object_hook=_hook)
     if not isinstance(d, dict) or set(d) != {"data", "memo"}:
         raise ValueError("not parser tables")
-    return lark.Lark._load_from_dict(d["data"], d["memo"])
+    return lark.Lark._load_from_dict(d["data"], d["memo"], **options)
 
 
 def _plain(v):
