@@ -138,6 +138,8 @@ def test_fixed_seed_fuzz(shard):
             if outcome is None:
                 continue
             origin, data = mutator.make(index)
+            if outcome == "hang" and not _hangs_alone(mutator, index):
+                continue  # slow only while the machine was busy (xdist's other workers)
             if isinstance(outcome, str):  # a hang, or the worker died
                 key, what = outcome.split(":")[0], outcome
             else:
@@ -149,6 +151,17 @@ def test_fixed_seed_fuzz(shard):
     assert not found, (f"{len(found)} distinct findings (python bench/fuzz.py --seed "
                        f"{FUZZ_SEED} --inputs {FUZZ_INPUTS} finds them too; keep each under "
                        "tests/crashes/):\n\n" + "\n\n".join(f"{k}\n{v}" for k, v in found.items()))
+
+
+def _hangs_alone(mutator, index) -> bool:
+    """Whether input `index` runs past the bound again, run alone in a fresh worker with three
+    times the time (a hang is confirmed so, as bench/fuzz.py confirms its hangs)."""
+    pool = fuzzing.WorkerPool(mutator, jobs=1, timeout=3 * FUZZ_CASE_SECONDS, eval_every=4,
+                              memory_mib=MEMORY_MIB)
+    try:
+        return any(outcome == "hang" for _, outcome, _, _ in pool.run([index]))
+    finally:
+        pool.close()
 
 
 def test_fuzz_inputs_are_deterministic():
