@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import cli
 
 import sdflang
-from sdflang.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "golden" / "diagnostics"
@@ -41,13 +41,6 @@ def run(*args, cwd, stdin=None):
     return p
 
 
-def cli(capsys, *args):
-    """`main(ARGS)` in-process: (status, stdout, stderr); never a traceback."""
-    rc = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    assert isinstance(rc, int)
-    assert "Traceback" not in out + err, out + err
-    return rc, out, err
 
 
 @pytest.fixture

@@ -8,20 +8,15 @@ import sys
 
 import numpy as np
 import pytest
+from cli_helpers import cli
 
 import sdflang
-from sdflang.cli import main
 
 SCENE = "param r = 1;\ncolor(1, 0.5, 0) sphere(r);\n"
 SCENE_2D = "circle(1);\n"
 PTS = np.array([[0, 0, 0], [3, 0, 0], [1, 2, 3], [-0.25, 0.1, 0.2]], dtype=np.float64)
 
 
-def cli(capsys, *args):
-    rc = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err, out + err
-    return rc, out, err
 
 
 @pytest.fixture

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import cli
 
 import sdflang
 from sdflang import atomic
-from sdflang.cli import main, parse_set
+from sdflang.cli import parse_set
 
 LIB = "let r = 0.8;\n"
 SCENE = ('import "lib.sdf";\ncamera(eye = (0, 1, 4)); light((-0.5, -1, -0.4));\n'
@@ -25,11 +26,6 @@ SCENE = ('import "lib.sdf";\ncamera(eye = (0, 1, 4)); light((-0.5, -1, -0.4));\n
 PTS = np.array([[0, 0, 0], [3, 0, 0]], dtype=np.float64)
 
 
-def cli(capsys, *args):
-    rc = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err, out + err
-    return rc, out, err
 
 
 @pytest.fixture
