@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from .bounds import finite, info
+from .float32 import FLT_MAX
 from .ir import Interner, Node, bare
 from .values import sop
 
@@ -70,8 +71,10 @@ def group(root: Node | None, nodes: Interner) -> Node | None:
             out = _group_union(kids, nodes, cost)
         elif n.op in REPEATS and _boxable(kids[0]):
             out = nodes.node(n.op, n.args, (_alone(kids[0], nodes, cost),))
-            if n.op == "repeat_polar":  # the fold alone costs a few primitives
-                out = nodes.node("ring_bound", ring(info(kids[0]).box), (out,))
+            around = ring(info(kids[0]).box)
+            # the fold alone costs a few primitives; a ring wider than float32 bounds nothing
+            if n.op == "repeat_polar" and max(around[:2]) <= FLT_MAX:
+                out = nodes.node("ring_bound", around, (out,))
         elif kids != n.children:
             out = nodes.node(n.op, n.args, kids)
         else:
