@@ -2,8 +2,8 @@
 
 Parsing costs some tens of microseconds a token, so the cap on tokens is what bounds the time and
 memory of a parse; it is checked first by `past_limit`, a count made by one regular expression
-(a fraction of a second for a file far past the cap), and again, exactly, by `Guard` while the
-lexer hands the parser its tokens, which also follows the nesting of brackets and stops the parse
+(a fraction of a second for a file far past the cap), and again, exactly, by the parser (lalr.py) as
+it lexes, which also follows the nesting of brackets and stops the parse
 at the opening that goes too deep (the nesting bounds the depth of everything built from it)."""
 from __future__ import annotations
 
@@ -25,7 +25,8 @@ _TOKEN = re.compile(r"""
       |\S)?
 """, re.VERBOSE)
 
-_DEPTH = {"LPAR": 1, "LSQB": 1, "LBRACE": 1, "RPAR": -1, "RSQB": -1, "RBRACE": -1}
+# the brackets, as the parser's terminals: +1 opens, -1 closes
+DEPTH = {"LPAR": 1, "LSQB": 1, "LBRACE": 1, "RPAR": -1, "RSQB": -1, "RBRACE": -1}
 TOKENS_HELP = "split it into files that `import` each other, or use a `for` loop"
 
 
@@ -43,23 +44,3 @@ class TooBig(Exception):
     def __init__(self, token, message: str, help: str | None = None):
         super().__init__(message)
         self.token, self.message, self.help = token, message, help
-
-
-class Guard:
-    """lark's `postlex` hook: it sees every token the parser is given, in order."""
-
-    always_accept = ()
-
-    def process(self, stream):
-        count = depth = 0
-        for tok in stream:
-            count += 1
-            if count > MAX_TOKENS:
-                raise TooBig(tok, f"the file has more than {MAX_TOKENS} tokens", TOKENS_HELP)
-            step = _DEPTH.get(tok.type)
-            if step is not None:
-                depth = max(0, depth + step)
-                if depth > MAX_NESTING:
-                    raise TooBig(tok, f"`{tok}` opens a bracket nested more than {MAX_NESTING} "
-                                 "deep")
-            yield tok

@@ -13,7 +13,6 @@ import os
 import re
 
 import lark
-from lark import Transformer_NonRecursive, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .. import diagnostics as dg
@@ -22,8 +21,8 @@ from ..diagnostics import Source, Span
 from .. import cachedir
 from ..resources import read_text
 from . import ast
-from . import guard
-from .guard import Guard, TooBig
+from . import guard, lalr
+from .guard import TooBig
 from .reader import check_text
 
 MAX_ERRORS = 20
@@ -45,14 +44,13 @@ def _lark(start: str = "start") -> lark.Lark:
     data = cachedir.read_sealed(path)
     if data is not None:
         try:
-            return tables.loads(data, postlex=Guard())
+            return tables.loads(data)
         except Exception:  # noqa: BLE001 - not tables this version wrote: built again
             pass
     if os.path.lexists(path):
         cachedir.remove(path)
         cachedir.damaged("the parser's tables")
-    parser = lark.Lark(text, parser="lalr", start=start, propagate_positions=True,
-                       maybe_placeholders=True, lexer="basic", postlex=Guard())
+    parser = lark.Lark(text, parser="lalr", start=start, maybe_placeholders=True, lexer="basic")
     if cachedir.persistent():
         try:
             cachedir.write_sealed(path, tables.dumps(parser))
@@ -65,95 +63,92 @@ def grammar_text() -> str:
     return read_text("grammar", "sdf.lark")
 
 
-# --------------------------------------------------------------------------- tree -> AST
-def _span(source: Source, meta) -> Span | None:
-    if getattr(meta, "empty", True):
-        return None
-    return Span(source, meta.start_pos, meta.end_pos, meta.line, meta.column)
+# --------------------------------------------------------------------------- rules -> AST
+class _Builders:
+    """The AST node of each rule of the grammar, made as the parser reduces it (lalr.py): each
+    method takes the first and last entries of the rule's children that have positions (a
+    token's or a node's: value, start, end, line, column) and the rule's children (a token as
+    its entry, a rule as its value, an optional part that is absent as None)."""
 
-
-def _tok_span(source: Source, tok) -> Span:
-    return Span(source, tok.start_pos, tok.end_pos, tok.line, tok.column)
-
-
-@v_args(meta=True)
-class _ToAst(Transformer_NonRecursive):
     def __init__(self, source: Source):
-        super().__init__()
         self.src = source
 
-    def _s(self, meta):
-        return _span(self.src, meta)
+    def table(self) -> dict:
+        return {name: getattr(self, name) for name in _RULES}
+
+    def _s(self, first, last) -> Span | None:
+        if first is None:
+            return None
+        return Span(self.src, first[1], last[2], first[3], first[4])
+
+    def _tok(self, tok) -> Span:
+        return Span(self.src, tok[1], tok[2], tok[3], tok[4])
 
     # statements
-    def start(self, meta, c):
-        return ast.Program(tuple(c), span=self._s(meta))
+    def start(self, f, l, c):
+        return ast.Program(tuple(c), span=self._s(f, l))
 
-    def let_stmt(self, meta, c):
+    def let_stmt(self, f, l, c):
         name, value = c
-        return ast.Let(str(name), value, span=self._s(meta), name_span=_tok_span(self.src, name))
+        return ast.Let(name[0], value, span=self._s(f, l), name_span=self._tok(name))
 
-    def param_stmt(self, meta, c):
+    def param_stmt(self, f, l, c):
         name, value, rng = c
         lo, hi = rng if rng is not None else (None, None)
-        return ast.Param(str(name), value, lo, hi, span=self._s(meta),
-                         name_span=_tok_span(self.src, name))
+        return ast.Param(name[0], value, lo, hi, span=self._s(f, l), name_span=self._tok(name))
 
-    def range_clause(self, meta, c):
+    def range_clause(self, f, l, c):
         return tuple(c)
 
-    def decls(self, meta, c):
+    def decls(self, f, l, c):
         return tuple(c)
 
-    def decl(self, meta, c):
+    def decl(self, f, l, c):
         name, default = c
-        return ast.Decl(str(name), default, span=_tok_span(self.src, name))
+        return ast.Decl(name[0], default, span=self._tok(name))
 
-    def def_expr(self, meta, c):
+    def def_expr(self, f, l, c):
         name, decls, body = c
-        return ast.Def(str(name), decls or (), body, None, span=self._s(meta),
-                       name_span=_tok_span(self.src, name))
+        return ast.Def(name[0], decls or (), body, None, span=self._s(f, l),
+                       name_span=self._tok(name))
 
-    def def_block(self, meta, c):
+    def def_block(self, f, l, c):
         name, decls, block = c
-        return ast.Def(str(name), decls or (), None, block, span=self._s(meta),
-                       name_span=_tok_span(self.src, name))
+        return ast.Def(name[0], decls or (), None, block, span=self._s(f, l),
+                       name_span=self._tok(name))
 
-    def for_stmt(self, meta, c):
+    def for_stmt(self, f, l, c):
         var, it, stmt = c
-        return ast.For(str(var), it, (stmt,), False, span=self._s(meta),
-                       var_span=_tok_span(self.src, var))
+        return ast.For(var[0], it, (stmt,), False, span=self._s(f, l), var_span=self._tok(var))
 
-    def for_block(self, meta, c):
+    def for_block(self, f, l, c):
         var, it, block = c
-        return ast.For(str(var), it, block, True, span=self._s(meta),
-                       var_span=_tok_span(self.src, var))
+        return ast.For(var[0], it, block, True, span=self._s(f, l), var_span=self._tok(var))
 
-    def for_name(self, meta, c):
+    def for_name(self, f, l, c):
         var, name, block = c
-        it = ast.Name(str(name), span=_tok_span(self.src, name))
-        return ast.For(str(var), it, block, True, span=self._s(meta),
-                       var_span=_tok_span(self.src, var))
+        it = ast.Name(name[0], span=self._tok(name))
+        return ast.For(var[0], it, block, True, span=self._s(f, l), var_span=self._tok(var))
 
-    def import_stmt(self, meta, c):
-        return ast.Import(str(c[0])[1:-1], span=self._s(meta))
+    def import_stmt(self, f, l, c):
+        return ast.Import(c[0][0][1:-1], span=self._s(f, l))
 
-    def expr_stmt(self, meta, c):
-        return ast.ExprStmt(c[0], span=self._s(meta))
+    def expr_stmt(self, f, l, c):
+        return ast.ExprStmt(c[0], span=self._s(f, l))
 
-    def block(self, meta, c):
+    def block(self, f, l, c):
         return tuple(c)
 
     # expressions
-    def block_app(self, meta, c):
-        return ast.BlockApp(tuple(c[:-1]), c[-1], span=self._s(meta))
+    def block_app(self, f, l, c):
+        return ast.BlockApp(tuple(c[:-1]), c[-1], span=self._s(f, l))
 
-    def cond(self, meta, c):
-        return ast.Cond(*c, span=self._s(meta))
+    def cond(self, f, l, c):
+        return ast.Cond(*c, span=self._s(f, l))
 
     def _bin(op):  # noqa: N805 - a rule-method factory
-        def rule(self, meta, c):
-            return ast.Binary(op, c[0], c[1], span=self._s(meta))
+        def rule(self, f, l, c):
+            return ast.Binary(op, c[0], c[1], span=self._s(f, l))
         return rule
 
     or_op, and_op = _bin("||"), _bin("&&")
@@ -161,53 +156,69 @@ class _ToAst(Transformer_NonRecursive):
     add, sub, mul, div, mod = _bin("+"), _bin("-"), _bin("*"), _bin("/"), _bin("%")
     del _bin
 
-    def neg(self, meta, c):
-        return ast.Unary("-", c[0], span=self._s(meta))
+    def neg(self, f, l, c):
+        return ast.Unary("-", c[0], span=self._s(f, l))
 
-    def not_(self, meta, c):
-        return ast.Unary("!", c[0], span=self._s(meta))
+    def not_(self, f, l, c):
+        return ast.Unary("!", c[0], span=self._s(f, l))
 
-    def application(self, meta, c):
-        return ast.Application(tuple(c), span=self._s(meta))
+    def application(self, f, l, c):
+        return ast.Application(tuple(c), span=self._s(f, l))
 
-    def call(self, meta, c):
+    def call(self, f, l, c):
         func, args = c
-        return ast.Call(func, args or (), span=self._s(meta))
+        return ast.Call(func, args or (), span=self._s(f, l))
 
-    def name_call(self, meta, c):
+    def name_call(self, f, l, c):
         name, args = c
-        fn = ast.Name(str(name), span=_tok_span(self.src, name))
-        return ast.Call(fn, args or (), span=self._s(meta))
+        fn = ast.Name(name[0], span=self._tok(name))
+        return ast.Call(fn, args or (), span=self._s(f, l))
 
-    def member(self, meta, c):
+    def member(self, f, l, c):
         obj, name = c
-        return ast.Member(obj, str(name), span=self._s(meta))
+        return ast.Member(obj, name[0], span=self._s(f, l))
 
-    def args(self, meta, c):
+    def args(self, f, l, c):
         return tuple(a if isinstance(a, ast.Arg) else ast.Arg(None, a, span=a.span) for a in c)
 
-    def named_arg(self, meta, c):
+    def named_arg(self, f, l, c):
         name, value = c
-        return ast.Arg(str(name), value, span=_tok_span(self.src, name))
+        return ast.Arg(name[0], value, span=self._tok(name))
 
-    def vector(self, meta, c):
-        return ast.Vector(tuple(c), span=self._s(meta))
+    def vector(self, f, l, c):
+        return ast.Vector(tuple(c), span=self._s(f, l))
 
-    def list_lit(self, meta, c):
+    def list_lit(self, f, l, c):
         items = tuple(x for x in c if x is not None)
-        return ast.ListLit(items, span=self._s(meta))
+        return ast.ListLit(items, span=self._s(f, l))
 
-    def number(self, meta, c):
-        return ast.Number(float(c[0]), str(c[0]), span=self._s(meta))
+    def number(self, f, l, c):
+        text = c[0][0]
+        return ast.Number(float(text), text, span=self._s(f, l))
 
-    def true(self, meta, c):
-        return ast.Bool(True, span=self._s(meta))
+    def true(self, f, l, c):
+        return ast.Bool(True, span=self._s(f, l))
 
-    def false(self, meta, c):
-        return ast.Bool(False, span=self._s(meta))
+    def false(self, f, l, c):
+        return ast.Bool(False, span=self._s(f, l))
 
-    def name(self, meta, c):
-        return ast.Name(str(c[0]), span=self._s(meta))
+    def name(self, f, l, c):
+        return ast.Name(c[0][0], span=self._s(f, l))
+
+
+_RULES = frozenset(k for k, v in vars(_Builders).items()
+                   if callable(v) and not k.startswith("_") and k != "table")
+
+
+@functools.cache
+def _tables() -> lalr.Tables:
+    return lalr.Tables(_lark(), _RULES)
+
+
+def _run(text: str, source: Source | None = None):
+    """The AST of `text` (the Program; with spans in `source`); lark's UnexpectedInput for a
+    syntax error, TooBig past a syntactic limit."""
+    return lalr.parse(_tables(), text, _Builders(source).table())
 
 
 # --------------------------------------------------------------------------- syntax errors
@@ -448,7 +459,7 @@ def _example_states() -> dict:
     for label, examples in _EXAMPLES.items():
         for text in examples:
             try:
-                _lark().parse(text)
+                _run(text)
             except UnexpectedToken as ut:
                 key = (ut.state.position, frozenset(ut.accepts or ut.expected))
                 table.setdefault(key, []).append((ut.token.type, label))
@@ -483,12 +494,11 @@ def parse(source: Source) -> ast.Program:
         raise dg.SdfError([dg.LimitError(dg.span_at(source, *over), f"the file has more than "
                                          f"{guard.MAX_TOKENS} tokens", help=guard.TOKENS_HELP)])
     try:
-        tree = _lark().parse(text)
+        return _run(text, source)
     except UnexpectedInput as first:
         raise dg.SdfError(_collect_errors(source, first)) from None
     except TooBig as e:
         raise dg.SdfError([_limit_diag(source, e, 0)]) from None
-    return _ToAst(source).transform(tree)
 
 
 def _limit_diag(source: Source, e: TooBig, base: int) -> dg.Diagnostic:
@@ -508,7 +518,7 @@ def _collect_errors(source: Source, first: UnexpectedInput) -> list[dg.Diagnosti
         if resume is None or resume >= len(text):
             break
         try:
-            _lark().parse(text[resume:])
+            _run(text[resume:])
             break
         except TooBig as e:
             errors.append(_limit_diag(source, e, resume))
