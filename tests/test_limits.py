@@ -148,6 +148,20 @@ def test_token_limit_holds_while_parsing_too(monkeypatch):
     assert d.code == "E003" and (d.span.line, d.span.col) == (2, 1)
 
 
+def test_a_file_at_the_token_limit_parses_in_seconds():
+    # the largest file the token limit lets through: about 4 s to parse on a quiet machine
+    # (lark's parse tree, then the AST made of it: 25 to 35 s and 580 MiB)
+    lines = guard.MAX_TOKENS // 13
+    text = "translate(1, 0, 0) sphere(0.5);\n" * lines
+    assert guard.past_limit(text) is None
+    t = time.perf_counter()
+    prog = parse(Source("big.sdf", text))
+    took = time.perf_counter() - t
+    last = prog.stmts[-1]
+    assert len(prog.stmts) == lines and (last.span.line, last.span.col) == (lines, 1)
+    assert took < 15, f"{took:.1f} s to parse {guard.MAX_TOKENS} tokens"
+
+
 @pytest.mark.parametrize("how", ["text", "file"])
 def test_16_mib_of_shapes_stops_at_the_token_limit(tmp_path, how):
     r = in_child(tmp_path, "sphere(1);\n" * (16 * MIB // 11), how)

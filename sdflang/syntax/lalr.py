@@ -25,7 +25,8 @@ from lark.parsers.lalr_analysis import Shift
 from lark.parsers.lalr_interactive_parser import InteractiveParser
 from lark.parsers.lalr_parser_state import ParseConf, ParserState
 
-from .guard import DEPTH, MAX_NESTING, MAX_TOKENS, TOKENS_HELP, TooBig
+from . import guard
+from .guard import DEPTH, TOKENS_HELP, TooBig
 
 _END = "$END"
 # how a rule's reduction is made (Rule.how)
@@ -175,64 +176,69 @@ def parse(tables: Tables, text: str, builders: dict):
 
 
 def _parse(tables: Tables, text: str, builders: dict):
-    actions, gotos, rules = tables.actions, tables.gotos, tables.rules
+    actions, gotos, end_state = tables.actions, tables.gotos, tables.end_state
     ignore, newline, retype = tables.ignore, tables.newline, tables.retype
-    end_state = tables.end_state
-    build = {k: builders[r.name] for k, r in enumerate(rules) if r.how == _BUILD}
+    special = newline | set(retype) | set(DEPTH)  # the terminals the lexer looks at twice
+    rules = [(r.size, r.origin, builders[r.name] if r.how == _BUILD else r.how, r.include,
+              r.nones_after) for r in tables.rules]
+    max_tokens, max_nesting = guard.MAX_TOKENS, guard.MAX_NESTING
     retyped: dict = {}
     states = [tables.start_state]
     values: list = []
     pos = count = depth = 0
     line, line_start = 1, 0
-    last = None  # the last token lexed: its type and entry
+    last = last_typ = None  # the last token lexed: its entry and type
     typ = None
     matches = tables.pattern.finditer(text)
     while typ != _END:
         # ---------------------------------------------------------------- the next token
         entry = None
         for m in matches:
-            start = m.start()
+            start, end = m.span()
             if start != pos:
                 break  # nothing matches at pos
-            pos = m.end()
+            pos = end
             typ = m.lastgroup
             if typ in ignore:
                 if typ in newline:
-                    nl = text.count("\n", start, pos)
+                    nl = text.count("\n", start, end)
                     if nl:
                         line += nl
-                        line_start = text.rindex("\n", start, pos) + 1
+                        line_start = text.rindex("\n", start, end) + 1
                 continue
             value = m.group()
-            if typ in retype:
-                t = retyped.get(value)
-                if t is None:
-                    t = retyped[value] = retype[typ].fullmatch(value) or typ
-                typ = t
-            entry = (value, start, pos, line, start - line_start + 1)
-            if typ in newline:
-                nl = value.count("\n")
-                if nl:
-                    line += nl
-                    line_start = start + value.rindex("\n") + 1
+            entry = (value, start, end, line, start - line_start + 1)
             count += 1
-            if count > MAX_TOKENS:
-                raise TooBig(_token(typ, entry), f"the file has more than {MAX_TOKENS} tokens",
+            if typ in special:
+                if typ in retype:
+                    t = retyped.get(value)
+                    if t is None:
+                        t = retyped[value] = retype[typ].fullmatch(value) or typ
+                    typ = t
+                if typ in newline:
+                    nl = value.count("\n")
+                    if nl:
+                        line += nl
+                        line_start = start + value.rindex("\n") + 1
+                step = DEPTH.get(typ)
+                if step is not None:
+                    depth = max(0, depth + step)
+                    if depth > max_nesting and count <= max_tokens:
+                        raise TooBig(_token(typ, entry), f"`{value}` opens a bracket nested "
+                                     f"more than {max_nesting} deep")
+            if count > max_tokens:
+                raise TooBig(_token(typ, entry), f"the file has more than {max_tokens} tokens",
                              TOKENS_HELP)
-            step = DEPTH.get(typ)
-            if step is not None:
-                depth = max(0, depth + step)
-                if depth > MAX_NESTING:
-                    raise TooBig(_token(typ, entry), f"`{value}` opens a bracket nested more "
-                                 f"than {MAX_NESTING} deep")
             break
         if entry is None:
             if pos < len(text):
                 raise tables.unexpected_characters(states, text, pos, line, pos - line_start + 1,
-                                                   last and _token(*last))
+                                                   last and _token(last_typ, last))
             typ = _END
-            tok = Token.new_borrow_pos(_END, "", _token(*last)) if last else Token(_END, "", 0, 1, 1)
+            tok = (Token.new_borrow_pos(_END, "", _token(last_typ, last)) if last
+                   else Token(_END, "", 0, 1, 1))
             entry = ("", tok.start_pos, tok.end_pos, tok.line, tok.column)
+        last, last_typ = entry, typ
         # ---------------------------------------------------------------- shift or reduce
         while True:
             a = actions[states[-1]].get(typ)
@@ -244,34 +250,28 @@ def _parse(tables: Tables, text: str, builders: dict):
                 if s is None:
                     s = a[below] = tables.chain(below, states[-1], typ)
                 states[-1] = s
-                if typ == _END and s == end_state:
+                if s == end_state and typ == _END:
                     return values[-1][0]
                 continue
             if a >= 0:
                 states.append(a)
                 values.append(entry)
-                last = (typ, entry)
                 break
-            rule = rules[~a]
-            how = rule.how
-            size = rule.size
+            size, origin, how, include, nones_after = rules[~a]
             if size:
                 raw = values[-size:]
                 del values[-size:]
                 del states[-size:]
-                first = last_ = None
-                for e in raw:
-                    if e[1] is not None:
-                        first = e
-                        break
-                for e in reversed(raw):
-                    if e[1] is not None:
-                        last_ = e
-                        break
+                first = raw[0]
+                if first[1] is None:
+                    first = next((e for e in raw if e[1] is not None), None)
+                last_ = raw[-1]
+                if last_[1] is None:
+                    last_ = next((e for e in reversed(raw) if e[1] is not None), None)
             else:
-                raw, first, last_ = (), None, None
+                raw = first = last_ = None
             kids: list = []
-            for i, inline, nones, is_term in rule.include:
+            for i, inline, nones, is_term in include:
                 if nones:
                     kids += [None] * nones
                 if inline:
@@ -281,19 +281,20 @@ def _parse(tables: Tables, text: str, builders: dict):
                         kids = raw[i][0]  # left recursion: the list grows in place
                 else:
                     kids.append(raw[i] if is_term else raw[i][0])
-            if rule.nones_after:
-                kids += [None] * rule.nones_after
-            if how == _BUILD:
-                value = build[~a](first, last_, kids)
-            elif how == _EXPAND:
+            if nones_after:
+                kids += [None] * nones_after
+            if how == _EXPAND:
                 value = kids[0]
-            else:
+            elif how == _INLINE:
                 value = kids
+            else:
+                value = how(first, last_, kids)
             if first is None:
                 values.append((value, None, None, None, None))
             else:
                 values.append((value, first[1], last_[2], first[3], first[4]))
-            states.append(gotos[states[-1]][rule.origin])
-            if typ == _END and states[-1] == end_state:
-                return values[-1][0]
+            s = gotos[states[-1]][origin]
+            states.append(s)
+            if s == end_state and typ == _END:
+                return value
     raise AssertionError("unreachable")
