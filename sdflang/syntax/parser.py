@@ -1,7 +1,8 @@
-"""Source text -> AST: the lark LALR parser of grammar/sdf.lark, and friendly syntax errors.
+"""Source text -> AST: the LALR parser of grammar/sdf.lark, and friendly syntax errors.
 
-The lark tree is turned into AST nodes (ast.py) by a non-recursive transformer, so deeply nested
-input cannot exhaust the Python stack here. After a syntax error the parser resumes at the next
+lark makes the parser's tables; lalr.py runs them and builds the AST nodes (ast.py) as rules are
+reduced, with no parse tree between, in a loop rather than by recursion, so deeply nested input
+cannot exhaust the Python stack here. After a syntax error the parser resumes at the next
 top-level statement, so that several independent mistakes are all reported.
 """
 from __future__ import annotations
