@@ -58,7 +58,7 @@ def parser_key() -> bytes:
     and AST modules, and lark (its __init__, which carries its version)."""
     h = hashlib.sha256(read_text("grammar", "sdf.lark").encode())
     here = Path(__file__).resolve().parent
-    for name in ("parser.py", "guard.py", "ast.py", "reader.py", "astcode.py"):
+    for name in ("parser.py", "lalr.py", "guard.py", "ast.py", "reader.py", "astcode.py"):
         h.update((here / name).read_bytes())
     spec = importlib.util.find_spec("lark")
     if spec is not None and spec.origin:
