@@ -11,7 +11,7 @@ memoise on identity and emit a repeated sub-scene once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,10 +47,18 @@ class Interner:
 
 @dataclass(frozen=True)
 class Sym:
-    """A scalar that depends on params; args are floats or Syms."""
+    """A scalar that depends on params; args are floats or Syms. Its hash is computed once (a
+    Sym is a tree: hashing it anew at every dict lookup walked the whole tree each time)."""
 
     op: str
     args: tuple
+    _hash: int = field(default=0, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "_hash", hash((self.op, self.args)))
+
+    def __hash__(self) -> int:
+        return self._hash
 
     def params(self) -> set[str]:
         out: set[str] = set()
