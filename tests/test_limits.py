@@ -271,3 +271,14 @@ def test_a_capped_address_space_still_loads_nested_scenes(tmp_path):
     end runs on a smaller stack instead of failing with "can't start new thread"."""
     res = in_child(tmp_path, "union {\n" * 200 + "sphere(1);\n" + "}\n" * 200, mem_mib=400)
     assert res.get("ok"), res
+
+
+def test_syntax_errors_after_a_long_name_are_found_at_once():
+    """The other-language constructs are looked for in the text just before each syntax error,
+    not in all of it: a `$`-anchored search over a 40,000-letter name retried every start of it
+    for each of the 20 errors (minutes)."""
+    src = "sphere(" + "a" * 40000 + " b = 1);" + "r = 0.5);" * 25 + "\n"
+    t = time.perf_counter()
+    diags = sdflang.check(src)
+    assert time.perf_counter() - t < 5
+    assert [d.code for d in diags][:20] == ["E001"] * 20, diags

@@ -397,6 +397,7 @@ def _syntax_diag(source: Source, exc: UnexpectedInput, base: int) -> dg.Diagnost
     return dg.SyntaxErr(span, f"unexpected {found}")
 
 
+CONSTRUCT_WINDOW = 256  # characters before a syntax error searched for another language's construct
 _LAST_NAME = re.compile(r"([A-Za-z_]\w*)\s*$")
 _FOR_OVER_NAME = re.compile(r"\bfor\s+([A-Za-z_]\w*)\s+in\s+([A-Za-z_]\w*)\s*$")
 _FOR_PAREN = re.compile(r"(?:^|[;{}])\s*for\s*$")
@@ -408,7 +409,10 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
     It is one error: where the rest of its statement would give more, the parser resumes after
     that statement."""
     text, tok = source.text, exc.token
-    before = text[:pos]
+    # the constructs are recognised in the text just before the error; searching only its last
+    # characters keeps a `$`-anchored search from retrying every start of a long run of letters
+    # (a 14 kB name: 0.3 s an error)
+    window = max(0, pos - CONSTRUCT_WINDOW)
 
     def diag(key, at=span, resume=True, **fields):
         msg, hlp = foreign.construct(key, **fields)
@@ -418,7 +422,7 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
         return d
 
     if str(tok) == "=":
-        m = _LAST_NAME.search(before)
+        m = _LAST_NAME.search(text, window, pos)
         prev = _prev_token_end(text, m.start(1)) if m else -1
         if m and m.group(1) not in KEYWORDS and (prev == 0 or text[prev - 1] in ";{}"):
             name = m.group(1)
@@ -426,12 +430,12 @@ def _construct(source: Source, exc, pos: int, span: Span) -> dg.Diagnostic | Non
     if tok.type == "FOR" and (open_at := _unclosed(text, pos)) is not None and text[open_at] == "[":
         return diag("list_comprehension", dg.span_at(source, open_at, pos + 3))
     if str(tok) not in ("{", "("):
-        m = _FOR_OVER_NAME.search(before)
+        m = _FOR_OVER_NAME.search(text, window, pos)
         if m and m.group(1) not in KEYWORDS and m.group(2) not in KEYWORDS:
             return diag("for_name_body", resume=False, var=m.group(1), name=m.group(2))
-    if tok.type == "STRING" and _COLOUR_ARG.search(before):
+    if tok.type == "STRING" and _COLOUR_ARG.search(text, window, pos):
         return diag("colour_string", resume=False)  # `color("red")`
-    if str(tok) == "(" and _FOR_PAREN.search(before):
+    if str(tok) == "(" and _FOR_PAREN.search(text, window, pos):
         return diag("openscad_for", resume=False)
     return None
 
