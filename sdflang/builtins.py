@@ -145,11 +145,11 @@ def signature(entry: spec.Entry, form) -> str:
                                          for p in form) + ")`"
 
 
-def _forms_for(entry: spec.Entry, args) -> list[int]:
+def _forms_for(entry: spec.Entry, args, forms) -> list[int]:
     """The forms that have a parameter for every argument given by name, in the reference's
-    order. Raises Bail when there is none: a name no form has, or names of different forms."""
+    order (`forms`: each form's set of names). Raises Bail when there is none: a name no form
+    has, or names of different forms."""
     named = [a for a in args if a.name is not None]
-    forms = [{p.name for p in f} for f in entry.forms]
     fitting = [i for i, names in enumerate(forms) if all(a.name in names for a in named)]
     if fitting or not named:
         return fitting
@@ -182,62 +182,98 @@ def _forms_for(entry: spec.Entry, args) -> list[int]:
     raise AssertionError("a fitting form was missed")
 
 
-def coerce(value, ptype: str, what: str):
-    """`value` as parameter type `ptype`, or a Fault("TypeErr", …)."""
-    def wrong(expected):
-        return Fault("TypeErr", f"{what} must be {expected}, not {describe(value)}")
+def _wrong(value, what, expected):
+    return Fault("TypeErr", f"{what} must be {expected}, not {describe(value)}")
 
-    if ptype == "num":
-        if isinstance(value, Num) and value.dim == 1:
-            return value
-        raise wrong("a number")
-    if ptype in ("vec2", "vec3"):
-        if isinstance(value, Num) and value.dim == int(ptype[3]):
-            return value
-        raise wrong(f"a {ptype}")
-    if ptype == "vec":
-        if isinstance(value, Num) and value.dim in (2, 3):
-            return value
-        raise wrong("a vec2 or vec3")
-    if ptype.startswith("num|vec"):
+
+def _num_coercer(dims, expected, broadcast=0):
+    """A coercer of a number or vector with one of `dims` components (a number broadcast to
+    `broadcast` components when given)."""
+    def coerce_num(value, what):
         if isinstance(value, Num):
-            want = ptype[7:]
-            if value.dim == 1 and want:
-                return Num(value.c * int(want))
-            if value.dim == 1 or (value.dim in (2, 3) and (not want or value.dim == int(want))):
+            n = len(value.c)
+            if n == 1 and broadcast:
+                return Num(value.c * broadcast)
+            if n in dims:
                 return value
-        raise wrong("a number or a " + ("vector" if ptype == "num|vec" else ptype[4:]))
+        raise _wrong(value, what, expected)
+    return coerce_num
+
+
+def _make_coercer(ptype: str):
+    """The function (value, what) -> `value` as parameter type `ptype`, or raising a
+    Fault("TypeErr", …); `what` names the argument in the message."""
+    if ptype == "num":
+        return _num_coercer((1,), "a number")
+    if ptype in ("vec2", "vec3"):
+        return _num_coercer((int(ptype[3]),), f"a {ptype}")
+    if ptype == "vec":
+        return _num_coercer((2, 3), "a vec2 or vec3")
+    if ptype.startswith("num|vec"):
+        want = ptype[7:]
+        return _num_coercer((1, int(want)) if want else (1, 2, 3),
+                            "a number or a " + ("vector" if ptype == "num|vec" else ptype[4:]),
+                            int(want) if want else 0)
     if ptype == "bool":
-        if isinstance(value, BoolV):
-            return value
-        raise wrong("`true` or `false`")
+        def coerce_bool(value, what):
+            if isinstance(value, BoolV):
+                return value
+            raise _wrong(value, what, "`true` or `false`")
+        return coerce_bool
     if ptype.startswith("enum:"):
         words = spec.enum_words(ptype)
-        if isinstance(value, EnumV) and value.word in words:
-            return value
-        raise wrong("one of " + ", ".join(f"`{w}`" for w in words))
+
+        def coerce_enum(value, what):
+            if isinstance(value, EnumV) and value.word in words:
+                return value
+            raise _wrong(value, what, "one of " + ", ".join(f"`{w}`" for w in words))
+        return coerce_enum
     if ptype == "color":
-        if isinstance(value, Num) and value.dim == 3 or isinstance(value, TextureV):
-            return value
-        raise wrong("a colour (a vec3) or a texture")
+        def coerce_color(value, what):
+            if isinstance(value, Num) and value.dim == 3 or isinstance(value, TextureV):
+                return value
+            raise _wrong(value, what, "a colour (a vec3) or a texture")
+        return coerce_color
     if ptype == "points":
-        if isinstance(value, ListV) and all(isinstance(x, Num) and x.dim == 2 for x in value.items):
-            if len(value.items) < 3:
-                raise Fault("InvalidValue", f"{what} needs at least 3 points, not {len(value.items)}")
-            if len(value.items) > MAX_POLYGON_POINTS:
-                raise Fault("InvalidValue", f"{what} takes at most {MAX_POLYGON_POINTS} points")
-            for x in value.items:
-                if not x.const:
-                    raise _not_constant(what, x)
-            return value
-        raise wrong("a list of vec2 points")
+        return _coerce_points
     if ptype in ("count", "count|vec"):
-        if isinstance(value, Num) and (value.dim == 1 or ptype == "count|vec"):
-            if not value.const:
-                raise _not_constant(what, value)
-            return value
-        raise wrong("a number" if ptype == "count" else "a number or a vector of counts")
+        def coerce_count(value, what):
+            if isinstance(value, Num) and (value.dim == 1 or ptype == "count|vec"):
+                if not value.const:
+                    raise _not_constant(what, value)
+                return value
+            raise _wrong(value, what, "a number" if ptype == "count"
+                         else "a number or a vector of counts")
+        return coerce_count
     raise AssertionError(ptype)
+
+
+def _coerce_points(value, what):
+    if isinstance(value, ListV) and all(isinstance(x, Num) and x.dim == 2 for x in value.items):
+        if len(value.items) < 3:
+            raise Fault("InvalidValue", f"{what} needs at least 3 points, not {len(value.items)}")
+        if len(value.items) > MAX_POLYGON_POINTS:
+            raise Fault("InvalidValue", f"{what} takes at most {MAX_POLYGON_POINTS} points")
+        for x in value.items:
+            if not x.const:
+                raise _not_constant(what, x)
+        return value
+    raise _wrong(value, what, "a list of vec2 points")
+
+
+_COERCERS: dict = {}
+
+
+def _coercer(ptype: str):
+    found = _COERCERS.get(ptype)
+    if found is None:
+        found = _COERCERS[ptype] = _make_coercer(ptype)
+    return found
+
+
+def coerce(value, ptype: str, what: str):
+    """`value` as parameter type `ptype`, or a Fault("TypeErr", …)."""
+    return _coercer(ptype)(value, what)
 
 
 def _not_constant(what, value: Num):
@@ -259,15 +295,74 @@ def default_value(p: spec.P):
     return Num((float(d),))
 
 
+class _Param:
+    """What checking needs of one parameter of a form, made once from the spec table."""
+
+    __slots__ = ("name", "coerce", "what", "default", "check", "positive", "words", "spec")
+
+    def __init__(self, entry: spec.Entry, p: spec.P):
+        self.spec = p
+        self.name = p.name
+        self.coerce = _coercer(p.type)
+        self.what = f"the argument `{p.name}` of `{entry.name}`"
+        # values are immutable: one object serves every call (a required one has none)
+        self.default = None if p.required else default_value(p)
+        self.check = p.check
+        self.positive = p.check is spec.positive
+        self.words = spec.enum_words(p.type)  # an enum's bare words, else ()
+
+
+class _Form:
+    """One form (overload) of a built-in, with what binding and checking a call need."""
+
+    __slots__ = ("index", "form", "params", "names", "positional", "fits", "sig", "whole",
+                 "entry_check")
+
+    def __init__(self, entry: spec.Entry, index: int):
+        form = entry.forms[index]
+        self.index, self.form = index, form
+        self.params = tuple(_Param(entry, p) for p in form)
+        self.names = tuple(p.name for p in form)
+        self.positional = tuple(p.name for p in form if not p.named_only)
+        # fits[n]: n arguments, all by position, bind to this form (every required parameter
+        # among the first n that may be given by position)
+        self.fits = tuple(all(not p.required or p.name in self.positional[:n] for p in form)
+                          for n in range(len(self.positional) + 1))
+        self.sig = signature(entry, form) if len(entry.forms) > 1 else None
+        self.entry_check = entry.check if index == 0 else None
+        # whether the whole call is checked too: the entry's check, or derived constants
+        self.whole = self.entry_check is not None or entry.name in float32.DERIVED
+
+
+class _Plan:
+    __slots__ = ("entry", "forms", "name_sets")
+
+    def __init__(self, entry: spec.Entry):
+        self.entry = entry
+        self.forms = tuple(_Form(entry, i) for i in range(len(entry.forms)))
+        self.name_sets = tuple(frozenset(f.names) for f in self.forms)
+
+
+_PLANS: dict = {}  # id(entry) -> its _Plan (which holds the entry, so the id stays its own)
+
+
+def _plan(entry: spec.Entry) -> _Plan:
+    found = _PLANS.get(id(entry))
+    if found is None or found.entry is not entry:
+        found = _PLANS[id(entry)] = _Plan(entry)
+    return found
+
+
 def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_defaults: dict,
               runtime_checks: list) -> Bound:
     """Bind and check a call of a built-in. `evaluate(ast_node)` evaluates an argument."""
+    plan = _plan(entry)
     cache: dict = {}
 
-    def value_of(a: ast.Arg, p: spec.P):
-        node, ptype = a.value, p.type
-        if ptype.startswith("enum:") and isinstance(node, ast.Name):
-            words = spec.enum_words(ptype)
+    def value_of(a: ast.Arg, p: _Param):
+        node = a.value
+        if p.words and isinstance(node, ast.Name):
+            words = p.words
             if node.id in words:
                 return EnumV(node.id)
             hint = dg.similar(node.id, words)
@@ -286,36 +381,47 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
                 raise
         return cache[id(node)]
 
+    by_name = False
+    for a in args:
+        if a.name is not None:
+            by_name = True
+            break
+    forms = plan.forms if not by_name else \
+        [plan.forms[i] for i in _forms_for(entry, args, plan.name_sets)]
+    n = len(args)
     first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
-    for i in _forms_for(entry, args):
-        form = entry.forms[i]
-        sig = signature(entry, form) if len(entry.forms) > 1 else None
-        mapping, err, rank = _bind_names(form, args, call_span, entry.name, sig)
-        if err is not None:
-            if first_error is None or rank > first_error[0]:
-                first_error = (rank, err)
-            continue
+    for f in forms:
+        if not by_name and n < len(f.fits) and f.fits[n]:  # the common call: all by position
+            mapping = dict(zip(f.positional, args))
+        else:
+            mapping, err, rank = _bind_names(f.form, args, call_span, entry.name, f.sig)
+            if err is not None:
+                if first_error is None or rank > first_error[0]:
+                    first_error = (rank, err)
+                continue
         values, spans = {}, {}
         try:
-            for p in form:
-                if p.name in mapping:
-                    a = mapping[p.name]
-                    what = f"the argument `{p.name}` of `{entry.name}`"
-                    values[p.name] = coerce(value_of(a, p), p.type, what)
+            for p in f.params:
+                a = mapping.get(p.name)
+                if a is not None:
+                    values[p.name] = p.coerce(value_of(a, p), p.what)
                     spans[p.name] = a.value.span
                 else:
-                    values[p.name] = default_value(p)
+                    values[p.name] = p.default
                     spans[p.name] = call_span
-        except Fault as f:
-            span = spans.get(p.name, call_span) if p.name not in mapping else mapping[p.name].value.span
-            diag = getattr(dg, f.kind)(span, f.message, f.help)
+        except Fault as fault:
+            span = mapping[p.name].value.span if p.name in mapping else call_span
+            diag = getattr(dg, fault.kind)(span, fault.message, fault.help)
             if first_error is None or first_error[0] < (4,):
                 first_error = ((4,), diag)
             continue
-        bound = Bound(entry, i, values, spans, call_span,
-                      tuple(n for n, a in mapping.items() if a.name is None),
-                      tuple(n for n, a in mapping.items() if a.name is not None))
-        _validate(bound, form, param_defaults, runtime_checks)
+        if by_name:
+            given = (tuple(k for k, a in mapping.items() if a.name is None),
+                     tuple(k for k, a in mapping.items() if a.name is not None))
+        else:
+            given = (f.positional[:n], ())
+        bound = Bound(entry, f.index, values, spans, call_span, *given)
+        _validate(bound, f, param_defaults, runtime_checks)
         return bound
     raise Bail(first_error[1])
 
@@ -331,13 +437,15 @@ def _concrete(v, defaults: dict):
     return tuple(float(eval_sym(x, defaults, memo)) for x in v.c)
 
 
-def _validate(b: Bound, form, defaults: dict, runtime_checks: list):
+def _validate(b: Bound, f: _Form, defaults: dict, runtime_checks: list):
     """The parameters' checks, then float32's range (float32.py), then the entry's check and
     the constants the kernels derive from the arguments, on the known values (a value that
     depends on a param: on the params' defaults now, and recorded as a RuntimeCheck)."""
     name = b.entry.name
-    for p in form:
-        v = b.values[p.name]
+    values = b.values
+    symbolic = False
+    for p in f.params:
+        v = values[p.name]
         if not isinstance(v, Num):
             if isinstance(v, ListV):
                 msg = float32.problem(c for x in v.items for c in x.c)
@@ -345,25 +453,27 @@ def _validate(b: Bound, form, defaults: dict, runtime_checks: list):
                     raise Bail(dg.ArithmeticErr(b.spans[p.name], f"a point of the argument "
                                                 f"`{p.name}` of `{name}` {msg}"))
             continue
-        concrete = _concrete(v, defaults)
-        span = b.spans[p.name]
-        tail = "" if v.const else " (with the params' default values)"
+        const = v.const
+        concrete = v.c if const else _concrete(v, defaults)
         msg = p.check(concrete) if p.check is not None else None
         if msg:
-            raise Bail(dg.InvalidValue(span, f"the argument `{p.name}` of `{name}` {msg}{tail}"))
-        positive = p.check is spec.positive
-        msg = float32.problem(concrete, positive)
+            tail = "" if const else " (with the params' default values)"
+            raise Bail(dg.InvalidValue(b.spans[p.name], f"{p.what} {msg}{tail}"))
+        msg = float32.problem(concrete, p.positive)
         if msg:
-            raise Bail(dg.ArithmeticErr(span, f"the argument `{p.name}` of `{name}` {msg}{tail}"))
-        if not v.const:
-            runtime_checks.append(RuntimeCheck(p.check, (v,), (p.name,), p.name, name, span,
-                                               positive))
-    names = tuple(p.name for p in form)
-    vals = tuple(b.values[n] for n in names)
-    symbolic = any(isinstance(v, Num) and not v.const for v in vals)
+            tail = "" if const else " (with the params' default values)"
+            raise Bail(dg.ArithmeticErr(b.spans[p.name], f"{p.what} {msg}{tail}"))
+        if not const:
+            symbolic = True
+            runtime_checks.append(RuntimeCheck(p.check, (v,), (p.name,), p.name, name,
+                                               b.spans[p.name], p.positive))
+    if not f.whole:  # no check of the whole call: nothing below would find anything
+        return
+    names = f.names
+    vals = tuple(values[n] for n in names)
     concrete = {n: _concrete(v, defaults) for n, v in zip(names, vals)}
-    if b.entry.check is not None and b.form == 0:
-        found = b.entry.check(concrete)
+    if f.entry_check is not None:
+        found = f.entry_check(concrete)
         if found:
             arg, msg = found
             raise Bail(dg.InvalidValue(b.spans[arg], f"the argument `{arg}` of `{name}` {msg}"))
@@ -373,8 +483,6 @@ def _validate(b: Bound, form, defaults: dict, runtime_checks: list):
         tail = "" if not symbolic else " (with the params' default values)"
         raise Bail(dg.ArithmeticErr(b.spans[arg], f"the argument `{arg}` of `{name}` {msg}{tail}"))
     if symbolic:
-        entry_check = b.entry.check if b.form == 0 else None
-        if entry_check is not None or name in float32.DERIVED:
-            runtime_checks.append(RuntimeCheck(entry_check, vals, names, "", name, b.call_span,
-                                               derived=name in float32.DERIVED,
-                                               spans=tuple(b.spans[n] for n in names)))
+        runtime_checks.append(RuntimeCheck(f.entry_check, vals, names, "", name, b.call_span,
+                                           derived=name in float32.DERIVED,
+                                           spans=tuple(b.spans[n] for n in names)))
