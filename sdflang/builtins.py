@@ -389,15 +389,19 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
     forms = plan.forms if not by_name else \
         [plan.forms[i] for i in _forms_for(entry, args, plan.name_sets)]
     n = len(args)
-    first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
+    # in order, the forms that did not fit (their diagnostics are made only if none fits) and
+    # the (rank, diagnostic) of the forms whose arguments did not check
+    failed: list = []
     for f in forms:
-        if not by_name and n < len(f.fits) and f.fits[n]:  # the common call: all by position
+        if not by_name:  # the common call: every argument by position
+            if n >= len(f.fits) or not f.fits[n]:
+                failed.append(f)
+                continue
             mapping = dict(zip(f.positional, args))
         else:
             mapping, err, rank = _bind_names(f.form, args, call_span, entry.name, f.sig)
             if err is not None:
-                if first_error is None or rank > first_error[0]:
-                    first_error = (rank, err)
+                failed.append((rank, err))
                 continue
         values, spans = {}, {}
         try:
@@ -411,9 +415,7 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
                     spans[p.name] = call_span
         except Fault as fault:
             span = mapping[p.name].value.span if p.name in mapping else call_span
-            diag = getattr(dg, fault.kind)(span, fault.message, fault.help)
-            if first_error is None or first_error[0] < (4,):
-                first_error = ((4,), diag)
+            failed.append(((4,), getattr(dg, fault.kind)(span, fault.message, fault.help)))
             continue
         if by_name:
             given = (tuple(k for k, a in mapping.items() if a.name is None),
@@ -423,6 +425,14 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
         bound = Bound(entry, f.index, values, spans, call_span, *given)
         _validate(bound, f, param_defaults, runtime_checks)
         return bound
+    first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
+    for found in failed:
+        if isinstance(found, tuple):
+            rank, err = found
+        else:
+            _, err, rank = _bind_names(found.form, args, call_span, entry.name, found.sig)
+        if first_error is None or rank > first_error[0]:
+            first_error = (rank, err)
     raise Bail(first_error[1])
 
 

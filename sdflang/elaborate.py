@@ -54,6 +54,9 @@ class _Def:
     scope: "Scope"
     file: "FileCtx"
 
+    def __post_init__(self):
+        self.names = tuple(p.name for p in self.node.params)
+
 
 _POISON = object()
 
@@ -204,22 +207,7 @@ class Elaborator:
 
     def statement(self, st, scope, ctx, top, names_only, shapes, spans):
         match st:
-            case ast.Let(name=name, value=value):
-                scope.define(name, self.expr(value, scope, ctx), st.name_span)
-            case ast.Def(name=name):
-                scope.define(name, _Def(st, scope, ctx), st.name_span)
-            case ast.Param():
-                if not top:
-                    raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
-                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
-            case ast.Import():
-                if not top:
-                    raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
-                self.import_(st, scope, ctx)
-            case ast.For():
-                if names_only:
-                    return
-                self.for_(st, scope, ctx, shapes, spans)
+            # the commonest statement first: a match tries its cases in order
             case ast.ExprStmt(expr=e):
                 if names_only:
                     return
@@ -236,6 +224,22 @@ class Elaborator:
                     raise Bail(_not_a_shape(v, e.span))
                 shapes.append(v)
                 spans.append(e.span)
+            case ast.Let(name=name, value=value):
+                scope.define(name, self.expr(value, scope, ctx), st.name_span)
+            case ast.Def(name=name):
+                scope.define(name, _Def(st, scope, ctx), st.name_span)
+            case ast.Param():
+                if not top:
+                    raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
+                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
+            case ast.Import():
+                if not top:
+                    raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
+                self.import_(st, scope, ctx)
+            case ast.For():
+                if names_only:
+                    return
+                self.for_(st, scope, ctx, shapes, spans)
             case _:
                 raise AssertionError(st)
 
@@ -499,6 +503,11 @@ class Elaborator:
             b = self._as_bool(self.expr(e.right, scope, ctx), e.right, op)
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
+        compare = _FAST_COMPARE.get(op)
+        if compare is not None and type(a) is Num and type(b) is Num:
+            ac, bc = a.c, b.c
+            if len(ac) == 1 == len(bc) and type(ac[0]) is float and type(bc[0]) is float:
+                return BoolV(compare(ac[0], bc[0]))
         fast = _FAST_ARITH.get(op)
         if fast is not None and type(a) is Num and type(b) is Num:
             ac, bc = a.c, b.c
@@ -529,10 +538,9 @@ class Elaborator:
         if op in ("<", "<=", ">", ">=", "==", "!="):
             if a.dim != 1 or b.dim != 1:
                 raise Fault("TypeErr", f"`{op}` compares numbers, not {describe(a)} and {describe(b)}")
-            name = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}[op]
-            r = sop(name, a.c[0], b.c[0])
+            r = sop(_COMPARE_OPS[op], a.c[0], b.c[0])
             return BoolV(r if isinstance(r, Sym) else bool(r))
-        name = {"+": "add", "-": "sub", "*": "mul", "/": "div", "%": "mod"}[op]
+        name = _ARITH_OPS[op]
         try:
             return elementwise(name, a, b, what=f"`{op}`")
         except Fault as f:
@@ -683,27 +691,16 @@ class Elaborator:
                                          f"{MAX_DEPTH} calls", help="does its recursion end at "
                                          "compile time?"))
         self._count()
-        names = [p.name for p in node.params]
-        given: dict = {}
-        for a, b in zip(args, args[1:]):
-            if a.name is not None and b.name is None:
-                raise Bail(dg.ArgumentError(b.span, "a positional argument cannot follow a named one"))
-        positional = [a for a in args if a.name is None]
-        if len(positional) > len(names):
-            raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
-                                        f"`{node.name}` takes {len(names)}"))
-        for p, a in zip(names, positional):
-            given[p] = a
+        names = d.names
         for a in args:
-            if a.name is None:
-                continue
-            if a.name not in names:
-                hint = dg.similar(a.name, names)
-                raise Bail(dg.ArgumentError(a.span, f"`{node.name}` has no parameter `{a.name}`",
-                                            help=f"did you mean `{hint}`?" if hint else None))
-            if a.name in given:
-                raise Bail(dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"))
-            given[a.name] = a
+            if a.name is not None:
+                given = self._def_args(node, names, args)
+                break
+        else:  # every argument by position, the common call
+            if len(args) > len(names):
+                raise Bail(dg.ArgumentError(args[len(names)].span, f"too many arguments: "
+                                            f"`{node.name}` takes {len(names)}"))
+            given = dict(zip(names, args))
         # arguments are evaluated where the call is; defaults inside the function's scope
         inner = Scope(d.scope)
         values = {p: self.expr(a.value, scope, ctx) for p, a in given.items()}
@@ -729,6 +726,31 @@ class Elaborator:
             return lower.apply_operator(self.nodes, union, shapes, spans)
         finally:
             self.calls.pop()
+
+    @staticmethod
+    def _def_args(node: ast.Def, names: tuple, args) -> dict:
+        """The arguments of a call of the def `node` (some given by name) by parameter name."""
+        given: dict = {}
+        for a, b in zip(args, args[1:]):
+            if a.name is not None and b.name is None:
+                raise Bail(dg.ArgumentError(b.span, "a positional argument cannot follow a named one"))
+        positional = [a for a in args if a.name is None]
+        if len(positional) > len(names):
+            raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
+                                        f"`{node.name}` takes {len(names)}"))
+        for p, a in zip(names, positional):
+            given[p] = a
+        for a in args:
+            if a.name is None:
+                continue
+            if a.name not in names:
+                hint = dg.similar(a.name, names)
+                raise Bail(dg.ArgumentError(a.span, f"`{node.name}` has no parameter `{a.name}`",
+                                            help=f"did you mean `{hint}`?" if hint else None))
+            if a.name in given:
+                raise Bail(dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"))
+            given[a.name] = a
+        return given
 
     def _count(self, n: int = 1):
         """`n` steps of expansion (IR nodes made, shared or not, list or range items, loop
@@ -874,3 +896,8 @@ _EXPR_HANDLERS = {
 # + - * / of two plain numbers, the commonest expression of a loop body (anything unusual —
 # a Sym, a vector, a zero divisor, an overflow — takes the general path and its diagnostics)
 _FAST_ARITH = {"+": float.__add__, "-": float.__sub__, "*": float.__mul__, "/": float.__truediv__}
+# a comparison of two plain numbers, the commonest test of a recursion's end
+_FAST_COMPARE = {"<": float.__lt__, "<=": float.__le__, ">": float.__gt__, ">=": float.__ge__,
+                 "==": float.__eq__, "!=": float.__ne__}
+_COMPARE_OPS = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
+_ARITH_OPS = {"+": "add", "-": "sub", "*": "mul", "/": "div", "%": "mod"}
