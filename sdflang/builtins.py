@@ -353,34 +353,35 @@ def _plan(entry: spec.Entry) -> _Plan:
     return found
 
 
+def _value_of(node, p: _Param, cache: dict, evaluate):
+    """The value of the argument `node` given for `p` (a bare word of an enum parameter is
+    that word), evaluated once (`cache`)."""
+    if p.words and isinstance(node, ast.Name):
+        words = p.words
+        if node.id in words:
+            return EnumV(node.id)
+        hint = dg.similar(node.id, words)
+        raise Bail(dg.InvalidValue(node.span, f"`{node.id}` is not one of "
+                                   + ", ".join(f"`{w}`" for w in words),
+                                   help=f"did you mean `{hint}`?" if hint else None))
+    if id(node) not in cache:
+        try:
+            cache[id(node)] = evaluate(node)
+        except Bail as b:
+            if p.name == "axis" and isinstance(node, ast.Name) and node.id in ("x", "y", "z") \
+                    and isinstance(b.diag, dg.UnknownName):
+                unit = tuple(int(c == node.id) for c in "xyz")  # `axis = z`
+                b.diag.help = foreign.construct("axis_word", word=node.id,
+                                                vector=str(unit))[1]
+            raise
+    return cache[id(node)]
+
+
 def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_defaults: dict,
               runtime_checks: list) -> Bound:
     """Bind and check a call of a built-in. `evaluate(ast_node)` evaluates an argument."""
     plan = _plan(entry)
-    cache: dict = {}
-
-    def value_of(a: ast.Arg, p: _Param):
-        node = a.value
-        if p.words and isinstance(node, ast.Name):
-            words = p.words
-            if node.id in words:
-                return EnumV(node.id)
-            hint = dg.similar(node.id, words)
-            raise Bail(dg.InvalidValue(node.span, f"`{node.id}` is not one of "
-                                       + ", ".join(f"`{w}`" for w in words),
-                                       help=f"did you mean `{hint}`?" if hint else None))
-        if id(node) not in cache:
-            try:
-                cache[id(node)] = evaluate(node)
-            except Bail as b:
-                if p.name == "axis" and isinstance(node, ast.Name) and node.id in ("x", "y", "z") \
-                        and isinstance(b.diag, dg.UnknownName):
-                    unit = tuple(int(c == node.id) for c in "xyz")  # `axis = z`
-                    b.diag.help = foreign.construct("axis_word", word=node.id,
-                                                    vector=str(unit))[1]
-                raise
-        return cache[id(node)]
-
+    cache: dict = {}  # id(argument node) -> its value: each is evaluated once
     by_name = False
     for a in args:
         if a.name is not None:
@@ -408,8 +409,12 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
             for p in f.params:
                 a = mapping.get(p.name)
                 if a is not None:
-                    values[p.name] = p.coerce(value_of(a, p), p.what)
-                    spans[p.name] = a.value.span
+                    node = a.value
+                    v = cache.get(id(node)) if not p.words else None
+                    if v is None:
+                        v = _value_of(node, p, cache, evaluate)
+                    values[p.name] = p.coerce(v, p.what)
+                    spans[p.name] = node.span
                 else:
                     values[p.name] = p.default
                     spans[p.name] = call_span

@@ -398,6 +398,9 @@ class Elaborator:
         return BoolV(e.value)
 
     def _name(self, e, scope, ctx):
+        binding = scope.lookup(e.id)
+        if binding is not None and binding is not _POISON and not isinstance(binding, _Def):
+            return binding  # a name for a value, the commonest (what `call` would return)
         return self.call(e.id, (), e, scope, ctx)
 
     def _call(self, e, scope, ctx):
@@ -722,6 +725,8 @@ class Elaborator:
                 raise _Poison()
             if not shapes:
                 raise Bail(dg.EmptyBlock(node.name_span, f"the body of `{node.name}` has no shapes"))
+            if len(shapes) == 1:
+                return shapes[0]  # what the union of one shape is
             union = OperatorV(spec.BY_NAME["union"], {}, node.span)
             return lower.apply_operator(self.nodes, union, shapes, spans)
         finally:

@@ -32,7 +32,10 @@ class Num:
 
     @property
     def const(self) -> bool:
-        return not any(isinstance(x, Sym) for x in self.c)
+        for x in self.c:  # a loop, not any() over a generator: this is asked very often
+            if isinstance(x, Sym):
+                return False
+        return True
 
     def params(self) -> set[str]:
         out: set[str] = set()
