@@ -353,28 +353,22 @@ def _plan(entry: spec.Entry) -> _Plan:
     return found
 
 
-def _value_of(node, p: _Param, cache: dict, evaluate):
-    """The value of the argument `node` given for `p` (a bare word of an enum parameter is
-    that word), evaluated once (`cache`)."""
-    if p.words and isinstance(node, ast.Name):
-        words = p.words
-        if node.id in words:
-            return EnumV(node.id)
-        hint = dg.similar(node.id, words)
-        raise Bail(dg.InvalidValue(node.span, f"`{node.id}` is not one of "
-                                   + ", ".join(f"`{w}`" for w in words),
-                                   help=f"did you mean `{hint}`?" if hint else None))
-    if id(node) not in cache:
-        try:
-            cache[id(node)] = evaluate(node)
-        except Bail as b:
-            if p.name == "axis" and isinstance(node, ast.Name) and node.id in ("x", "y", "z") \
-                    and isinstance(b.diag, dg.UnknownName):
-                unit = tuple(int(c == node.id) for c in "xyz")  # `axis = z`
-                b.diag.help = foreign.construct("axis_word", word=node.id,
-                                                vector=str(unit))[1]
-            raise
-    return cache[id(node)]
+def _word(node: ast.Name, words: tuple) -> EnumV:
+    """A bare word given for an enum parameter, if it is one of its `words`."""
+    if node.id in words:
+        return EnumV(node.id)
+    hint = dg.similar(node.id, words)
+    raise Bail(dg.InvalidValue(node.span, f"`{node.id}` is not one of "
+                               + ", ".join(f"`{w}`" for w in words),
+                               help=f"did you mean `{hint}`?" if hint else None))
+
+
+def _axis_help(b: Bail, node, p: _Param):
+    """`axis = z` (an unknown name): the help says how an axis is written."""
+    if p.name == "axis" and isinstance(node, ast.Name) and node.id in ("x", "y", "z") \
+            and isinstance(b.diag, dg.UnknownName):
+        unit = tuple(int(c == node.id) for c in "xyz")
+        b.diag.help = foreign.construct("axis_word", word=node.id, vector=str(unit))[1]
 
 
 def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_defaults: dict,
@@ -410,9 +404,16 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
                 a = mapping.get(p.name)
                 if a is not None:
                     node = a.value
-                    v = cache.get(id(node)) if not p.words else None
-                    if v is None:
-                        v = _value_of(node, p, cache, evaluate)
+                    if p.words and isinstance(node, ast.Name):
+                        v = _word(node, p.words)
+                    elif id(node) in cache:  # evaluated for a form tried before
+                        v = cache[id(node)]
+                    else:
+                        try:
+                            v = cache[id(node)] = evaluate(node)
+                        except Bail as b:
+                            _axis_help(b, node, p)
+                            raise
                     values[p.name] = p.coerce(v, p.what)
                     spans[p.name] = node.span
                 else:
@@ -428,7 +429,8 @@ def bind_call(entry: spec.Entry, args: tuple, call_span, evaluate, param_default
         else:
             given = (f.positional[:n], ())
         bound = Bound(entry, f.index, values, spans, call_span, *given)
-        _validate(bound, f, param_defaults, runtime_checks)
+        if f.params or f.whole:  # (`union` has nothing to check)
+            _validate(bound, f, param_defaults, runtime_checks)
         return bound
     first_error = None  # (rank, diagnostic): the error of the form the call came nearest to
     for found in failed:

@@ -67,6 +67,8 @@ class Scope:
     however deeply the scopes nest. That is sound because an enclosing scope gains no names
     while this one is in use: this scope lives within one statement of each enclosing one."""
 
+    __slots__ = ("parent", "names", "spans", "found", "blind")
+
     def __init__(self, parent: "Scope | None" = None):
         self.parent = parent
         self.names: dict = {}
