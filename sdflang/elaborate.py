@@ -418,14 +418,16 @@ class Elaborator:
         if len(items) > 3:
             raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
         comps = []
+        literal = True
         for it in items:
             v = self.expr(it, scope, ctx)
-            if not isinstance(v, Num) or v.dim != 1:
+            if not isinstance(v, Num) or len(v.c) != 1:
                 raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
                                       f"not {describe(v)}"))
             comps.append(v.c[0])
+            literal = literal and type(it) is ast.Number
         out = Num(tuple(comps))
-        if all(type(it) is ast.Number for it in items):
+        if literal:
             self._literals[id(e)] = (e, out)
         return out
 
@@ -496,6 +498,8 @@ class Elaborator:
             raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
                                   f"not {describe(head)}"))
         self._count(NODE_STEPS)
+        if len(items) == 1:
+            return result  # no modifier before the head
         values = [self.applied(it, scope, ctx) for it in items[:-1]] + [result]
         return self.apply_all(tuple(items[:-1]) + (e,), values)
 
@@ -523,8 +527,7 @@ class Elaborator:
                     if math.isfinite(r):
                         return Num((r,))
             elif (len(ac) == len(bc) or len(ac) == 1 or len(bc) == 1) and \
-                    all(type(x) is float for x in ac) and all(type(y) is float for y in bc) and \
-                    (op in "+-*" or 0.0 not in bc):
+                    _floats(ac) and _floats(bc) and (op in "+-*" or 0.0 not in bc):
                 # vectors of numbers known now: one pass (elementwise folds them the same way)
                 if len(ac) == 1:
                     r = tuple(fast(ac[0], y) for y in bc)
@@ -844,6 +847,17 @@ def _display_path(importer: str, relative: str) -> str:
     return os.path.normpath(os.path.join(os.path.dirname(importer), relative))
 
 
+def _floats(comps) -> bool:
+    """Whether every component is a plain number (no Sym)."""
+    for x in comps:
+        if type(x) is not float:
+            return False
+    return True
+
+
+_COMPONENT = {"x": 0, "y": 1, "z": 2}
+
+
 def _bool_op(op, *args):
     vals = [a if isinstance(a, Sym) else float(a) for a in args]
     r = sop(op, *vals)
@@ -851,6 +865,9 @@ def _bool_op(op, *args):
 
 
 def _swizzle(v, name):
+    k = _COMPONENT.get(name)
+    if k is not None and type(v) is Num and 1 < len(v.c) > k:  # `.x` of a vector, the commonest
+        return Num((v.c[k],))
     if not isinstance(v, Num) or v.dim == 1:
         raise Fault("TypeErr", f"`.{name}` needs a vector, not {describe(v)}")
     if not 1 <= len(name) <= 3 or any(ch not in "xyz"[: v.dim] for ch in name):

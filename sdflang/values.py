@@ -185,8 +185,8 @@ def elementwise(op: str, *nums: Num, what: str | None = None) -> Num:
     """Apply a scalar op component-wise with scalar broadcast."""
     if len(nums) == 2 and len(nums[0].c) == 1 and len(nums[1].c) == 1:  # the common case
         return Num((sop(op, nums[0].c[0], nums[1].c[0]),))
-    if len(nums) == 1 and len(nums[0].c) == 1:
-        return Num((sop(op, nums[0].c[0]),))
+    if len(nums) == 1:
+        return Num(tuple([sop(op, x) for x in nums[0].c]))
     what = what or f"`{op}`"
     n = max(x.dim for x in nums)
     comps = []
