@@ -18,6 +18,8 @@ DEFAULT_SPECULAR, DEFAULT_SHININESS = 0.2, 32.0
 
 def encode(v):
     """A checked argument value -> its IR form."""
+    if type(v) is Num:  # the commonest first
+        return v.c[0] if len(v.c) == 1 else tuple(v.c)
     if v is None:
         return None
     if isinstance(v, Num):
@@ -31,12 +33,14 @@ def encode(v):
 
 def shape(nodes: Interner, b: Bound) -> ShapeV:
     e = b.entry
-    vals = dict(b.values)
-    if e.name == "plane":
-        vals["normal"] = normalize(vals["normal"])
-    if e.name == "regular_polygon":
-        vals["n"] = Num((float(int(vals["n"].c[0])),))
-    args = tuple(encode(vals[p.name]) for p in e.forms[b.form])
+    vals = b.values
+    if e.name in ("plane", "regular_polygon"):
+        vals = dict(vals)
+        if e.name == "plane":
+            vals["normal"] = normalize(vals["normal"])
+        else:
+            vals["n"] = Num((float(int(vals["n"].c[0])),))
+    args = tuple([encode(vals[p.name]) for p in e.forms[b.form]])
     if e.name == "regular_polygon":
         args = (int(args[0]), args[1])
     return ShapeV(nodes.node(e.name, args), 3 if e.kind == "shape3" else 2)
