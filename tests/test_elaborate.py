@@ -209,3 +209,23 @@ def test_param_values_making_an_argument_infinite_are_errors():
 def test_unexpected_semicolon_in_a_call_is_not_about_strings(src):
     d = err(src)
     assert d.code == "E001" and "string" not in d.message
+
+
+@pytest.mark.parametrize("src, where, message", [
+    # a call no form fits reports the form it came nearest to (binding by position is a fast
+    # path; its diagnostics are the general path's)
+    ("translate(1, 2, 3, 4) sphere;", (1, 20),
+     "too many arguments: `translate` takes at most 3 arguments"),
+    ("rotate(1, 2, angle = 3) sphere;", (1, 8),
+     "too many arguments: `rotate` takes at most 0 arguments by position"),
+    ("translate(true) sphere;", (1, 11),
+     "the argument `v` of `translate` must be a vec2 or vec3, not a bool"),
+    ("box(size = 1, 2);", (1, 15), "a positional argument cannot follow a named one"),
+    ("stripes(axis = w) sphere;", (1, 16), "`w` is not one of `x`, `y`, `z`"),
+    ("sphere(-1);", (1, 8), "the argument `r` of `sphere` must be greater than 0"),
+])
+def test_binding_diagnostics_of_the_nearest_form(src, where, message):
+    with pytest.raises(sdflang.SdfError) as e:
+        sdflang.load(src)
+    d = e.value.diagnostics[0]
+    assert (d.span.line, d.span.col) == where and d.message == message

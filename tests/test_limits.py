@@ -177,6 +177,20 @@ def test_step_budget_is_exact(monkeypatch, src):
     assert d.code == "E003" and f"{used - 1} steps" in d.message and d.span is not None
 
 
+@pytest.mark.parametrize("src, steps", [
+    # the elaborator's fast paths (calls by position, plain numbers and vectors, a def body of
+    # one shape) count the steps the general paths count
+    ("def g(n) { n > 0 ? union { g(n - 1); translate(1, 0, 0) g(n - 1); } : sphere(0.1); }\n"
+     "g(6);", 9610),
+    ("def f(a, b = 2) = a * b;\nfor i in range(5) translate(x = f(i), y = f(b = 1, a = i)) "
+     "rotate(angle = 90, axis = (0, 0, 1)) box((1, 2, 3), 0.1);", 768),
+    ("let v = (1, 2, 3);\nfor i in range(4) translate(v * i + v.x - sin(v)) scale(v.y) "
+     "color(v.z < 2 ? (1, 0, 0) : (0, 1, 0)) sphere(0.5);", 821),
+])
+def test_step_counts_of_common_calls(src, steps):
+    assert _steps(src) == steps
+
+
 def test_range_items_count_in_the_budget():
     # 13 million range items: once 2.4 GB and 20 s
     d = timed_err("".join(f"let a{i} = range(100000);\n" for i in range(130)))
