@@ -54,6 +54,9 @@ class _Def:
     scope: "Scope"
     file: "FileCtx"
 
+    def __post_init__(self):
+        self.names = tuple(p.name for p in self.node.params)
+
 
 _POISON = object()
 
@@ -63,6 +66,8 @@ class Scope:
     (or found in none) is remembered here, so that a lookup costs one or two dict probes
     however deeply the scopes nest. That is sound because an enclosing scope gains no names
     while this one is in use: this scope lives within one statement of each enclosing one."""
+
+    __slots__ = ("parent", "names", "spans", "found", "blind")
 
     def __init__(self, parent: "Scope | None" = None):
         self.parent = parent
@@ -204,22 +209,7 @@ class Elaborator:
 
     def statement(self, st, scope, ctx, top, names_only, shapes, spans):
         match st:
-            case ast.Let(name=name, value=value):
-                scope.define(name, self.expr(value, scope, ctx), st.name_span)
-            case ast.Def(name=name):
-                scope.define(name, _Def(st, scope, ctx), st.name_span)
-            case ast.Param():
-                if not top:
-                    raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
-                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
-            case ast.Import():
-                if not top:
-                    raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
-                self.import_(st, scope, ctx)
-            case ast.For():
-                if names_only:
-                    return
-                self.for_(st, scope, ctx, shapes, spans)
+            # the commonest statement first: a match tries its cases in order
             case ast.ExprStmt(expr=e):
                 if names_only:
                     return
@@ -236,6 +226,22 @@ class Elaborator:
                     raise Bail(_not_a_shape(v, e.span))
                 shapes.append(v)
                 spans.append(e.span)
+            case ast.Let(name=name, value=value):
+                scope.define(name, self.expr(value, scope, ctx), st.name_span)
+            case ast.Def(name=name):
+                scope.define(name, _Def(st, scope, ctx), st.name_span)
+            case ast.Param():
+                if not top:
+                    raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
+                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
+            case ast.Import():
+                if not top:
+                    raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
+                self.import_(st, scope, ctx)
+            case ast.For():
+                if names_only:
+                    return
+                self.for_(st, scope, ctx, shapes, spans)
             case _:
                 raise AssertionError(st)
 
@@ -394,6 +400,9 @@ class Elaborator:
         return BoolV(e.value)
 
     def _name(self, e, scope, ctx):
+        binding = scope.lookup(e.id)
+        if binding is not None and binding is not _POISON and not isinstance(binding, _Def):
+            return binding  # a name for a value, the commonest (what `call` would return)
         return self.call(e.id, (), e, scope, ctx)
 
     def _call(self, e, scope, ctx):
@@ -409,14 +418,16 @@ class Elaborator:
         if len(items) > 3:
             raise Fault("TypeErr", f"a vector has 2 or 3 components, not {len(items)}")
         comps = []
+        literal = True
         for it in items:
             v = self.expr(it, scope, ctx)
-            if not isinstance(v, Num) or v.dim != 1:
+            if not isinstance(v, Num) or len(v.c) != 1:
                 raise Bail(dg.TypeErr(it.span, f"a vector component must be a number, "
                                       f"not {describe(v)}"))
             comps.append(v.c[0])
+            literal = literal and type(it) is ast.Number
         out = Num(tuple(comps))
-        if all(type(it) is ast.Number for it in items):
+        if literal:
             self._literals[id(e)] = (e, out)
         return out
 
@@ -487,6 +498,8 @@ class Elaborator:
             raise Bail(dg.TypeErr(items[-1].span, f"a block follows an operator or a modifier, "
                                   f"not {describe(head)}"))
         self._count(NODE_STEPS)
+        if len(items) == 1:
+            return result  # no modifier before the head
         values = [self.applied(it, scope, ctx) for it in items[:-1]] + [result]
         return self.apply_all(tuple(items[:-1]) + (e,), values)
 
@@ -499,6 +512,11 @@ class Elaborator:
             b = self._as_bool(self.expr(e.right, scope, ctx), e.right, op)
             return BoolV(_bool_op("and" if op == "&&" else "or", a, b))
         a, b = self.expr(e.left, scope, ctx), self.expr(e.right, scope, ctx)
+        compare = _FAST_COMPARE.get(op)
+        if compare is not None and type(a) is Num and type(b) is Num:
+            ac, bc = a.c, b.c
+            if len(ac) == 1 == len(bc) and type(ac[0]) is float and type(bc[0]) is float:
+                return BoolV(compare(ac[0], bc[0]))
         fast = _FAST_ARITH.get(op)
         if fast is not None and type(a) is Num and type(b) is Num:
             ac, bc = a.c, b.c
@@ -509,8 +527,7 @@ class Elaborator:
                     if math.isfinite(r):
                         return Num((r,))
             elif (len(ac) == len(bc) or len(ac) == 1 or len(bc) == 1) and \
-                    all(type(x) is float for x in ac) and all(type(y) is float for y in bc) and \
-                    (op in "+-*" or 0.0 not in bc):
+                    _floats(ac) and _floats(bc) and (op in "+-*" or 0.0 not in bc):
                 # vectors of numbers known now: one pass (elementwise folds them the same way)
                 if len(ac) == 1:
                     r = tuple(fast(ac[0], y) for y in bc)
@@ -529,10 +546,9 @@ class Elaborator:
         if op in ("<", "<=", ">", ">=", "==", "!="):
             if a.dim != 1 or b.dim != 1:
                 raise Fault("TypeErr", f"`{op}` compares numbers, not {describe(a)} and {describe(b)}")
-            name = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}[op]
-            r = sop(name, a.c[0], b.c[0])
+            r = sop(_COMPARE_OPS[op], a.c[0], b.c[0])
             return BoolV(r if isinstance(r, Sym) else bool(r))
-        name = {"+": "add", "-": "sub", "*": "mul", "/": "div", "%": "mod"}[op]
+        name = _ARITH_OPS[op]
         try:
             return elementwise(name, a, b, what=f"`{op}`")
         except Fault as f:
@@ -683,27 +699,16 @@ class Elaborator:
                                          f"{MAX_DEPTH} calls", help="does its recursion end at "
                                          "compile time?"))
         self._count()
-        names = [p.name for p in node.params]
-        given: dict = {}
-        for a, b in zip(args, args[1:]):
-            if a.name is not None and b.name is None:
-                raise Bail(dg.ArgumentError(b.span, "a positional argument cannot follow a named one"))
-        positional = [a for a in args if a.name is None]
-        if len(positional) > len(names):
-            raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
-                                        f"`{node.name}` takes {len(names)}"))
-        for p, a in zip(names, positional):
-            given[p] = a
+        names = d.names
         for a in args:
-            if a.name is None:
-                continue
-            if a.name not in names:
-                hint = dg.similar(a.name, names)
-                raise Bail(dg.ArgumentError(a.span, f"`{node.name}` has no parameter `{a.name}`",
-                                            help=f"did you mean `{hint}`?" if hint else None))
-            if a.name in given:
-                raise Bail(dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"))
-            given[a.name] = a
+            if a.name is not None:
+                given = self._def_args(node, names, args)
+                break
+        else:  # every argument by position, the common call
+            if len(args) > len(names):
+                raise Bail(dg.ArgumentError(args[len(names)].span, f"too many arguments: "
+                                            f"`{node.name}` takes {len(names)}"))
+            given = dict(zip(names, args))
         # arguments are evaluated where the call is; defaults inside the function's scope
         inner = Scope(d.scope)
         values = {p: self.expr(a.value, scope, ctx) for p, a in given.items()}
@@ -725,10 +730,37 @@ class Elaborator:
                 raise _Poison()
             if not shapes:
                 raise Bail(dg.EmptyBlock(node.name_span, f"the body of `{node.name}` has no shapes"))
+            if len(shapes) == 1:
+                return shapes[0]  # what the union of one shape is
             union = OperatorV(spec.BY_NAME["union"], {}, node.span)
             return lower.apply_operator(self.nodes, union, shapes, spans)
         finally:
             self.calls.pop()
+
+    @staticmethod
+    def _def_args(node: ast.Def, names: tuple, args) -> dict:
+        """The arguments of a call of the def `node` (some given by name) by parameter name."""
+        given: dict = {}
+        for a, b in zip(args, args[1:]):
+            if a.name is not None and b.name is None:
+                raise Bail(dg.ArgumentError(b.span, "a positional argument cannot follow a named one"))
+        positional = [a for a in args if a.name is None]
+        if len(positional) > len(names):
+            raise Bail(dg.ArgumentError(positional[len(names)].span, f"too many arguments: "
+                                        f"`{node.name}` takes {len(names)}"))
+        for p, a in zip(names, positional):
+            given[p] = a
+        for a in args:
+            if a.name is None:
+                continue
+            if a.name not in names:
+                hint = dg.similar(a.name, names)
+                raise Bail(dg.ArgumentError(a.span, f"`{node.name}` has no parameter `{a.name}`",
+                                            help=f"did you mean `{hint}`?" if hint else None))
+            if a.name in given:
+                raise Bail(dg.ArgumentError(a.span, f"the argument `{a.name}` is given twice"))
+            given[a.name] = a
+        return given
 
     def _count(self, n: int = 1):
         """`n` steps of expansion (IR nodes made, shared or not, list or range items, loop
@@ -815,6 +847,17 @@ def _display_path(importer: str, relative: str) -> str:
     return os.path.normpath(os.path.join(os.path.dirname(importer), relative))
 
 
+def _floats(comps) -> bool:
+    """Whether every component is a plain number (no Sym)."""
+    for x in comps:
+        if type(x) is not float:
+            return False
+    return True
+
+
+_COMPONENT = {"x": 0, "y": 1, "z": 2}
+
+
 def _bool_op(op, *args):
     vals = [a if isinstance(a, Sym) else float(a) for a in args]
     r = sop(op, *vals)
@@ -822,6 +865,9 @@ def _bool_op(op, *args):
 
 
 def _swizzle(v, name):
+    k = _COMPONENT.get(name)
+    if k is not None and type(v) is Num and 1 < len(v.c) > k:  # `.x` of a vector, the commonest
+        return Num((v.c[k],))
     if not isinstance(v, Num) or v.dim == 1:
         raise Fault("TypeErr", f"`.{name}` needs a vector, not {describe(v)}")
     if not 1 <= len(name) <= 3 or any(ch not in "xyz"[: v.dim] for ch in name):
@@ -874,3 +920,8 @@ _EXPR_HANDLERS = {
 # + - * / of two plain numbers, the commonest expression of a loop body (anything unusual —
 # a Sym, a vector, a zero divisor, an overflow — takes the general path and its diagnostics)
 _FAST_ARITH = {"+": float.__add__, "-": float.__sub__, "*": float.__mul__, "/": float.__truediv__}
+# a comparison of two plain numbers, the commonest test of a recursion's end
+_FAST_COMPARE = {"<": float.__lt__, "<=": float.__le__, ">": float.__gt__, ">=": float.__ge__,
+                 "==": float.__eq__, "!=": float.__ne__}
+_COMPARE_OPS = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
+_ARITH_OPS = {"+": "add", "-": "sub", "*": "mul", "/": "div", "%": "mod"}

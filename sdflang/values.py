@@ -32,7 +32,10 @@ class Num:
 
     @property
     def const(self) -> bool:
-        return not any(isinstance(x, Sym) for x in self.c)
+        for x in self.c:  # a loop, not any() over a generator: this is asked very often
+            if isinstance(x, Sym):
+                return False
+        return True
 
     def params(self) -> set[str]:
         out: set[str] = set()
@@ -182,8 +185,8 @@ def elementwise(op: str, *nums: Num, what: str | None = None) -> Num:
     """Apply a scalar op component-wise with scalar broadcast."""
     if len(nums) == 2 and len(nums[0].c) == 1 and len(nums[1].c) == 1:  # the common case
         return Num((sop(op, nums[0].c[0], nums[1].c[0]),))
-    if len(nums) == 1 and len(nums[0].c) == 1:
-        return Num((sop(op, nums[0].c[0]),))
+    if len(nums) == 1:
+        return Num(tuple([sop(op, x) for x in nums[0].c]))
     what = what or f"`{op}`"
     n = max(x.dim for x in nums)
     comps = []
