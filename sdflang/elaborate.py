@@ -30,11 +30,14 @@ MAX_DEPTH = 256
 # half a microsecond: each expression evaluated, list item, loop iteration and `def` call is one
 # step; a `range` item (a value kept as long as its list: some 180 bytes) is RANGE_ITEM_STEPS; a
 # built-in applied (a shape, modifier, operator or material: an IR node made, with its arguments
-# bound and checked) is NODE_STEPS. Sized so that reaching it takes a few seconds, and the
-# benchmark's largest generated scene (20,000 instances, 4 million steps) stays inside.
+# bound and checked) is NODE_STEPS; a param-dependent scalar made (a Sym: arithmetic on params,
+# kept symbolic and checked again at run time) is SYM_STEPS. Sized so that reaching it takes a few
+# seconds, and the benchmark's largest generated scene (20,000 instances, 4 million steps) stays
+# inside.
 MAX_STEPS = 5_000_000
 NODE_STEPS = 25
 RANGE_ITEM_STEPS = 4
+SYM_STEPS = 10
 MAX_ITERATIONS = 100_000
 MAX_ERRORS = 20
 # names that are both a math function and a modifier (the modifier where something follows)
@@ -136,6 +139,7 @@ class Elaborator:
         self.importing: list = []
         self._reported: set = set()
         self.steps = 0
+        self._syms_seen = Sym.made  # Syms made before: not this scene's work
         self._stmt_span = None  # the top-level statement being elaborated (where a limit is hit)
         # id(AST node) -> (the node, its value) for number and number-vector literals; holding
         # the node keeps its id from being reused by another while the elaboration runs
@@ -765,8 +769,11 @@ class Elaborator:
     def _count(self, n: int = 1):
         """`n` steps of expansion (IR nodes made, shared or not, list or range items, loop
         iterations, a def called): counted before the work is done, so that work shared away by
-        hash-consing is still bounded and a limit is met before the work that would pass it."""
-        self.steps += n
+        hash-consing is still bounded and a limit is met before the work that would pass it; and
+        the param-dependent scalars made since the last count."""
+        made = Sym.made  # the Syms made since the last count are counted with it
+        self.steps += n + SYM_STEPS * (made - self._syms_seen)
+        self._syms_seen = made
         if self.steps > MAX_STEPS:
             self._over_budget()
 

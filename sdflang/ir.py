@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -53,9 +54,11 @@ class Sym:
     op: str
     args: tuple
     _hash: int = field(default=0, init=False, repr=False, compare=False)
+    made: ClassVar[int] = 0  # Syms made in this process: the elaborator's budget counts them
 
     def __post_init__(self):
         object.__setattr__(self, "_hash", hash((self.op, self.args)))
+        Sym.made += 1
 
     def __hash__(self) -> int:
         return self._hash

@@ -296,3 +296,15 @@ def test_syntax_errors_after_a_long_name_are_found_at_once():
     diags = sdflang.check(src)
     assert time.perf_counter() - t < 5
     assert [d.code for d in diags][:20] == ["E001"] * 20, diags
+
+
+def test_param_dependent_work_counts_in_the_budget():
+    """Arithmetic on params stays symbolic (a Sym for every scalar, checked again at run time):
+    each Sym made is SYM_STEPS steps, so a loop of param-dependent transforms reaches the budget
+    in seconds (15 s when only the expressions were counted)."""
+    src = ("param a = 1;\nparam b = 2;\nfor i in range(60000) translate(a * i + b, a + i * b, "
+           "a - i / b) rotate(angle = a * 10 + i, axis = (b, a, 1)) sphere(a + 0.1 * i * b);\n")
+    d = timed_err(src, bound=8)
+    assert d.code == "E003" and "steps" in d.message, d.message
+    # a few param-dependent shapes are nowhere near it
+    sdflang.load(src.replace("range(60000)", "range(50)"))
