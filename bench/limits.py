@@ -44,6 +44,12 @@ CASES = {
     "range_tiny_step": lambda: "for i in range(0, 1, 1e-320) sphere;\n",
     "range_huge_span": lambda: "for i in range(-1e308, 1e308) sphere;\n",
     "range_1e308": lambda: "for i in range(1e308) sphere;\n",
+    "def_tree_26": lambda: "def g(n) { n > 0 ? union { g(n - 1); translate(1, 0, 0) g(n - 1); } "
+                           ": sphere(0.1); }\ng(26);\n",
+    "param_loop_60000": lambda: "param a = 1;\nparam b = 2;\nfor i in range(60000) translate("
+                                "a * i + b, a + i * b, a - i / b) rotate(angle = a * 10 + i, "
+                                "axis = (b, a, 1)) sphere(a + 0.1 * i * b);\n",
+    "syntax_errors_long_name": lambda: "sphere(" + "a" * 40000 + " b = 1);" + "r = 0.5);" * 25,
     # not past a limit: the largest file the token limit lets through, 13 tokens a line
     "at_token_limit": lambda: "translate(1, 0, 0) sphere(0.5);\n" * (500_000 // 13),
 }
