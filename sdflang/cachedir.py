@@ -26,10 +26,12 @@ _HEADER = struct.Struct("<8sQ32s")  # magic, length, sha256 of what follows
 
 def cache_dir() -> Path:
     """$SDFLANG_CACHE_DIR, else $XDG_CACHE_HOME/sdflang, else ~/.cache/sdflang: the directory
-    configured (`usable_dir` is the one to use)."""
+    configured (`usable_dir` is the one to use), made absolute from the working directory: a
+    background build (prebuild.py) runs in / and PoCL is given this path, so a relative one
+    would name another directory there."""
     base = os.environ.get(ENV_CACHE) or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "sdflang")
-    return Path(base)
+    return Path(os.path.abspath(base))
 
 
 _USABLE: dict = {}  # configured path -> (directory used, whether it is the configured one)

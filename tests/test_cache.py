@@ -511,3 +511,22 @@ def test_no_background_build_for_a_cache_that_is_not_kept(builds, tmp_path, monk
     monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path / "file" / "cache"))
     ((scene, path),) = _new_scenes(tmp_path, 1)
     assert not prebuild.start(scene, path, engine="tape") and not builds
+
+
+def test_a_relative_cache_dir_is_the_same_directory_for_a_background_build(tmp_path,
+                                                                            monkeypatch):
+    # the build's process runs in /: a relative $SDFLANG_CACHE_DIR (or a relative POCL_CACHE_DIR
+    # made of it) would name another directory there, and its lock would outlive it
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", "rel-cache")
+    monkeypatch.delenv("SDFLANG_PATH", raising=False)
+    assert cachedir.cache_dir() == tmp_path / "rel-cache"
+    seen = {}
+    monkeypatch.setattr(prebuild, "next_build", lambda scene, engine: "tape")
+    monkeypatch.setattr(prebuild.subprocess, "Popen", lambda cmd, **kw: seen.update(kw))
+    try:
+        assert prebuild.start(sdflang.load("sphere(1);"), tmp_path / "s.sdf")
+    finally:
+        cachedir.cleanup()
+    child = Path(seen["cwd"], seen["env"]["SDFLANG_CACHE_DIR"])
+    assert child == tmp_path / "rel-cache"

@@ -129,9 +129,12 @@ def start(scene, path: str | os.PathLike, device: str | None = None,
     if slot is None:  # SLOTS builds running: this one is dropped (the next render asks again)
         lock.unlink(missing_ok=True)
         return False
-    # the process loads the scene again: its imports are allowed as they were here
+    # the process loads the scene again: its imports are allowed as they were here; and it
+    # runs in /, so it is given this cache directory as an absolute path
     allowed = [str(Path(d).resolve()) for d in [*import_path, *files.env_dirs()]]
-    env = {**os.environ, files.ENV: os.pathsep.join(allowed)} if allowed else None
+    env = {**os.environ, cachedir.ENV_CACHE: str(cachedir.root())}
+    if allowed:
+        env[files.ENV] = os.pathsep.join(allowed)
     try:
         subprocess.Popen(_command(args, device), stdin=subprocess.DEVNULL,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
