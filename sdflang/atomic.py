@@ -4,7 +4,8 @@ The temporary file is `.NAME.PID.XXXXXXXX.EXT` in the target's directory (NAME a
 target's name and extension, PID the writer's process id). A writer that fails or is stopped
 (an exception, Ctrl-C, SIGTERM or SIGHUP while the command line runs) removes it; one killed
 outright (SIGKILL, a power cut) cannot, and the next write of the same target removes it: the
-temporary files of that target whose writer is no longer running, and any older than a day.
+temporary files of that target (in that form) whose writer is no longer running, and any older
+than a day.
 """
 from __future__ import annotations
 
@@ -70,9 +71,9 @@ def problem(path) -> str | None:
 
 
 def _temp_names(path: Path) -> re.Pattern:
-    # `.NAME.PID.XXXXXXXX.EXT`, and `.NAME.XXXXXXXX.EXT` of the writers before the PID was
-    # in the name (tempfile's random part: 8 of [a-z0-9_])
-    return re.compile(rf"\.{re.escape(path.name)}\.(?:(\d+)\.)?[a-z0-9_]{{8}}"
+    # `.NAME.PID.XXXXXXXX.EXT` (tempfile's random part: 8 of [a-z0-9_]); without the PID the
+    # form would also match a user's own `.out.png.original.png`, which is not ours to remove
+    return re.compile(rf"\.{re.escape(path.name)}\.(\d+)\.[a-z0-9_]{{8}}"
                       rf"{re.escape(path.suffix)}", re.ASCII)
 
 
@@ -107,7 +108,7 @@ def sweep(path) -> list[str]:
             if not entry.is_file(follow_symlinks=False):
                 continue
             pid = m.group(1)
-            gone = pid is not None and os.name == "posix" and not _running(int(pid))
+            gone = os.name == "posix" and not _running(int(pid))
             if gone or now - entry.stat(follow_symlinks=False).st_mtime > STALE_SECONDS:
                 os.unlink(entry.path)
                 removed.append(entry.name)

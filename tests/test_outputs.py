@@ -379,7 +379,9 @@ def test_sweep_removes_only_stale_temporary_files(work):
             f".out.png.{live.pid}.abcd1234.png": True,       # a writer at work
             f".out.png.{os.getpid()}.zz_z9999.png": True,    # this process's own
             ".out.png.q1w2e3r4.png": True,                   # no pid, recent
-            ".out.png.oldoldol.png": False,                  # no pid, older than a day
+            ".out.png.oldoldol.png": True,                   # no pid: not ours, however old
+            ".out.png.original.png": True,                   # a user's own file of that form
+            f".out.png.{live.pid}.oldoldol.png": False,      # a live pid, older than a day
             f".other.png.{dead}.abcd1234.png": True,         # another target's
             f".out.png.{dead}.abcd1234.jpg": True,           # not this name
             "out.png.keep": True,
@@ -387,7 +389,9 @@ def test_sweep_removes_only_stale_temporary_files(work):
         for n in names:
             (work / n).write_bytes(b"x")
         day = time.time() - atomic.STALE_SECONDS - 60
-        os.utime(work / ".out.png.oldoldol.png", (day, day))
+        for n in (".out.png.oldoldol.png", ".out.png.original.png",
+                  f".out.png.{live.pid}.oldoldol.png"):
+            os.utime(work / n, (day, day))
         os.symlink(work / "out.png.keep", work / f".out.png.{dead}.linklink.png")
         removed = atomic.sweep(target)
         assert sorted(removed) == sorted(n for n, keep in names.items() if not keep)

@@ -512,6 +512,16 @@ def _temp_files(d: Path, name: str) -> list[str]:
     return [f.name for f in d.iterdir() if f.name.startswith(f".{name}.")]
 
 
+def _default_action(sig):
+    """For the child: `sig` back to its default action. A test run under `nohup` (or a CI
+    runner that ignores SIGHUP) hands its children an ignored SIGHUP, and sdflang leaves a signal
+    it started out ignoring ignored, as a user under nohup wants."""
+    def reset():
+        if sig != signal.SIGKILL:
+            signal.signal(sig, signal.SIG_DFL)
+    return reset
+
+
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
 def test_kill_during_render(sig, kill_dir, tmp_path):
     d, cache, warm = kill_dir
@@ -525,7 +535,8 @@ def test_kill_during_render(sig, kill_dir, tmp_path):
         out.write_bytes(old)
         p = subprocess.Popen([sys.executable, "-m", "sdflang", "render", "k.sdf", "-o", "out.png",
                               *KILL_SIZE, "-q"], cwd=tmp_path, env=cli_env(cache),
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                             preexec_fn=_default_action(sig))
         start = time.perf_counter()
         if point == "load":
             time.sleep(0.3)
