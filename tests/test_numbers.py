@@ -94,6 +94,12 @@ def test_the_api_applies_the_same_bounds():
 
 
 # ------------------------------------------------------------------ constants beyond float32
+def _e016_at(src, col, words):
+    d = only(src)
+    assert isinstance(d, dg.ArithmeticErr) and words in d.message, d.message
+    assert d.span.col == col
+
+
 @pytest.mark.parametrize("src, col, words", [
     ("sphere(1e100);", 8, "`r` of `sphere`"),
     ("capsule(a = (0, 0, 0), b = (1e200, 0, 0));", 28, "`b` of `capsule`"),
@@ -105,9 +111,7 @@ def test_the_api_applies_the_same_bounds():
     ("scale(1e-50) sphere;", 7, "rounds to 0"),
 ])
 def test_a_constant_beyond_float32_is_E016_at_its_argument(src, col, words):
-    d = only(src)
-    assert isinstance(d, dg.ArithmeticErr) and words in d.message, d.message
-    assert d.span.col == col
+    _e016_at(src, col, words)
 
 
 @pytest.mark.parametrize("src, col, words", [
@@ -123,9 +127,7 @@ def test_a_constant_beyond_float32_is_E016_at_its_argument(src, col, words):
     ("repeat(1e30, count = 1e10) sphere;", 22, "period * count"),
 ])
 def test_a_constant_the_kernels_derive_beyond_float32_is_E016_at_its_argument(src, col, words):
-    d = only(src)
-    assert isinstance(d, dg.ArithmeticErr) and words in d.message, d.message
-    assert d.span.col == col
+    _e016_at(src, col, words)
 
 
 def test_scenes_at_float32s_limit_compile_without_internal_errors():

@@ -112,11 +112,15 @@ def test_an_output_beside_the_inputs_is_still_written(work, capsys):
 
 
 # ------------------------------------------------------------------ names -o refuses
-@pytest.mark.parametrize("args", [
+# the three commands that write an -o file, without their -o
+WRITING_COMMANDS = [
     ["compile", "scene.sdf"],
     ["eval", "scene.sdf", "--points", "pts.npy"],
     ["render", "scene.sdf", "--backend", "python"],
-], ids=lambda a: a[0])
+]
+
+
+@pytest.mark.parametrize("args", WRITING_COMMANDS, ids=lambda a: a[0])
 def test_empty_output_name_is_a_usage_error(work, capsys, monkeypatch, args):
     _no_work(monkeypatch)
     rc, out, err = cli(capsys, *args, "-o", "")
@@ -124,11 +128,7 @@ def test_empty_output_name_is_a_usage_error(work, capsys, monkeypatch, args):
     assert sorted(p.name for p in work.iterdir()) == ["lib.sdf", "pts.npy", "scene.sdf"]
 
 
-@pytest.mark.parametrize("args", [
-    ["compile", "scene.sdf"],
-    ["eval", "scene.sdf", "--points", "pts.npy"],
-    ["render", "scene.sdf", "--backend", "python"],
-], ids=lambda a: a[0])
+@pytest.mark.parametrize("args", WRITING_COMMANDS, ids=lambda a: a[0])
 def test_an_output_name_ending_in_a_slash_is_a_usage_error(work, capsys, monkeypatch, args):
     _no_work(monkeypatch)
     name = {"compile": "x.cl/", "eval": "x.npy/", "render": "x.png/"}[args[0]]
