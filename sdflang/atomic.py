@@ -16,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .stopping import held
+
 STALE_SECONDS = 24 * 3600  # a temporary file this old is stale whoever wrote it
 
 
@@ -124,14 +126,13 @@ def write_atomic(path: Path, write) -> None:
     raised as WriteError, naming `path`. Stale temporary files of `path` are removed first."""
     path = Path(path)
     sweep(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=path.suffix,
-                                   dir=path.parent)
-    except OSError as e:
-        raise WriteError(path, e) from None
+    tmp = None
     try:
         try:
-            os.close(fd)
+            with held():  # a signal waits until the temporary file is in this block's care
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.",
+                                           suffix=path.suffix, dir=path.parent)
+                os.close(fd)
             write(tmp)
             os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, path)
@@ -140,8 +141,9 @@ def write_atomic(path: Path, write) -> None:
         except OSError as e:
             raise WriteError(path, e) from None
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
         raise

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import problem, write_atomic
+from .stopping import held
 
 FORMATS = {".png": "uint8", ".jpg": "uint8", ".jpeg": "uint8", ".tif": "uint16",
            ".tiff": "uint16", ".exr": "half"}
@@ -44,7 +45,8 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
           metadata: dict | None = None, display: bool = False) -> None:
     """Write an image: rgba (H, W, 4) linear (or, with `display`, values meant for the screen
     as they are, such as the debug views); aov (H, W, 5) = t, normal, steps."""
-    import OpenImageIO as oiio
+    with held():  # an import cut by a signal leaves the extension half made
+        import OpenImageIO as oiio
 
     path = Path(path)
     kind = check_target(path, aovs)
@@ -91,7 +93,8 @@ def write(path: Path, rgba: np.ndarray, aov: np.ndarray | None = None, aovs: tup
 
 def read(path: Path) -> tuple[np.ndarray, tuple]:
     """(pixels as float32 (H, W, C), channel names) — used by tests and tools."""
-    import OpenImageIO as oiio
+    with held():  # an import cut by a signal leaves the extension half made
+        import OpenImageIO as oiio
 
     inp = oiio.ImageInput.open(str(path))
     if inp is None:

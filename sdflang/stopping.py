@@ -1,6 +1,10 @@
 """SIGTERM and SIGHUP while the command line runs are raised as `Terminated`, as Ctrl-C is
 raised as KeyboardInterrupt: every `finally` runs, and a file being written is removed
-(atomic.py), before the process ends with the status 128 + the signal's number."""
+(atomic.py), before the process ends with the status 128 + the signal's number.
+
+`held()` marks a few instructions that must not be cut in two (a temporary file made and
+handed to the code that removes it; the import of a compiled extension, which cannot be
+interrupted cleanly): a stopping signal that arrives inside waits until the block ends."""
 from __future__ import annotations
 
 import signal
@@ -25,6 +29,30 @@ class Terminated(BaseException):
         return signal.Signals(self.signum).name
 
 
+_held = {"depth": 0, "pending": None}  # held() blocks open; the stop that waits for them
+
+
+@contextmanager
+def held():
+    """A stopping signal (SIGINT, SIGTERM, SIGHUP, while `terminable` runs) that arrives in the
+    block is raised as the block ends, not inside it."""
+    _held["depth"] += 1
+    try:
+        yield
+    finally:
+        _held["depth"] -= 1
+        if _held["depth"] == 0 and _held["pending"] is not None:
+            stop, _held["pending"] = _held["pending"], None
+            raise stop
+
+
+def _stop(stop: BaseException):
+    if _held["depth"]:
+        _held["pending"] = stop
+        return
+    raise stop
+
+
 @contextmanager
 def terminable():
     """While the block runs, SIGTERM and SIGHUP raise Terminated (once: a second signal does not
@@ -35,13 +63,18 @@ def terminable():
     def handler(signum, frame):
         if not fired:
             fired.append(signum)
-            raise Terminated(signum)
+            _stop(Terminated(signum))
+
+    def interrupt(signum, frame):  # Ctrl-C, as Python's own handler, but held by held()
+        _stop(KeyboardInterrupt())
 
     previous = {}
     try:
         for s in SIGNALS:
             if signal.getsignal(s) is signal.SIG_DFL:
                 previous[s] = signal.signal(s, handler)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, interrupt)
     except ValueError:  # not the main thread
         pass
     try:

@@ -441,3 +441,53 @@ def test_set_blend_1_0_is_a_usage_error_not_10(work, capsys, monkeypatch):
     assert rc == 2 and "`1_0` is not a number" in err
     rc, out, err = cli(capsys, "eval", "scene.sdf", "--points", "pts.npy", "--set", "blend=10")
     assert rc == 0 and float(out.split()[0]) == pytest.approx(-8.0), err
+
+
+_WINDOW = r"""
+import os, signal, sys, tempfile
+from pathlib import Path
+from sdflang import atomic
+from sdflang.stopping import Terminated, held, terminable
+
+sig = getattr(signal, sys.argv[1])
+order = []
+made = tempfile.mkstemp
+
+
+def mkstemp(*a, **k):  # the signal lands just after the temporary file is made
+    out = made(*a, **k)
+    os.kill(os.getpid(), sig)
+    order.append("made")
+    return out
+
+
+tempfile.mkstemp = mkstemp
+try:
+    with terminable():
+        with held():
+            os.kill(os.getpid(), sig)
+            order.append("inside held")
+        order.append("not reached")
+except (Terminated, KeyboardInterrupt) as e:
+    order.append(type(e).__name__)
+try:
+    with terminable():
+        atomic.write_atomic(Path("out.txt"), lambda tmp: Path(tmp).write_text("new"))
+except (Terminated, KeyboardInterrupt) as e:
+    order.append(type(e).__name__)
+print(" ".join(order), *sorted(os.listdir(".")))
+"""
+
+
+@pytest.mark.parametrize("sig, stop", [("SIGTERM", "Terminated"), ("SIGHUP", "Terminated"),
+                                       ("SIGINT", "KeyboardInterrupt")])
+def test_a_signal_as_the_temporary_file_is_made_still_removes_it(tmp_path, sig, stop):
+    """A stopping signal that arrives between the temporary file's making and the code that
+    removes it on failure waits for that code (stopping.held): nothing is left beside the
+    target, and the old file stays."""
+    (tmp_path / "out.txt").write_text("old")
+    p = subprocess.run([sys.executable, "-c", _WINDOW, sig], cwd=tmp_path, env=_env(),
+                       capture_output=True, text=True, timeout=60, preexec_fn=_default_signals)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["inside", "held", stop, "made", stop, "out.txt"], p.stdout
+    assert (tmp_path / "out.txt").read_text() == "old"

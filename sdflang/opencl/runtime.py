@@ -22,6 +22,7 @@ import numpy as np
 from .. import shading
 from .. import cachedir
 from ..cachedir import cache_dir
+from ..stopping import held
 from . import poclcache
 from .layout import FIELDS
 from .program import (PACKET_SHAPES, engine_for, is_built, mark_built, source_of, tape_values,
@@ -75,7 +76,8 @@ def _cl():
         poclcache.configure()
         os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
         os.environ.setdefault("PYOPENCL_COMPILER_OUTPUT", "0")
-        import pyopencl
+        with held():  # an import cut by a signal leaves the extension half made
+            import pyopencl
         _CL = pyopencl
     return _CL
 
