@@ -39,7 +39,7 @@ import fuzzing
 ROOT = Path(__file__).resolve().parent.parent
 CRASHES = ROOT / "tests" / "crashes"
 LANGUAGE_MD = ROOT / "docs" / "language.md"
-TIME_BOUND = 10.0        # seconds: reaching any limit, loading any reproducer
+TIME_BOUND = 10.0        # CPU seconds: reaching any limit, loading any reproducer
 MEMORY_MIB = 2048        # MiB a capped child may add to its address space (a 16 MiB file fits
                          # well inside; a runaway input fails with MemoryError, not the machine)
 
@@ -53,14 +53,16 @@ def _case(src, cwd: Path | None) -> dict:
     if cwd is not None:
         os.chdir(cwd)
     out = {"status": "ok", "codes": [], "text": "", "problems": [], "crash": ""}
-    start = time.perf_counter()
+    # the front end's CPU time (all threads of this process), not the wall clock's: the bound
+    # is on sdflang's work, and xdist's other workers share the cores
+    start = time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             try:
                 scene = sdflang.load(src)
             finally:
-                out["load_seconds"] = time.perf_counter() - start
+                out["load_seconds"] = time.process_time() - start
             if scene.root is not None:
                 scene.eval(fuzzing.points_for(scene.dim, __import__("random").Random(0)))
                 scene.opencl_source()
@@ -209,7 +211,7 @@ def check_expected(r: dict, expect: str, forbid=()) -> None:
         assert not found, f"the messages show {text!r}: {describe(r)}"
     # the bound is on the front end (a limit is reached in seconds); evaluating and writing
     # the C of what loaded is bounded by capped()'s timeout
-    assert r["load_seconds"] < TIME_BOUND, f"loading took {r['load_seconds']:.1f} s: {describe(r)}"
+    assert r["load_seconds"] < TIME_BOUND, f"loading took {r['load_seconds']:.1f} CPU-s: {describe(r)}"
 
 
 @pytest.mark.parametrize("path", REPRODUCERS, ids=lambda p: p.stem)
