@@ -1,0 +1,131 @@
+"""A scene's field, independent of the back end that evaluates it: what render, eval, mesh,
+contour and bake consume.
+
+`field_of(scene, params, backend)` gives a `Field`: the scene's dimension, its box (None when
+unbounded), its Lipschitz factor, and, at batches of points, its signed distances, material
+colours and gradients, and its values on lattices of bricks (`lattice`). The oracle
+(`PythonField`, numpy float64) and OpenCL (`opencl.field.OpenCLField`, float32, either engine)
+implement it; `evaluations` counts the points evaluated so far (a gradient counts its
+stencil's points), which the benchmark reports.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import bounds
+
+
+def normal_step(p: np.ndarray) -> np.ndarray:
+    """The central-difference step at points (N, dim): float32 needs it to grow with the
+    distance from the origin (the same rule as the tracer's normals, docs/rendering.md)."""
+    return np.maximum(5e-4, 2e-5 * np.linalg.norm(p, axis=-1))
+
+
+class Field:
+    """The interface, with what every implementation shares. Points are (N, dim) arrays whose
+    coordinates are finite and within float32's range (Scene._points checks user input)."""
+
+    backend = ""
+    dtype = np.float64
+
+    def __init__(self, scene, values: dict):
+        self.scene = scene
+        self.values = values  # the param values, checked (Scene.param_values)
+        self.dim = scene.dim
+        self.evaluations = 0
+        info = bounds.info(scene.root)
+        self.box = info.box if info.box is not None and bounds.finite(info.box) else None
+        self.lipschitz = float(info.lipschitz)
+
+    # -------------------------------------------------------------- implementations give these
+    def _distance(self, p: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _color(self, p: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    # -------------------------------------------------------------- the interface
+    def distance(self, points) -> np.ndarray:
+        """Signed distances (N,) at points (N, dim)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += len(p)
+        if not len(p):
+            return np.zeros(0, dtype=self.dtype)
+        return self._distance(p)
+
+    def color(self, points) -> np.ndarray:
+        """Linear RGB material colours (N, 3) at points (N, dim)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += len(p)
+        if not len(p):
+            return np.zeros((0, 3), dtype=self.dtype)
+        return self._color(p)
+
+    def gradient(self, points) -> np.ndarray:
+        """The gradient (N, dim) by central differences with the step `normal_step`."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        if not len(p):
+            return np.zeros((0, self.dim), dtype=self.dtype)
+        h = normal_step(p)[:, None]
+        eye = np.eye(self.dim)
+        stencil = np.concatenate([p + h * e for e in eye] + [p - h * e for e in eye])
+        d = self.distance(stencil).astype(np.float64).reshape(2, self.dim, len(p))
+        return ((d[0] - d[1]).T / (2 * h)).astype(self.dtype)
+
+    def lattice(self, origins, h: float, n: int) -> np.ndarray:
+        """The distances on M bricks of n^dim lattice points: out[m, i, j(, k)] at
+        origins[m] + h * (i, j(, k)), shape (M, n, ..., n)."""
+        o = np.asarray(origins, dtype=np.float64).reshape(-1, self.dim)
+        return self.distance(lattice_points(o, h, n)).reshape((len(o),) + (n,) * self.dim)
+
+
+def lattice_points(origins: np.ndarray, h: float, n: int) -> np.ndarray:
+    """The points of `Field.lattice`, (M * n^dim, dim), in its order (the last axis fastest)."""
+    dim = origins.shape[1]
+    offsets = np.stack(np.meshgrid(*([np.arange(n)] * dim), indexing="ij"), -1).reshape(-1, dim)
+    return (origins[:, None, :] + h * offsets[None, :, :]).reshape(-1, dim)
+
+
+class PythonField(Field):
+    """The oracle: numpy float64."""
+
+    backend = "python"
+    dtype = np.float64
+
+    def __init__(self, scene, values: dict):
+        super().__init__(scene, values)
+        from .oracle.field import Field as Interpreter
+
+        self._interp = Interpreter(values)
+
+    def _distance(self, p):
+        from .deep import run_deep
+
+        return run_deep(self._interp.distance, self.scene.root, p)
+
+    def _color(self, p):
+        from .deep import run_deep
+        from .oracle.field import default_material
+
+        _, (rgb, _, _) = run_deep(self._interp.material, self.scene.root, p,
+                                  default_material(len(p)))
+        return rgb
+
+
+def field_of(scene, params: dict | None = None, backend: str = "opencl",
+             device: str | None = None, engine: str | None = None,
+             work: float | None = None) -> Field:
+    """The scene's field with `params` (names to values; the rest keep their defaults; SdfError
+    for a bad one) on `backend` (opencl or python). `work`: the points the job expects to
+    evaluate, which lets OpenCL's `auto` engine choose (opencl/program.engine_for)."""
+    scene._need_root()
+    values = scene.param_values(params)
+    if backend == "python":
+        return PythonField(scene, values)
+    if backend == "opencl":
+        from .opencl.field import OpenCLField
+
+        return OpenCLField(scene, values, device=device, engine=engine, work=work)
+    from .scene import _unavailable
+
+    _unavailable(backend)
