@@ -1,0 +1,98 @@
+"""What every geometry command and API call shares: the box it samples (the scene's own, or the
+one given), the cell size, and their checks (docs/geometry.md, "Box and cell size").
+
+- The box is `bounds` when given, else the scene's box grown by MARGIN cells on every side
+  (so that no surface touches it); a scene without a finite box (a plane, an infinite
+  repetition, a size that depends on a param) needs `bounds`.
+- The cell size is `voxel`, or the box's longest side over `resolution` cells (default
+  DEFAULT_RESOLUTION); at most MAX_RESOLUTION cells along the longest side.
+"""
+from __future__ import annotations
+
+import math
+
+from .. import diagnostics as dg
+from .lattice import Lattice, lattice_for
+
+MARGIN = 2  # cells around the scene's own box
+DEFAULT_RESOLUTION = {3: 256, 2: 1024}
+MAX_RESOLUTION = {3: 4096, 2: 65536}
+
+
+def _usage(message: str, help: str | None = None) -> dg.SdfError:
+    return dg.SdfError([dg.UsageErr(None, message, help=help)])
+
+
+def parse_bounds(text: str, dim: int) -> tuple:
+    """`X0,Y0,Z0,X1,Y1,Z1` (`X0,Y0,X1,Y1` in 2D) as (lo, hi); SdfError (usage) otherwise."""
+    form = "X0,Y0,Z0,X1,Y1,Z1" if dim == 3 else "X0,Y0,X1,Y1"
+    parts = [s.strip() for s in str(text).split(",")]
+    try:
+        xs = [float(s) for s in parts]
+    except ValueError:
+        xs = []
+    if len(xs) != 2 * dim or not all(math.isfinite(x) for x in xs):
+        raise _usage(f"--bounds takes {2 * dim} numbers, {form}, not `{dg.printable(text)}`")
+    return check_box((tuple(xs[:dim]), tuple(xs[dim:])), dim)
+
+
+def check_box(box, dim: int) -> tuple:
+    lo, hi = (tuple(float(x) for x in c) for c in box)
+    if len(lo) != dim or len(hi) != dim:
+        raise _usage(f"the bounds of a {dim}D scene have {dim} numbers a corner")
+    if not all(math.isfinite(x) and abs(x) <= 1e30 for x in lo + hi):
+        raise _usage("the bounds must be finite numbers (at most 1e30 in size)")
+    if any(b <= a for a, b in zip(lo, hi)):
+        raise _usage("the bounds are empty: each upper coordinate must be above the lower one",
+                     help="give the lower corner first, then the upper")
+    return lo, hi
+
+
+def job_lattice(scene, box=None, voxel: float | None = None,
+                resolution: int | None = None) -> Lattice:
+    """The lattice of a geometry job on `scene` (see the module's docstring). `box` is (lo, hi)
+    or None (the scene's own); SdfError (usage) for what cannot be sampled."""
+    from .. import bounds
+
+    dim = scene.dim
+    if voxel is not None and resolution is not None:
+        raise _usage("give the cell size either as --voxel or as --resolution, not both")
+    if resolution is not None:
+        if int(resolution) != resolution or not 1 <= resolution <= MAX_RESOLUTION[dim]:
+            raise _usage(f"the resolution must be a whole number of cells from 1 to "
+                         f"{MAX_RESOLUTION[dim]}, not {resolution:g}")
+        resolution = int(resolution)
+    if voxel is not None and not (math.isfinite(voxel) and voxel > 0):
+        raise _usage(f"the voxel size must be a positive number, not {voxel:g}")
+    own = box is None
+    if own:
+        info = bounds.info(scene.root)
+        if info.box is None or not bounds.finite(info.box):
+            raise _usage("the scene has no finite box to sample (a plane, an infinite "
+                         "repetition, or a size that depends on a param)",
+                         help="give the box: --bounds X0,Y0,Z0,X1,Y1,Z1" if dim == 3 else
+                         "give the box: --bounds X0,Y0,X1,Y1")
+        box = check_box(info.box, dim)
+    else:
+        box = check_box(box, dim)
+    longest = max(b - a for a, b in zip(*box))
+    if voxel is None:
+        n = resolution or DEFAULT_RESOLUTION[dim]
+        if own:  # the margin's cells are part of the resolution: n cells span the grown box
+            if n <= 2 * MARGIN:
+                raise _usage(f"the resolution must be above {2 * MARGIN} cells for the scene's "
+                             f"own box (it keeps {MARGIN} cells around the shapes)")
+            voxel = longest / (n - 2 * MARGIN)
+        else:
+            voxel = longest / n
+    elif voxel > longest:
+        raise _usage(f"the voxel size {voxel:g} is larger than the box (its longest side is "
+                     f"{longest:g})", help=f"try --voxel {longest / 64:.3g}")
+    if own:
+        box = (tuple(a - MARGIN * voxel for a in box[0]), tuple(b + MARGIN * voxel for b in box[1]))
+        longest += 2 * MARGIN * voxel
+    if longest / voxel > MAX_RESOLUTION[dim] * (1 + 1e-9):
+        raise _usage(f"the voxel size {voxel:g} makes {math.ceil(longest / voxel)} cells along "
+                     f"the box's longest side (at most {MAX_RESOLUTION[dim]})",
+                     help=f"try --voxel {longest / MAX_RESOLUTION[dim]:.3g} or larger")
+    return lattice_for(box, dim, voxel=voxel)
