@@ -458,6 +458,9 @@ def cache_dir_cmd():
     return 0
 
 
+from . import cli_geometry  # noqa: E402,F401 - registers mesh, contour and bake
+
+
 def _save_npy(tmp: str, arr) -> None:
     with open(tmp, "wb") as f:
         np.save(f, arr)

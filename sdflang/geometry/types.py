@@ -1,0 +1,38 @@
+"""What the geometry jobs return: a triangle mesh, and a 2D scene's outlines."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh in scene units: `vertices` (V, 3) float32; `faces` (F, 3) int32 indices
+    into them, counter-clockwise seen from outside (outward normals by the right-hand rule);
+    `normals` (V, 3) float32 unit vertex normals from the field's gradient; `colors` (V, 3)
+    float32 linear RGB from the materials, or None; `warnings`: dg.Warn diagnostics the job
+    found (a feature thinner than the voxel); `stats`: figures of the job (bricks, field
+    evaluations, seconds) for the benchmark and `--verbose`."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    colors: np.ndarray | None = None
+    warnings: tuple = ()
+    stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class Contours:
+    """A 2D scene's outlines in scene units: `paths`, a list of closed polylines, each a (K, 2)
+    float64 array of its points in order (the last joined to the first, not repeated),
+    counter-clockwise around the inside (clockwise around a hole); `colors` (len(paths), 3)
+    float32 linear RGB of the material inside each path, or None; `box`: the (lo, hi) sampled;
+    `warnings` and `stats` as for Mesh."""
+
+    paths: list
+    colors: np.ndarray | None
+    box: tuple
+    warnings: tuple = ()
+    stats: dict = field(default_factory=dict)
