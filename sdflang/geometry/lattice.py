@@ -86,18 +86,21 @@ def _slack(field, centres: np.ndarray) -> np.ndarray:
     return 1e-5 * (1.0 + np.abs(centres).max(axis=1))
 
 
-def descend(field, lat: Lattice, band: float, clip: bool = False, progress=None) -> np.ndarray:
+def descend(field, lat: Lattice, band: float, clip: bool = False, progress=None,
+            signs: bool = False):
     """The bricks (M, dim) int32, in lexicographic order, that may hold a point within `band`
     cells of the surface: from a node covering every brick, each level keeps the children of
     the nodes kept, and a node is dropped when the value g at its centre c proves the surface
     cannot come within band of it, |g(c)| > L * (half its diagonal) + band * h (L the field's
     Lipschitz factor, plus float32's error where the field is float32). g is the field, or with
     `clip` the field cut by the box, max(f, box distance). `progress(level, levels)` is called
-    after each level."""
+    after each level. With `signs`, also the side of the surface of every brick dropped: an
+    int8 array over all bricks (lat.bricks), -1 inside, +1 outside, 0 for a brick kept."""
     dim, h = lat.dim, lat.h
     nb = np.array(lat.bricks)
     levels = max(0, math.ceil(math.log2(nb.max()))) if nb.max() > 1 else 0
     nodes = np.zeros((1, dim), dtype=np.int64)
+    side = np.zeros(lat.bricks, dtype=np.int8) if signs else None
     children = np.stack(np.meshgrid(*([np.arange(2)] * dim), indexing="ij"), -1).reshape(-1, dim)
     for level in range(levels, -1, -1):
         size = BRICK * (1 << level)  # cells along a node's side
@@ -107,13 +110,19 @@ def descend(field, lat: Lattice, band: float, clip: bool = False, progress=None)
         if clip:
             g = np.maximum(g, lat.box_distance(centres))
         reach = field.lipschitz * h * size * math.sqrt(dim) / 2 + band * h
-        nodes = nodes[np.abs(g) <= reach + _slack(field, centres)]
+        near = np.abs(g) <= reach + _slack(field, centres)
+        if side is not None:
+            span = 1 << level
+            for node, v in zip(nodes[~near], g[~near]):
+                side[tuple(slice(a * span, (a + 1) * span) for a in node)] = 1 if v > 0 else -1
+        nodes = nodes[near]
         if progress is not None:
             progress(levels - level + 1, levels + 1)
         if level:
             nodes = (nodes[:, None, :] * 2 + children[None, :, :]).reshape(-1, dim)
     order = np.lexsort(nodes.T[::-1]) if len(nodes) else np.zeros(0, dtype=np.int64)
-    return nodes[order].astype(np.int32)
+    kept = nodes[order].astype(np.int32)
+    return (kept, side) if signs else kept
 
 
 def brick_values(field, lat: Lattice, coords: np.ndarray, n: int = BRICK + 1,
