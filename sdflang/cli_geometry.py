@@ -2,11 +2,14 @@
 the options they share: the box, the cell size, params, back end and device."""
 from __future__ import annotations
 
+import math
+import time
 from pathlib import Path
 
 import click
 
 from . import diagnostics as dg
+from .console import Console, Progress, progress_text
 from .cli import (_SceneFailed, _a_file_name, _imports, _load, _need_scene, _not_an_input,
                   _target, cli, import_path_option, parse_set)  # noqa: F401 - cli: the group
 from .opencl.program import EngineError
@@ -95,6 +98,64 @@ class reported:
 
 
 # ---------------------------------------------------------------------------- bake
+BAKE_FORMATS = (".npz",)  # what `bake -o` writes, by extension
+
+
+class BakeProgress(Progress):
+    """Render's progress line (console.Progress), for a bake: `baking  42% (1.5 of 3.7 M
+    samples), 3 s left`."""
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = (now, done)
+        if now - self.start < self.SHOW_AFTER_S or done >= total:
+            return
+        text = progress_text(done, total, self.first, now)
+        self.console.status("baking" + text[len("rendering"):])
+
+
+@cli.command()
+@click.argument("scene")
+@click.option("-o", "--output", metavar="OUT.npz", help="the bake to write (.npz)")
+@click.option("--band", type=float, default=3.0, show_default=True, metavar="CELLS",
+              help="keep the samples within this many cells of the surface")
+@click.option("--colors", is_flag=True, help="also keep the material colours at the samples")
+@geometry_options
+def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, backend, device,
+         engine, quiet):
+    """Bake SCENE's field into a narrow-band sparse grid (docs/geometry.md, "Bakes")."""
+    from .scene import MAX_BAND
+
+    if not (math.isfinite(band) and 0 < band <= MAX_BAND):
+        raise click.UsageError(f"--band takes a number of cells above 0 and at most "
+                               f"{MAX_BAND}, not {band:g}")
+    job = Job(scene, output, sets, "bake")
+    if job.out.suffix.lower() not in BAKE_FORMATS:
+        raise click.UsageError(f"cannot write {job.out}: a bake is written as "
+                               f"{' or '.join(BAKE_FORMATS)}, by the extension of -o")
+    lat = job.lattice(bounds_text, voxel, resolution)
+    console = Console(quiet)
+    progress = BakeProgress(console)
+    start = time.perf_counter()
+    try:
+        with reported():
+            grid = job.scene.bake(voxel=lat.h, bounds=(lat.lo, lat.hi), band=band,
+                                  colors=colors, params=job.params, backend=backend,
+                                  device=device, engine=engine, progress=progress)
+    finally:
+        progress.close()
+    seconds = time.perf_counter() - start
+    try:
+        grid.save(job.out)
+    except OSError as e:  # atomic.WriteError: it names the file
+        raise click.UsageError(str(e)) from None
+    meta = grid.meta
+    on = f"{meta['device']}, {meta['engine']} engine" if meta.get("engine") else meta["device"]
+    console.note(f"{job.out}: {len(grid.coords)} bricks, {grid.nbytes / 2**20:.1f} MiB, "
+                 f"{seconds:.2f} s on {on}")
+    return 0
+
 
 
 # ---------------------------------------------------------------------------- mesh

@@ -166,6 +166,43 @@ class Scene:
         return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
                       device=device, engine=engine, **settings).rgba
 
+    def bake(self, voxel: float | None = None, resolution: int | None = None, bounds=None,
+             band: float = 3, colors: bool = False, params: dict | None = None,
+             backend: str = "opencl", device: str | None = None, engine: str | None = None,
+             progress=None):
+        """The field's narrow-band sparse grid (geometry.sparse.SparseGrid; `.save(path)`
+        writes it), docs/geometry.md, "Bakes": samples of the lattice over `bounds` ((lo, hi);
+        default: the scene's own box and 2 cells around it) with cells of size `voxel`, or
+        `resolution` cells along its longest side (default 256 in 3D, 1024 in 2D), kept in the
+        bricks within `band` cells of the surface, clamped to ±band*voxel; with `colors`, the
+        material colours at the kept samples too. `params`, `backend`, `device` and `engine`
+        are those of `eval`; `progress(done, total)` is told the samples evaluated. SdfError
+        (usage) for what cannot be baked: an unbounded scene without `bounds`, a bad size or
+        band."""
+        import math
+        import time
+
+        from .field import field_of
+        from .geometry.bake import bake
+        from .geometry.bakemeta import bake_meta
+        from .geometry.job import check_box, job_lattice
+
+        self._need_root()
+        if isinstance(band, bool) or not isinstance(band, (int, float, np.integer, np.floating)) \
+                or not (math.isfinite(band) and 0 < band <= MAX_BAND):
+            raise dg.SdfError([dg.UsageErr(None, f"the band must be a number of cells above 0 "
+                                           f"and at most {MAX_BAND:g}, not {band!r}")])
+        box = None if bounds is None else check_box(bounds, self.dim)
+        lat = job_lattice(self, box, voxel=voxel, resolution=resolution)
+        field = field_of(self, params, backend, device=device, engine=engine,
+                         work=_bake_work(lat, band))
+        start = time.perf_counter()
+        grid = bake(field, lat, float(band), colors=colors, progress=progress)
+        grid.meta = bake_meta(self, field.values, field)
+        grid.meta["bake_seconds"] = round(time.perf_counter() - start, 4)
+        grid.meta["evaluations"] = field.evaluations
+        return grid
+
     def opencl_source(self) -> str:
         """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the
         library, this scene's functions, the tracer and the kernels, with a header saying how a
@@ -174,6 +211,16 @@ class Scene:
         self._need_root()
         from .opencl.program import standalone_source
         return standalone_source(self)
+
+
+MAX_BAND = 64  # cells: a wider band is a dense grid by another name
+
+
+def _bake_work(lat, band: float) -> float:
+    """About how many points a bake evaluates (for the OpenCL engine's choice): a band of
+    2*band cells (and a brick's width) over a surface of the order of the box's faces."""
+    cells = max(lat.cells)
+    return min(float(np.prod(lat.cells)), 6.0 * cells ** (lat.dim - 1) * (2 * band + 8))
 
 
 def _unavailable(backend: str):
