@@ -8,7 +8,7 @@
    is dropped too (marked in `sides`): the descent's test is conservative by a brick's
    half-diagonal, this one is exact, and it is what makes the memory follow the surface's
    area;
-3. the kept values are clamped to ±band*h. A dropped brick's samples are all farther than
+3. the kept values are clamped to ±band*h (rounded to float32, as every value). A dropped brick's samples are all farther than
    band*h on its side, so their clamped values are exactly side*band*h: the grid, expanded
    (kept bricks' values, every other sample side*band*h), *is* the dense lattice's clamped
    values, sample for sample;
@@ -42,7 +42,7 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
     sampled. The grid's `meta` is left empty (Scene.bake fills it)."""
     lat, h = lattice, lattice.h
     dim = lat.dim
-    limit = band * h
+    limit = np.float32(band * h)  # the clamp, and the value of a dropped brick's samples
     coords, sides = descend(field, lat, band, signs=True)
     values = np.empty((len(coords),) + (BRICK,) * dim, dtype=np.float32)
     total = len(coords) * BRICK ** dim
@@ -90,7 +90,7 @@ def shells(grid: SparseGrid, rows: np.ndarray, index: np.ndarray) -> np.ndarray:
     nb = np.array(lat.bricks)
     base = grid.coords[rows].astype(np.int64)
     out = np.full((len(rows),) + (BRICK + 2,) * dim, np.nan)
-    limit = grid.band * lat.h
+    limit = np.float64(np.float32(grid.band * lat.h))
     for offset in itertools.product((-1, 0, 1), repeat=dim):
         dst = (slice(None),) + tuple(_DST[o] for o in offset)
         src = tuple(_SRC[o] for o in offset)
