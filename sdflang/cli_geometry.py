@@ -98,7 +98,7 @@ class reported:
 
 
 # ---------------------------------------------------------------------------- bake
-BAKE_FORMATS = (".npz",)  # what `bake -o` writes, by extension
+BAKE_FORMATS = (".npz", ".nvdb")  # what `bake -o` writes, by extension
 
 
 class BakeProgress(Progress):
@@ -117,7 +117,8 @@ class BakeProgress(Progress):
 
 @cli.command()
 @click.argument("scene")
-@click.option("-o", "--output", metavar="OUT.npz", help="the bake to write (.npz)")
+@click.option("-o", "--output", metavar="OUT.npz", help="the bake to write: .npz (sdflang's "
+              "sparse grid) or .nvdb (a NanoVDB level set)")
 @click.option("--band", type=float, default=3.0, show_default=True, metavar="CELLS",
               help="keep the samples within this many cells of the surface")
 @click.option("--colors", is_flag=True, help="also keep the material colours at the samples")
@@ -134,6 +135,10 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
     if job.out.suffix.lower() not in BAKE_FORMATS:
         raise click.UsageError(f"cannot write {job.out}: a bake is written as "
                                f"{' or '.join(BAKE_FORMATS)}, by the extension of -o")
+    nvdb = job.out.suffix.lower() == ".nvdb"
+    if nvdb and job.scene.dim != 3:
+        raise click.UsageError(f"cannot write {job.out}: a NanoVDB grid is 3D; a 2D scene's "
+                               f"bake is written as .npz")
     lat = job.lattice(bounds_text, voxel, resolution)
     console = Console(quiet)
     progress = BakeProgress(console)
@@ -147,7 +152,12 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
         progress.close()
     seconds = time.perf_counter() - start
     try:
-        grid.save(job.out)
+        if nvdb:
+            from .geometry.nanovdb import write_nanovdb
+
+            write_nanovdb(job.out, grid, name=Path(job.scene.source.name).stem or "sdf")
+        else:
+            grid.save(job.out)
     except OSError as e:  # atomic.WriteError: it names the file
         raise click.UsageError(str(e)) from None
     meta = grid.meta

@@ -458,3 +458,123 @@ def test_bake_progress_line():
     p(2_000_000, 4_000_000)
     p.close()
     assert "baking  50% (2.0 of 4.0 M samples)" in stream.text
+
+
+# ------------------------------------------------------------------ NanoVDB
+# An independent reader: NanoVDB's own header code (Debian's libnanovdb-dev) reads the file,
+# validates it (layout, pointers, checksum) and answers values at index coordinates.
+PROBE = r"""
+#include <nanovdb/util/IO.h>
+#include <nanovdb/util/GridValidator.h>
+#include <iostream>
+int main(int argc, char** argv) {
+    try {
+        auto handle = nanovdb::io::readGrid(argv[1]);
+        auto* grid = handle.grid<float>();
+        if (!grid) { std::cout << "not a float grid\n"; return 3; }
+        std::string err = nanovdb::GridValidator<float>::check(*grid, true);
+        std::cout << (err.empty() ? "valid" : err) << "\n";
+        std::cout << grid->tree().background() << " " << grid->activeVoxelCount() << " "
+                  << int(grid->gridClass()) << " " << grid->gridName() << "\n";
+        auto acc = grid->getAccessor();
+        std::cout.precision(17);
+        int i, j, k;
+        while (std::cin >> i >> j >> k) {
+            auto w = grid->indexToWorld(nanovdb::Vec3d(i, j, k));
+            std::cout << acc.getValue(nanovdb::Coord(i, j, k)) << " "
+                      << acc.isActive(nanovdb::Coord(i, j, k)) << " "
+                      << w[0] << " " << w[1] << " " << w[2] << "\n";
+        }
+    } catch (const std::exception& e) { std::cout << "error " << e.what() << "\n"; return 2; }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="session")
+def nanovdb_reader(tmp_path_factory):
+    import shutil
+    import subprocess
+
+    header = "/usr/include/nanovdb/NanoVDB.h"
+    if not os.path.exists(header) or shutil.which("g++") is None:
+        pytest.skip("no NanoVDB headers (apt-get install libnanovdb-dev) or no g++")
+    d = tmp_path_factory.mktemp("nanovdb")
+    (d / "probe.cpp").write_text(PROBE)
+    r = subprocess.run(["g++", "-O1", "-std=c++17", str(d / "probe.cpp"), "-o",
+                        str(d / "probe")], capture_output=True, text=True)
+    if r.returncode:
+        pytest.skip(f"the NanoVDB probe does not build here: {r.stderr[-500:]}")
+
+    def read(path, coords):
+        text = "\n".join(" ".join(str(int(x)) for x in c) for c in coords)
+        out = subprocess.run([str(d / "probe"), str(path)], input=text, capture_output=True,
+                             text=True, check=True).stdout.split("\n")
+        bg, active, cls, name = out[1].split()
+        rows = np.array([[float(x) for x in line.split()] for line in out[2:] if line.strip()])
+        return out[0], float(bg), int(active), int(cls), name, rows.reshape(-1, 5)
+
+    return read
+
+
+@pytest.mark.parametrize("text", [SHAPES, "translate(0, 0, 0) box((2, 1.9, 1.8));"])
+def test_nanovdb_is_read_back_by_nanovdb(tmp_path, nanovdb_reader, text):
+    from sdflang.geometry.nanovdb import write_nanovdb
+
+    s = scene(text)
+    grid = s.bake(resolution=40, bounds=BOX3, band=2, backend="python")
+    path = tmp_path / "g.nvdb"
+    write_nanovdb(path, grid, name="shapes")
+    lat = grid.lattice
+    full = expanded(grid)
+    everywhere = np.argwhere(np.ones(full.shape, bool))  # every sample of every brick
+    status, bg, active, cls, name, rows = nanovdb_reader(path, everywhere)
+    assert status == "valid" and name == "shapes" and cls == 1  # a level set
+    limit = np.float32(grid.band * lat.h)
+    assert bg == pytest.approx(float(limit), rel=1e-6)
+    values = rows[:, 0].reshape(full.shape)
+    assert np.allclose(values, full, rtol=1e-7, atol=0)  # printed with 17 digits
+    assert active == np.count_nonzero(np.abs(grid.values) < limit)
+    assert np.array_equal(rows[:, 1].reshape(full.shape).astype(bool), np.abs(full) < limit)
+    world = np.asarray(lat.origin) + lat.h * everywhere
+    assert np.allclose(rows[:, 2:], world, atol=1e-12)
+    # past the lattice: the background
+    past = [(BRICK * n + 5, 0, 0) for n in lat.bricks[:1]] + [(-3, -40, 7000)]
+    _, _, _, _, _, rows = nanovdb_reader(path, past)
+    assert np.all(rows[:, 0] == np.float32(limit))
+    # and the reader is a real check: a byte changed in the root's records fails it
+    data = bytearray(path.read_bytes())
+    data[16 + 176 + len(b"shapes") + 1 + 672 + 64 + 8] ^= 0x10
+    path.write_bytes(bytes(data))
+    assert nanovdb_reader(path, [])[0] != "valid"
+
+
+def test_nanovdb_validate_accepts_it(tmp_path):
+    import shutil
+    import subprocess
+
+    if shutil.which("nanovdb_validate") is None:
+        pytest.skip("no nanovdb_validate (apt-get install libnanovdb-tools)")
+    from sdflang.geometry.nanovdb import write_nanovdb
+
+    path = tmp_path / "g.nvdb"
+    write_nanovdb(path, scene().bake(resolution=32, bounds=BOX3, backend="python"))
+    r = subprocess.run(["nanovdb_validate", "-v", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0 and "passed" in r.stdout, r.stdout + r.stderr
+    r = subprocess.run(["nanovdb_print", "-l", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0 and "float" in r.stdout and "SDF" in r.stdout, r.stdout
+
+
+def test_cli_bake_writes_nanovdb(capsys, tmp_path, scene_file):
+    out = tmp_path / "b.nvdb"
+    rc, _, err = cli(capsys, "bake", scene_file, "-o", out, "--resolution", 24,
+                     "--backend", "python")
+    assert rc == 0, err
+    data = out.read_bytes()
+    assert data[:8] == b"NanoVDB0" and int.from_bytes(data[12:14], "little") == 1
+    assert f"{out}: " in err and " bricks, " in err
+    flat = tmp_path / "flat.sdf"
+    flat.write_text(CIRCLE)
+    rc, _, err = cli(capsys, "bake", flat, "-o", tmp_path / "f.nvdb", "--backend", "python")
+    assert rc == 2 and "a NanoVDB grid is 3D" in err
+    assert not (tmp_path / "f.nvdb").exists()
