@@ -19,7 +19,7 @@ Every array of the file:
 | `sides` | int8 (bricks…) | over every brick: 0 kept, -1 dropped inside, +1 dropped outside |
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
-| `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake) |
+| `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
 
