@@ -117,7 +117,7 @@ class BakeProgress(Progress):
 
 @cli.command()
 @click.argument("scene")
-@click.option("-o", "--output", metavar="OUT.npz", help="the bake to write: .npz (sdflang's "
+@click.option("-o", "--output", metavar="OUT.npz|OUT.nvdb", help="the bake to write: .npz (sdflang's "
               "sparse grid) or .nvdb (a NanoVDB level set)")
 @click.option("--band", type=float, default=3.0, show_default=True, metavar="CELLS",
               help="keep the samples within this many cells of the surface")
@@ -151,6 +151,12 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
     finally:
         progress.close()
     seconds = time.perf_counter() - start
+    if not len(grid.coords):
+        side = "inside the shapes" if (grid.sides < 0).all() else "outside the shapes"
+        raise _SceneFailed([dg.UsageErr(None, f"the bake is empty: no surface comes within "
+                                       f"{band:g} cells of the box's samples (it is all "
+                                       f"{side})", help="check --bounds: the box must meet "
+                                       "the shapes' surface")])
     try:
         if nvdb:
             from .geometry.nanovdb import write_nanovdb

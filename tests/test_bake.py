@@ -578,3 +578,19 @@ def test_cli_bake_writes_nanovdb(capsys, tmp_path, scene_file):
     rc, _, err = cli(capsys, "bake", flat, "-o", tmp_path / "f.nvdb", "--backend", "python")
     assert rc == 2 and "a NanoVDB grid is 3D" in err
     assert not (tmp_path / "f.nvdb").exists()
+
+
+def test_cli_bake_refuses_an_empty_bake(capsys, tmp_path, scene_file):
+    out = tmp_path / "e.npz"
+    rc, _, err = cli(capsys, "bake", scene_file, "-o", out, "--bounds", "5,5,5,6,6,6",
+                     "--resolution", 16, "--backend", "python")
+    assert rc == 2 and "the bake is empty" in err and "all outside the shapes" in err, err
+    assert not out.exists()
+    rc, _, err = cli(capsys, "bake", scene_file, "-o", out, "--bounds",
+                     "0.5,-0.2,-0.1,0.7,0,0.1", "--resolution", 16, "--band", 1,
+                     "--backend", "python")
+    assert rc == 2 and "all inside the shapes" in err, err
+    assert not out.exists()
+    # the API gives the empty grid (a valid one: it says which side the box is on)
+    grid = scene().bake(resolution=16, bounds=((5,) * 3, (6,) * 3), backend="python")
+    assert len(grid.coords) == 0 and np.all(grid.sides == 1)

@@ -51,7 +51,7 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
         values[start:start + len(part)] = field.lattice(lat.brick_origins(part), h, BRICK)
         if progress is not None:
             progress((start + len(part)) * BRICK ** dim, total)
-    flat = values.reshape(len(values), -1)
+    flat = values.reshape(len(values), BRICK ** dim)
     near = np.any(np.abs(flat) <= limit, axis=1)
     above, below = np.all(flat > 0, axis=1), np.all(flat < 0, axis=1)
     keep = near | ~(above | below)  # a brick far on both sides (only if L > 1) is kept
