@@ -162,8 +162,8 @@ def nanovdb_bytes(grid: SparseGrid, name: str = "sdf") -> bytes:
     leaf_order = [r for k in lower_keys for r in sorted(lowers[k])]
     leaf_row = {r: i for i, r in enumerate(leaf_order)}
 
-    upper_size, upper_table = internal_bytes(UPPER)
-    lower_size, lower_table = internal_bytes(LOWER)
+    upper_size = internal_bytes(UPPER)[0]
+    lower_size = internal_bytes(LOWER)[0]
     root_at = GRID_BYTES + TREE_BYTES
     upper_at = root_at + ROOT_BYTES + TILE_BYTES * len(uppers)
     lower_at = upper_at + upper_size * len(uppers)
