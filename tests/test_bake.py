@@ -498,7 +498,9 @@ def nanovdb_reader(tmp_path_factory):
 
     header = "/usr/include/nanovdb/NanoVDB.h"
     if not os.path.exists(header) or shutil.which("g++") is None:
-        pytest.skip("no NanoVDB headers (apt-get install libnanovdb-dev) or no g++")
+        # .ci/run installs them: under CI their absence is a failure, not a skip
+        (pytest.fail if os.environ.get("CI") else pytest.skip)(
+            "no NanoVDB headers (apt-get install libnanovdb-dev) or no g++")
     d = tmp_path_factory.mktemp("nanovdb")
     (d / "probe.cpp").write_text(PROBE)
     r = subprocess.run(["g++", "-O1", "-std=c++17", str(d / "probe.cpp"), "-o",
@@ -554,7 +556,8 @@ def test_nanovdb_validate_accepts_it(tmp_path):
     import subprocess
 
     if shutil.which("nanovdb_validate") is None:
-        pytest.skip("no nanovdb_validate (apt-get install libnanovdb-tools)")
+        (pytest.fail if os.environ.get("CI") else pytest.skip)(
+            "no nanovdb_validate (apt-get install libnanovdb-tools)")
     from sdflang.geometry.nanovdb import write_nanovdb
 
     path = tmp_path / "g.nvdb"
