@@ -34,8 +34,9 @@ class Lattice:
 
     @property
     def bricks(self) -> tuple:
-        """Bricks along each axis (the last may reach past the last sample)."""
-        return tuple(-(-(s - 1) // BRICK) for s in self.samples)
+        """Bricks along each axis: enough that every sample is one of a brick's own (the last
+        brick may reach past the last sample, and hold no cell)."""
+        return tuple(-(-s // BRICK) for s in self.samples)
 
     @property
     def cells(self) -> tuple:
