@@ -1,0 +1,309 @@
+"""The outlines of a 2D scene by marching squares on the sparse lattice (docs/geometry.md,
+"Contours").
+
+1. The quadtree descent (lattice.descend, with the field cut by the box) keeps the tiles (bricks
+   of 8x8 cells) near the outline; their 9x9 corner values are sampled (brick_values), and a
+   sample that several tiles share takes one tile's value in all of them (`_share`), so that
+   neighbouring tiles always agree on which side of the outline it is.
+2. Marching squares, vectorised over the cells the outline crosses: a sample is inside when its
+   value is < 0 (a value of exactly 0 counts as outside). A saddle cell (two opposite corners
+   inside, the other two outside) is resolved by the exact (cut) field at the cell's centre:
+   if the centre is inside, the two inside corners are joined through it.
+3. One point per lattice edge the outline crosses, shared by the two cells beside it (a global
+   edge key): first by linear interpolation, then refined along the edge by regula falsi
+   (the Illinois variant) on the exact cut field until |f| <= TOLERANCE * h.
+4. Every segment leaves the inside on its left, so the segments chain into closed polylines
+   counter-clockwise around the inside and clockwise around holes. The chaining is vectorised
+   too: the successor of every point is one array, its cycles are labelled by pointer jumping
+   (the smallest point index of each cycle) and each point's place in its cycle is found by
+   list ranking.
+5. Colours: the material just inside each outer path (at the midpoint between the path's
+   point with the deepest inside sample and that sample); a hole takes the colour of the
+   outline directly around it, so that every filled region is one colour (the SVG writer's
+   even-odd fill depends on it).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .lattice import BRICK, Lattice, brick_values, descend
+from .types import Contours
+
+BAND = 1.0  # cells of margin around the outline in the descent (float32's error, and more)
+TOLERANCE = 1e-3  # refine each point until |f| <= TOLERANCE * h
+MAX_STEPS = 8  # regula falsi steps at most
+
+# The corners of a cell (i, j) counter-clockwise, and its edges: edge k joins the samples
+# EDGE_CORNERS[k] (from the lower sample index to the higher); bit k of a cell's case is set
+# when corner k is inside.
+CORNERS = ((0, 0), (1, 0), (1, 1), (0, 1))
+EDGE_CORNERS = ((0, 1), (1, 2), (3, 2), (0, 3))  # bottom, right, top, left
+_MID = np.array([(0.5, 0.0), (1.0, 0.5), (0.5, 1.0), (0.0, 0.5)])
+
+
+def _segments_table() -> np.ndarray:
+    """SEGMENTS[case, centre_inside] = up to two segments (edge_from, edge_to), -1 where
+    none: each one leaves the inside corners on its left."""
+    table = np.full((16, 2, 2, 2), -1, dtype=np.int8)
+    for case in range(16):
+        inside = [bool(case >> k & 1) for k in range(4)]
+        crossed = [k for k, (a, b) in enumerate(EDGE_CORNERS) if inside[a] != inside[b]]
+        for centre in (False, True):
+            if len(crossed) == 2:
+                pairs = [tuple(crossed)]
+            elif len(crossed) == 4:  # a saddle: cut off the corners on the centre's other side
+                pairs = [tuple(k for k in range(4) if c in EDGE_CORNERS[k])
+                         for c in range(4) if inside[c] != centre]
+            else:
+                pairs = []
+            for s, (a, b) in enumerate(pairs):
+                # a corner that the segment cuts off, or any inside corner: on the left if inside
+                c = next(c for c in range(4) if c in EDGE_CORNERS[a] and c in EDGE_CORNERS[b]) \
+                    if len(crossed) == 4 else next(c for c in range(4) if inside[c])
+                d = _MID[b] - _MID[a]
+                r = np.array(CORNERS[c]) - _MID[a]
+                left = d[0] * r[1] - d[1] * r[0] > 0
+                if left != inside[c]:
+                    a, b = b, a
+                table[case, int(centre), s] = (a, b)
+    return table
+
+
+SEGMENTS = _segments_table()
+
+
+def contours(field, lat: Lattice, progress=None) -> Contours:
+    """The closed outlines of the 2D `field` over the lattice `lat` (the field cut by the box,
+    so a shape the box cuts is closed on it). `progress(done, total)` is called after each
+    phase. An empty result (no outline in the box) has no paths; the caller decides."""
+    if field.dim != 2 or lat.dim != 2:
+        raise ValueError("contours are made of 2D fields")
+    clock = time.perf_counter
+    start, evals0 = clock(), field.evaluations
+    h = lat.h
+    origin = np.asarray(lat.origin, dtype=np.float64)
+    times = {}
+
+    def phase(name, t0, done):
+        times[name] = clock() - t0
+        if progress is not None:
+            progress(done, 5)
+        return clock()
+
+    t = start
+    coords = descend(field, lat, BAND, clip=True)
+    t = phase("descend", t, 1)
+    values = brick_values(field, lat, coords, n=BRICK + 1, clip=True).astype(np.float64)
+    _share(coords, values, lat.bricks)
+    t = phase("values", t, 2)
+
+    # ---- the cells the outline crosses, their cases and segments
+    ins = values < 0
+    case = (ins[:, :-1, :-1].view(np.uint8) | ins[:, 1:, :-1].view(np.uint8) << 1
+            | ins[:, 1:, 1:].view(np.uint8) << 2 | ins[:, :-1, 1:].view(np.uint8) << 3)
+    m, i, j = np.nonzero((case != 0) & (case != 15))
+    case = case[m, i, j]
+    gx = BRICK * coords[m, 0].astype(np.int64) + i
+    gy = BRICK * coords[m, 1].astype(np.int64) + j
+    corner = np.stack([values[m, i + a, j + b] for a, b in CORNERS], axis=1)  # (C, 4)
+    saddle = np.nonzero((case == 5) | (case == 10))[0]
+    centre = np.zeros(len(case), dtype=np.int64)
+    if len(saddle):
+        c = origin + h * (np.stack([gx[saddle], gy[saddle]], axis=1) + 0.5)
+        centre[saddle] = _cut(field, lat, c) < 0
+    stride = BRICK * lat.bricks[1] + 2
+    edge_key = np.stack([2 * (gx * stride + gy), 2 * ((gx + 1) * stride + gy) + 1,
+                         2 * (gx * stride + gy + 1), 2 * (gx * stride + gy) + 1], axis=1)
+    edge_values = np.stack([corner[:, list(e)] for e in EDGE_CORNERS], axis=1)  # (C, 4, 2)
+    seg = SEGMENTS[case, centre]  # (C, 2 segments, 2 ends)
+    cell, slot = np.nonzero(seg[:, :, 0] >= 0)
+    ends = seg[cell, slot].astype(np.int64)  # (S, 2) edge numbers
+    keys = edge_key[cell[:, None], ends]  # (S, 2)
+    t = phase("cells", t, 3)
+
+    # ---- one point per crossed edge, refined on the exact field
+    unique, first, inverse = np.unique(keys.ravel(), return_index=True, return_inverse=True)
+    src = first // 2
+    ev = edge_values[cell[src], ends.ravel()[first]]  # (P, 2) values at the edge's two samples
+    base = unique >> 1
+    a = origin + h * np.stack([base // stride, base % stride], axis=1)
+    step = np.where((unique & 1)[:, None] == 0, (h, 0.0), (0.0, h))
+    tt = _refine(field, lat, a, step, ev[:, 0], ev[:, 1])
+    points = a + tt[:, None] * step
+    t = phase("points", t, 4)
+
+    # ---- chain the segments into closed paths, and their colours
+    seg_pts = inverse.reshape(-1, 2)
+    paths, order, label = _chain(seg_pts[:, 0], seg_pts[:, 1], points)
+    deep = np.minimum(ev[:, 0], ev[:, 1])
+    inner = np.where((ev[:, 0] < 0)[:, None], a, a + step)
+    colors = _colors(field, paths, points, order, label, deep, inner)
+    times["chain"] = clock() - t
+    if progress is not None:
+        progress(5, 5)
+    stats = {"tiles": int(len(coords)), "cells": int(len(case)), "saddles": int(len(saddle)),
+             "points": int(sum(len(p) for p in paths)), "paths": len(paths),
+             "evaluations": int(field.evaluations - evals0), "seconds": clock() - start,
+             "phases": times}
+    return Contours(paths, colors, (lat.lo, lat.hi), stats=stats)
+
+
+def _cut(field, lat: Lattice, p: np.ndarray) -> np.ndarray:
+    """The field cut by the box at points (N, 2), float64."""
+    return np.maximum(field.distance(p).astype(np.float64), lat.box_distance(p))
+
+
+def _share(coords: np.ndarray, v: np.ndarray, bricks: tuple) -> None:
+    """Give every sample that several tiles hold one value in all of them: its own tile's (the
+    one holding it at [0, 0]-side indices 0..7) when that tile is kept, else, for a tile
+    corner, the next kept one in a fixed order. In place on v (M, 9, 9)."""
+    if not len(coords):
+        return
+    ny = bricks[1] + 2
+    key = (coords[:, 0].astype(np.int64) + 1) * ny + coords[:, 1] + 1  # ascending (lexsorted)
+
+    def look(dx, dy):
+        k = key + dx * ny + dy
+        idx = np.minimum(np.searchsorted(key, k), len(key) - 1)
+        found = key[idx] == k
+        return np.nonzero(found)[0], idx[found]
+
+    row0, col0, r8c0 = v[:, 0, :].copy(), v[:, :, 0].copy(), v[:, 8, 0].copy()
+    me, nb = look(1, 0)
+    v[me, 8, 1:8] = row0[nb, 1:8]
+    me, nb = look(0, 1)
+    v[me, 1:8, 8] = col0[nb, 1:8]
+    v[me, 0, 8] = row0[nb, 0]
+    for (dx, dy), src in (((1, -1), row0[:, 8]), ((1, 0), row0[:, 0])):  # the corner [8, 0]
+        me, nb = look(dx, dy)
+        v[me, 8, 0] = src[nb]
+    for (dx, dy), src in (((0, 1), r8c0), ((1, 0), row0[:, 8]), ((1, 1), row0[:, 0])):  # [8, 8]
+        me, nb = look(dx, dy)
+        v[me, 8, 8] = src[nb]
+
+
+def _refine(field, lat, a, step, fa, fb) -> np.ndarray:
+    """The parameter t in [0, 1] of the outline's point on each edge a + t * step, whose values
+    at its ends fa, fb have opposite sides (< 0 and >= 0): regula falsi (Illinois) on the
+    cut field from the linear interpolation."""
+    t0, t1 = np.zeros(len(a)), np.ones(len(a))
+    f0, f1 = fa.copy(), fb.copy()
+    best = np.where(np.abs(f0) <= np.abs(f1), 0.0, 1.0)
+    best_f = np.minimum(np.abs(f0), np.abs(f1))
+    side = np.zeros(len(a), dtype=np.int8)  # which end moved last: -1 t0, +1 t1
+    active = np.nonzero(best_f > TOLERANCE * lat.h)[0]
+    for _ in range(MAX_STEPS):
+        if not len(active):
+            break
+        g0, g1 = f0[active], f1[active]
+        t = np.clip((t0[active] * g1 - t1[active] * g0) / (g1 - g0), 0.0, 1.0)
+        f = _cut(field, lat, a[active] + t[:, None] * step[active])
+        better = np.abs(f) < best_f[active]
+        best[active[better]], best_f[active[better]] = t[better], np.abs(f[better])
+        low = (f < 0) == (g0 < 0)  # replaces the end on the same side
+        lo, hi = active[low], active[~low]
+        t0[lo], f0[lo] = t[low], f[low]
+        t1[hi], f1[hi] = t[~low], f[~low]
+        f1[lo[side[lo] == -1]] *= 0.5  # the same end twice: halve the other's value
+        f0[hi[side[hi] == 1]] *= 0.5
+        side[lo], side[hi] = -1, 1
+        active = active[np.abs(f) > TOLERANCE * lat.h]
+    return best
+
+
+def _chain(start: np.ndarray, end: np.ndarray, points: np.ndarray):
+    """The closed paths of the segments start[s] -> end[s] (point indices; every point starts
+    one segment and ends one): (paths, order, label) — the list of (K, 2) arrays, the point
+    indices in path order, and each ordered point's path number."""
+    n = len(points)
+    if not n:
+        return [], np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if (np.bincount(start, minlength=n) != 1).any() or (np.bincount(end, minlength=n) != 1).any():
+        raise RuntimeError("the contour's segments do not close (an internal error)")
+    nxt = np.empty(n, dtype=np.int64)
+    nxt[start] = end
+    # label each cycle by its smallest point index (pointer jumping)
+    label, jump = np.arange(n), nxt.copy()
+    while True:
+        new = np.minimum(label, label[jump])
+        if np.array_equal(new, label):
+            break
+        label, jump = new, jump[jump]
+    ids = np.arange(n)
+    # cut each cycle before its smallest point; rank every point by its distance to the cut
+    last = label[nxt] == nxt  # the point whose successor is its cycle's first
+    link = np.where(last, ids, nxt)
+    dist = (~last).astype(np.int64)
+    while True:
+        ahead = link[link]
+        if np.array_equal(ahead, link):
+            break
+        dist = dist + dist[link]
+        link = ahead
+    order = np.lexsort((-dist, label))
+    lab = label[order]
+    cut = np.nonzero(lab[1:] != lab[:-1])[0] + 1
+    bounds = np.concatenate([[0], cut, [n]])
+    # number the paths 0..P-1 in order of their first point; drop repeated points (a sample
+    # with the value 0 puts the points of its edges on it)
+    pts = points[order]
+    path_no = np.repeat(np.arange(len(bounds) - 1), np.diff(bounds))
+    prev = np.roll(np.arange(n), 1)
+    prev[bounds[:-1]] = bounds[1:] - 1
+    keep = ~np.all(pts == pts[prev], axis=1)
+    keep[bounds[:-1]] = True  # keep each path's first (its last may go instead)
+    paths, kept_order, kept_label = [], [], []
+    for p in range(len(bounds) - 1):
+        sl = slice(bounds[p], bounds[p + 1])
+        k = keep[sl]
+        if k.sum() >= 3:
+            paths.append(pts[sl][k])
+            kept_order.append(order[sl][k])
+            kept_label.append(np.full(int(k.sum()), len(paths) - 1))
+    if not paths:
+        return [], np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return paths, np.concatenate(kept_order), np.concatenate(kept_label)
+
+
+def signed_area(path: np.ndarray) -> float:
+    """The shoelace area of a closed polyline (> 0 counter-clockwise)."""
+    x, y = path[:, 0], path[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def contains(path: np.ndarray, q) -> bool:
+    """Whether the point q lies inside the closed polyline (crossing number)."""
+    x, y = path[:, 0], path[:, 1]
+    x2, y2 = np.roll(x, -1), np.roll(y, -1)
+    straddle = (y > q[1]) != (y2 > q[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = x + (q[1] - y) * (x2 - x) / (y2 - y)
+    return bool(np.count_nonzero(straddle & (xs > q[0])) % 2)
+
+
+def _colors(field, paths, points, order, label, deep, inner) -> np.ndarray | None:
+    """The colour (P, 3) float32 of each path: the material just inside an outer path, and the
+    colour of the outline directly around a hole."""
+    if not paths:
+        return np.zeros((0, 3), dtype=np.float32)
+    # each path's point whose inside sample is deepest, and a probe halfway to that sample
+    by = np.lexsort((deep[order], label))
+    firsts = by[np.concatenate([[True], label[by][1:] != label[by][:-1]])]
+    pick = order[firsts]
+    probe = 0.5 * (points[pick] + inner[pick])
+    colors = np.asarray(field.color(probe), dtype=np.float32).reshape(-1, 3)
+    areas = np.array([signed_area(p) for p in paths])
+    lo = np.array([p.min(axis=0) for p in paths])
+    hi = np.array([p.max(axis=0) for p in paths])
+    outer = np.nonzero(areas > 0)[0]
+    for hole in np.nonzero(areas < 0)[0]:
+        around = outer[np.all(lo[outer] <= lo[hole], axis=1) & np.all(hi[outer] >= hi[hole], axis=1)
+                       & (areas[outer] > -areas[hole])]
+        for o in around[np.argsort(areas[around])]:
+            if contains(paths[o], paths[hole][0]):
+                colors[hole] = colors[o]
+                break
+    return colors
+
