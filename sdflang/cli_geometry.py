@@ -101,3 +101,71 @@ class reported:
 
 
 # ---------------------------------------------------------------------------- contour
+class _Phases:
+    """The progress line of a geometry job: `contouring  60%` once it has taken a second."""
+
+    SHOW_AFTER_S = 1.0
+
+    def __init__(self, console, what: str):
+        import time
+
+        self.console, self.what, self.clock = console, what, time.perf_counter
+        self.start = self.clock()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.clock() - self.start >= self.SHOW_AFTER_S and done < total:
+            self.console.status(f"{self.what} {100 * done / total:3.0f}%")
+
+    def close(self) -> None:
+        self.console.clear_line()
+
+
+def _on(field) -> str:
+    """Where a field ran, for the closing note."""
+    if field.backend != "opencl":
+        return "python (numpy float64 oracle)"
+    from .opencl import runtime
+
+    return f"{runtime.get_runtime(field.device).describe()}, {field.engine} engine"
+
+
+@cli.command()
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.svg",
+              help="the SVG file to write")
+@geometry_options
+def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device, engine,
+            quiet):
+    """Write the closed outlines of the 2D SCENE as SVG (docs/geometry.md)."""
+    from .console import Console
+    from .geometry import svg
+    from .geometry.contour import contours
+
+    if output is not None and svg.format_of(output) is None:
+        raise click.UsageError(f"cannot write {output}: contour writes SVG, to a .svg file")
+    job = Job(scene, output, sets, "contour")
+    if job.scene.dim != 2:
+        raise click.UsageError(f"{scene} is a 3D scene: contour takes a 2D one (a 3D scene "
+                               f"makes a mesh: sdflang mesh)")
+    lat = job.lattice(bounds_text, voxel, resolution)
+    field = job.field(backend, device, engine, work=150.0 * max(lat.cells))
+    console = Console(quiet)
+    progress = _Phases(console, "contouring")
+    try:
+        with reported():
+            result = contours(field, lat, progress=progress)
+    finally:
+        progress.close()
+    if not result.paths:
+        (x0, y0), (x1, y1) = lat.lo, lat.hi
+        raise _SceneFailed([dg.UsageErr(
+            None, f"no outline in the box ({x0:g},{y0:g})-({x1:g},{y1:g}): the scene is "
+                  f"outside it everywhere sampled", help="check --bounds (X0,Y0,X1,Y1)")])
+    for w in result.warnings:
+        console.diagnostic(w)
+    svg.write_svg(job.out, result)
+    st = result.stats
+    console.note(f"{job.out}: {st['paths']} paths, {st['points']} points, "
+                 f"{lat.cells[0]}x{lat.cells[1]} cells of {lat.h:.3g}, {st['seconds']:.2f} s "
+                 f"on {_on(field)}")
+    return 0

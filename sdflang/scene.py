@@ -166,6 +166,35 @@ class Scene:
         return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
                       device=device, engine=engine, **settings).rgba
 
+    def contours(self, voxel: float | None = None, resolution: int | None = None, bounds=None,
+                 params: dict | None = None, backend: str = "opencl", device: str | None = None,
+                 engine: str | None = None, progress=None):
+        """The closed outlines of a 2D scene (`geometry.types.Contours`: paths counter-clockwise
+        around the inside, clockwise around holes, with the colour inside each), by marching
+        squares over the cells near the outline (docs/geometry.md, "Contours").
+
+        The box is `bounds` ((x0, y0), (x1, y1)), else the scene's own box grown by 2 cells; the
+        cell size is `voxel`, or the box's longest side over `resolution` cells (default 1024);
+        `params`, `backend`, `device` and `engine` are those of `render`; `progress(done,
+        total)` is called after each phase. A 3D scene, an unbounded one without `bounds`, or a
+        bad size raise SdfError; no outline in the box gives no paths."""
+        self._need_root()
+        if self.dim != 2:
+            raise dg.SdfError([dg.UsageErr(None, "contours are made of 2D scenes; this scene "
+                                           "is 3D", help="a 3D scene makes a mesh "
+                                           "(sdflang mesh)")])
+        if backend not in BACKENDS:
+            _unavailable(backend)
+        from .field import field_of
+        from .geometry.contour import contours
+        from .geometry.job import job_lattice
+
+        lat = job_lattice(self, bounds, voxel=voxel, resolution=resolution)
+        # a rough count of the points the job evaluates: tiles two deep along a few box sides
+        work = 150.0 * max(lat.cells)
+        field = field_of(self, params, backend, device=device, engine=engine, work=work)
+        return contours(field, lat, progress=progress)
+
     def opencl_source(self) -> str:
         """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the
         library, this scene's functions, the tracer and the kernels, with a header saying how a

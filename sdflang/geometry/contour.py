@@ -143,7 +143,7 @@ def contours(field, lat: Lattice, progress=None) -> Contours:
     times["chain"] = clock() - t
     if progress is not None:
         progress(5, 5)
-    stats = {"tiles": int(len(coords)), "cells": int(len(case)), "saddles": int(len(saddle)),
+    stats = {"voxel": h, "tiles": int(len(coords)), "cells": int(len(case)), "saddles": int(len(saddle)),
              "points": int(sum(len(p) for p in paths)), "paths": len(paths),
              "evaluations": int(field.evaluations - evals0), "seconds": clock() - start,
              "phases": times}
