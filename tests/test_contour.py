@@ -90,6 +90,12 @@ def test_a_shape_cut_by_the_box_is_closed_on_it():
     p = c.paths[0]
     assert p[:, 0].min() == pytest.approx(0, abs=0.01 * lat.h)  # along the box's left side
     assert signed_area(p) == pytest.approx(math.pi / 2, rel=5e-3)
+    # a lattice line just inside the box's side (0.03 cells): the cut field is flat along its
+    # inside part, where regula falsi alone stops short of the tolerance
+    scene, field, lat, c = _oracle("translate((0, -1.5)) circle(0.6);", resolution=100,
+                                   bounds=((-0.3, -2), (3, 1.4)))
+    assert (lat.origin[0] + lat.h - (-0.3)) / lat.h == pytest.approx(0.0294, abs=1e-3)
+    _check_closed_and_on(c, field, lat)
 
 
 def _saddle_lattice():

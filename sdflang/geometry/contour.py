@@ -31,9 +31,13 @@ import numpy as np
 from .lattice import BRICK, Lattice, brick_values, descend
 from .types import Contours
 
-BAND = 1.0  # cells of margin around the outline in the descent (float32's error, and more)
+# the descent's band: none is needed, since a tile with a crossed edge holds a zero of the cut
+# field (on the edge), so the value at its centre is within L times its half-diagonal (and the
+# descent allows for float32's error itself)
+BAND = 0.0
 TOLERANCE = 1e-3  # refine each point until |f| <= TOLERANCE * h
-MAX_STEPS = 8  # regula falsi steps at most
+SECANT_STEPS = 4  # regula falsi steps, then bisection for the points not yet within TOLERANCE
+MAX_STEPS = 16  # (the cut field can be flat along an edge next to the box: secants crawl there)
 
 # The corners of a cell (i, j) counter-clockwise, and its edges: edge k joins the samples
 # EDGE_CORNERS[k] (from the lower sample index to the higher); bit k of a cell's case is set
@@ -124,7 +128,7 @@ def contours(field, lat: Lattice, progress=None) -> Contours:
     t = phase("cells", t, 3)
 
     # ---- one point per crossed edge, refined on the exact field
-    unique, first, inverse = np.unique(keys.ravel(), return_index=True, return_inverse=True)
+    unique, first, inverse = _unique(keys.ravel())
     src = first // 2
     ev = edge_values[cell[src], ends.ravel()[first]]  # (P, 2) values at the edge's two samples
     base = unique >> 1
@@ -148,6 +152,20 @@ def contours(field, lat: Lattice, progress=None) -> Contours:
              "evaluations": int(field.evaluations - evals0), "seconds": clock() - start,
              "phases": times}
     return Contours(paths, colors, (lat.lo, lat.hi), stats=stats)
+
+
+def _unique(keys: np.ndarray):
+    """np.unique(keys, return_index=True, return_inverse=True) without its stable sort (any
+    occurrence serves as the first: both cells beside an edge hold the same values)."""
+    perm = np.argsort(keys)
+    ks = keys[perm]
+    new = np.empty(len(ks), dtype=bool)
+    new[:1] = True
+    np.not_equal(ks[1:], ks[:-1], out=new[1:])
+    ids = np.cumsum(new) - 1
+    inverse = np.empty(len(ks), dtype=np.int64)
+    inverse[perm] = ids
+    return ks[new], perm[new], inverse
 
 
 def _cut(field, lat: Lattice, p: np.ndarray) -> np.ndarray:
@@ -187,18 +205,21 @@ def _share(coords: np.ndarray, v: np.ndarray, bricks: tuple) -> None:
 def _refine(field, lat, a, step, fa, fb) -> np.ndarray:
     """The parameter t in [0, 1] of the outline's point on each edge a + t * step, whose values
     at its ends fa, fb have opposite sides (< 0 and >= 0): regula falsi (Illinois) on the
-    cut field from the linear interpolation."""
+    cut field from the linear interpolation, then bisection where that has not converged."""
     t0, t1 = np.zeros(len(a)), np.ones(len(a))
     f0, f1 = fa.copy(), fb.copy()
     best = np.where(np.abs(f0) <= np.abs(f1), 0.0, 1.0)
     best_f = np.minimum(np.abs(f0), np.abs(f1))
     side = np.zeros(len(a), dtype=np.int8)  # which end moved last: -1 t0, +1 t1
     active = np.nonzero(best_f > TOLERANCE * lat.h)[0]
-    for _ in range(MAX_STEPS):
+    for k in range(MAX_STEPS):
         if not len(active):
             break
         g0, g1 = f0[active], f1[active]
-        t = np.clip((t0[active] * g1 - t1[active] * g0) / (g1 - g0), 0.0, 1.0)
+        if k < SECANT_STEPS:
+            t = np.clip((t0[active] * g1 - t1[active] * g0) / (g1 - g0), 0.0, 1.0)
+        else:
+            t = 0.5 * (t0[active] + t1[active])
         f = _cut(field, lat, a[active] + t[:, None] * step[active])
         better = np.abs(f) < best_f[active]
         best[active[better]], best_f[active[better]] = t[better], np.abs(f[better])
@@ -289,9 +310,10 @@ def _colors(field, paths, points, order, label, deep, inner) -> np.ndarray | Non
     if not paths:
         return np.zeros((0, 3), dtype=np.float32)
     # each path's point whose inside sample is deepest, and a probe halfway to that sample
-    by = np.lexsort((deep[order], label))
-    firsts = by[np.concatenate([[True], label[by][1:] != label[by][:-1]])]
-    pick = order[firsts]
+    d = deep[order]
+    starts = np.flatnonzero(np.concatenate([[True], label[1:] != label[:-1]]))
+    least = np.repeat(np.minimum.reduceat(d, starts), np.diff(np.append(starts, len(d))))
+    pick = order[np.minimum.reduceat(np.where(d == least, np.arange(len(d)), len(d)), starts)]
     probe = 0.5 * (points[pick] + inner[pick])
     colors = np.asarray(field.color(probe), dtype=np.float32).reshape(-1, 3)
     areas = np.array([signed_area(p) for p in paths])
