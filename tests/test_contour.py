@@ -131,6 +131,21 @@ def test_a_saddle_is_decided_by_the_exact_field_not_the_corners_mean():
     _check_closed_and_on(out, field, lat)
 
 
+def test_samples_on_the_outline_put_no_point_twice():
+    # f = x + y - 0.25 is exactly 0 at samples such as (0.125, 0.125): the two edges from its
+    # inside neighbours both end there; the path keeps the point once
+    field = Formula(lambda x, y: x + y - 0.25)
+    lat = _saddle_lattice()
+    assert field.distance(np.array([(0.125, 0.125)]))[0] == 0
+    out = contours(field, lat)
+    assert len(out.paths) == 1
+    p = out.paths[0]
+    assert np.all(np.any(p != np.roll(p, 1, axis=0), axis=1))
+    assert np.any(np.all(p == (0.125, 0.125), axis=1))
+    _check_closed_and_on(out, field, lat)
+    assert signed_area(p) > 0
+
+
 def test_chaining_orders_every_cycle_from_its_smallest_point():
     rng = np.random.default_rng(1)
     cycles = [[0, 5, 2, 7], [1, 3, 6], [4, 9, 8]]

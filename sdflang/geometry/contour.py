@@ -243,49 +243,52 @@ def _chain(start: np.ndarray, end: np.ndarray, points: np.ndarray):
         return [], np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     if (np.bincount(start, minlength=n) != 1).any() or (np.bincount(end, minlength=n) != 1).any():
         raise RuntimeError("the contour's segments do not close (an internal error)")
-    nxt = np.empty(n, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int32)  # int32 halves the memory the jumps walk
     nxt[start] = end
+    ids = np.arange(n, dtype=np.int32)
     # label each cycle by its smallest point index (pointer jumping)
-    label, jump = np.arange(n), nxt.copy()
+    label, jump = ids, nxt
     while True:
         new = np.minimum(label, label[jump])
         if np.array_equal(new, label):
             break
         label, jump = new, jump[jump]
-    ids = np.arange(n)
     # cut each cycle before its smallest point; rank every point by its distance to the cut
     last = label[nxt] == nxt  # the point whose successor is its cycle's first
     link = np.where(last, ids, nxt)
-    dist = (~last).astype(np.int64)
+    dist = (~last).astype(np.int32)
     while True:
         ahead = link[link]
         if np.array_equal(ahead, link):
             break
         dist = dist + dist[link]
         link = ahead
-    order = np.lexsort((-dist, label))
-    lab = label[order]
-    cut = np.nonzero(lab[1:] != lab[:-1])[0] + 1
-    bounds = np.concatenate([[0], cut, [n]])
-    # number the paths 0..P-1 in order of their first point; drop repeated points (a sample
-    # with the value 0 puts the points of its edges on it)
+    # place every point: its cycle's offset (cycles in order of their smallest point) plus its
+    # place from the cycle's start
+    roots = np.flatnonzero(label == ids)
+    sizes = np.bincount(label, minlength=n)[roots]
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    offset = np.zeros(n, dtype=np.int64)
+    offset[roots] = bounds[:-1] + sizes - 1
+    order = np.empty(n, dtype=np.int64)
+    order[offset[label] - dist] = ids
+    # drop repeated points (a sample with the value 0 puts the points of its edges on it)
     pts = points[order]
-    path_no = np.repeat(np.arange(len(bounds) - 1), np.diff(bounds))
     prev = np.roll(np.arange(n), 1)
     prev[bounds[:-1]] = bounds[1:] - 1
     keep = ~np.all(pts == pts[prev], axis=1)
-    keep[bounds[:-1]] = True  # keep each path's first (its last may go instead)
-    paths, kept_order, kept_label = [], [], []
-    for p in range(len(bounds) - 1):
-        sl = slice(bounds[p], bounds[p + 1])
-        k = keep[sl]
-        if k.sum() >= 3:
-            paths.append(pts[sl][k])
-            kept_order.append(order[sl][k])
-            kept_label.append(np.full(int(k.sum()), len(paths) - 1))
-    if not paths:
+    first, last = bounds[:-1], bounds[1:] - 1
+    keep[first] = True  # each path's first stays, and a last equal to it goes
+    keep[last[(last > first) & np.all(pts[last] == pts[first], axis=1)]] = False
+    counts = np.add.reduceat(keep, first)
+    keep &= np.repeat(counts >= 3, sizes)  # fewer than three points enclose nothing
+    counts = counts[counts >= 3]
+    if not len(counts):
         return [], np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return paths, np.concatenate(kept_order), np.concatenate(kept_label)
+    cuts = np.cumsum(counts)[:-1]
+    paths = np.split(pts[keep], cuts)
+    label = np.repeat(np.arange(len(counts)), counts)
+    return paths, order[keep], label
 
 
 def signed_area(path: np.ndarray) -> float:
