@@ -8,7 +8,8 @@ Prints the median of --reps warm runs (after one that builds and warms everythin
 (descend: the quadtree; values: the tiles' corners; cells: the marching-squares cases and the
 saddles' centres; points: the edge points and their refinement; chain: the closed paths and
 their colours); then the same runs with the field's answers replayed from the first run, which
-is the extraction alone (the numpy work around the field). flat2d's box is not one the
+is the extraction alone (the numpy work around the field; its CPU seconds too, which a busy
+machine disturbs less than the wall clock). flat2d's box is not one the
 language can promise (a `round` of a difference), so the box is given: BOUNDS.
 """
 from __future__ import annotations
@@ -28,16 +29,18 @@ BOUNDS = "-2.8,-2.2,2.8,2.0"
 
 
 def _runs(field, lat, reps, before=None):
-    totals, phases, out = [], {}, None
+    totals, cpu, phases, out = [], [], {}, None
     for _ in range(reps):
         if before is not None:
             before()
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = contours(field, lat)
         totals.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         for k, v in out.stats["phases"].items():
             phases.setdefault(k, []).append(v)
-    return statistics.median(totals), {k: statistics.median(v) for k, v in phases.items()}, out
+    return (statistics.median(totals), statistics.median(cpu),
+            {k: statistics.median(v) for k, v in phases.items()}, out)
 
 
 def main() -> None:
@@ -56,7 +59,7 @@ def main() -> None:
     field._color = lambda p: recorded.append(color(p)) or recorded[-1]
     contours(field, lat)  # builds the program, warms the caches, records the field's answers
     field._distance, field._color = distance, color
-    total, phases, out = _runs(field, lat, a.reps)
+    total, _, phases, out = _runs(field, lat, a.reps)
     st = out.stats
     print(f"flat2d {lat.cells[0]}x{lat.cells[1]} cells of {lat.h:.4g} ({a.backend}"
           f"{', ' + field.engine + ' engine' if a.backend == 'opencl' else ''}): "
@@ -71,8 +74,8 @@ def main() -> None:
         answers = iter(recorded)
 
     field._distance = field._color = lambda p: next(answers)
-    total, phases, _ = _runs(field, lat, a.reps, before=rewind)
-    print(f"  extraction alone (field replayed): {total:.4f} s  " +
+    total, cpu, phases, _ = _runs(field, lat, a.reps, before=rewind)
+    print(f"  extraction alone (field replayed): {total:.4f} s ({cpu:.4f} CPU-s)  " +
           "  ".join(f"{k} {v:.4f}" for k, v in phases.items()))
 
 

@@ -104,33 +104,38 @@ def contours(field, lat: Lattice, progress=None) -> Contours:
     t = phase("values", t, 2)
 
     # ---- the cells the outline crosses, their cases and segments
-    ins = values < 0
-    case = (ins[:, :-1, :-1].view(np.uint8) | ins[:, 1:, :-1].view(np.uint8) << 1
-            | ins[:, 1:, 1:].view(np.uint8) << 2 | ins[:, :-1, 1:].view(np.uint8) << 3)
-    m, i, j = np.nonzero((case != 0) & (case != 15))
-    case = case[m, i, j]
+    n = BRICK + 1
+    ins = (values < 0).view(np.uint8)
+    case = (ins[:, :-1, :-1] | ins[:, 1:, :-1] << 1 | ins[:, 1:, 1:] << 2
+            | ins[:, :-1, 1:] << 3).reshape(-1)
+    crossed = np.flatnonzero((case != 0) & (case != 15))
+    case = case[crossed]
+    m, r = np.divmod(crossed, BRICK * BRICK)
+    i, j = np.divmod(r, BRICK)
+    flat = m * n * n + i * n + j  # each cell's first corner in values.ravel()
     gx = BRICK * coords[m, 0].astype(np.int64) + i
     gy = BRICK * coords[m, 1].astype(np.int64) + j
-    corner = np.stack([values[m, i + a, j + b] for a, b in CORNERS], axis=1)  # (C, 4)
-    saddle = np.nonzero((case == 5) | (case == 10))[0]
+    saddle = np.flatnonzero((case == 5) | (case == 10))
     centre = np.zeros(len(case), dtype=np.int64)
     if len(saddle):
         c = origin + h * (np.stack([gx[saddle], gy[saddle]], axis=1) + 0.5)
         centre[saddle] = _cut(field, lat, c) < 0
-    stride = BRICK * lat.bricks[1] + 2
-    edge_key = np.stack([2 * (gx * stride + gy), 2 * ((gx + 1) * stride + gy) + 1,
-                         2 * (gx * stride + gy + 1), 2 * (gx * stride + gy) + 1], axis=1)
-    edge_values = np.stack([corner[:, list(e)] for e in EDGE_CORNERS], axis=1)  # (C, 4, 2)
     seg = SEGMENTS[case, centre]  # (C, 2 segments, 2 ends)
     cell, slot = np.nonzero(seg[:, :, 0] >= 0)
     ends = seg[cell, slot].astype(np.int64)  # (S, 2) edge numbers
-    keys = edge_key[cell[:, None], ends]  # (S, 2)
+    # an edge's key: twice its first sample's global number, plus 1 for an edge along y
+    stride = BRICK * lat.bricks[1] + 2
+    first_sample = np.array([0, stride, 1, 0])[ends]  # from the cell's first corner
+    keys = 2 * ((gx * stride + gy)[cell][:, None] + first_sample) + (ends & 1)
     t = phase("cells", t, 3)
 
     # ---- one point per crossed edge, refined on the exact field
     unique, first, inverse = _unique(keys.ravel())
-    src = first // 2
-    ev = edge_values[cell[src], ends.ravel()[first]]  # (P, 2) values at the edge's two samples
+    edge = ends.ravel()[first]
+    at = flat[cell[first // 2]]
+    offset = np.array([(0, n), (n, n + 1), (1, n + 1), (0, 1)])[edge]  # EDGE_CORNERS in values
+    v = values.reshape(-1)
+    ev = np.stack([v[at + offset[:, 0]], v[at + offset[:, 1]]], axis=1)  # (P, 2) at its ends
     base = unique >> 1
     a = origin + h * np.stack([base // stride, base % stride], axis=1)
     step = np.where((unique & 1)[:, None] == 0, (h, 0.0), (0.0, h))
