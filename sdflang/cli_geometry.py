@@ -165,7 +165,8 @@ def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device
         console.diagnostic(w)
     svg.write_svg(job.out, result)
     st = result.stats
-    console.note(f"{job.out}: {st['paths']} paths, {st['points']} points, "
+    paths = f"{st['paths']} path" + ("s" if st["paths"] != 1 else "")
+    console.note(f"{job.out}: {paths}, {st['points']} points, "
                  f"{lat.cells[0]}x{lat.cells[1]} cells of {lat.h:.3g}, {st['seconds']:.2f} s "
                  f"on {_on(field)}")
     return 0

@@ -345,3 +345,19 @@ def test_a_failed_write_leaves_no_file(tmp_path, capsys, monkeypatch):
     monkeypatch.undo()
     assert rc == 2 and "No space left" in err
     assert _files(tmp_path) == ["c.sdf", "c.svg"] and out.read_text() == "old"
+
+
+def test_params_quiet_and_the_default_back_end(tmp_path, capsys, device):
+    src = tmp_path / "p.sdf"
+    src.write_text("param r = 1 in 0.5 .. 2;\ncircle(r);\n")
+    out = tmp_path / "p.svg"
+    rc, _, err = cli(capsys, "contour", src, "-o", out, "--set", "r=1.5", "--bounds",
+                     "-2,-2,2,2", "--resolution", "64", "-q")
+    assert rc == 0 and err == ""
+    (d,) = [p.get("d") for p in ET.parse(out).getroot().findall(f"{SVG}path")]
+    (ring,) = _subpaths(d)
+    # y negated: the area's sign flips; the circle of radius 1.5
+    assert -signed_area(ring) == pytest.approx(math.pi * 1.5 ** 2, rel=5e-3)
+    rc, _, err = cli(capsys, "contour", src, "-o", out, "--resolution", "64", "--bounds",
+                     "-2,-2,2,2")
+    assert rc == 0 and "engine" in err and f"{out}: 1 path, " in err
