@@ -324,9 +324,14 @@ def _colors(field, paths, points, order, label, deep, inner) -> np.ndarray | Non
     pick = order[np.minimum.reduceat(np.where(d == least, np.arange(len(d)), len(d)), starts)]
     probe = 0.5 * (points[pick] + inner[pick])
     colors = np.asarray(field.color(probe), dtype=np.float32).reshape(-1, 3)
-    areas = np.array([signed_area(p) for p in paths])
-    lo = np.array([p.min(axis=0) for p in paths])
-    hi = np.array([p.max(axis=0) for p in paths])
+    # every path's shoelace area and bounding box at once (paths in order, one after another)
+    pts = points[order]
+    ahead = np.arange(1, len(pts) + 1)
+    ahead[np.append(starts[1:], len(pts)) - 1] = starts  # each path's last joins its first
+    cross = pts[:, 0] * pts[ahead, 1] - pts[ahead, 0] * pts[:, 1]
+    areas = 0.5 * np.add.reduceat(cross, starts)
+    lo = np.minimum.reduceat(pts, starts, axis=0)
+    hi = np.maximum.reduceat(pts, starts, axis=0)
     outer = np.nonzero(areas > 0)[0]
     for hole in np.nonzero(areas < 0)[0]:
         around = outer[np.all(lo[outer] <= lo[hole], axis=1) & np.all(hi[outer] >= hi[hole], axis=1)
