@@ -11,7 +11,7 @@
    if the centre is inside, the two inside corners are joined through it.
 3. One point per lattice edge the outline crosses, shared by the two cells beside it (a global
    edge key): first by linear interpolation, then refined along the edge by regula falsi
-   (the Illinois variant) on the exact cut field until |f| <= TOLERANCE * h.
+   (the Illinois variant), then bisection, on the exact cut field until |f| <= TOLERANCE * h.
 4. Every segment leaves the inside on its left, so the segments chain into closed polylines
    counter-clockwise around the inside and clockwise around holes. The chaining is vectorised
    too: the successor of every point is one array, its cycles are labelled by pointer jumping
@@ -152,8 +152,9 @@ def contours(field, lat: Lattice, progress=None) -> Contours:
     times["chain"] = clock() - t
     if progress is not None:
         progress(5, 5)
-    stats = {"voxel": h, "tiles": int(len(coords)), "cells": int(len(case)), "saddles": int(len(saddle)),
-             "points": int(sum(len(p) for p in paths)), "paths": len(paths),
+    stats = {"voxel": h, "tiles": int(len(coords)), "cells": int(len(case)),
+             "saddles": int(len(saddle)), "points": int(sum(len(p) for p in paths)),
+             "paths": len(paths),
              "evaluations": int(field.evaluations - evals0), "seconds": clock() - start,
              "phases": times}
     return Contours(paths, colors, (lat.lo, lat.hi), stats=stats)
@@ -179,9 +180,11 @@ def _cut(field, lat: Lattice, p: np.ndarray) -> np.ndarray:
 
 
 def _share(coords: np.ndarray, v: np.ndarray, bricks: tuple) -> None:
-    """Give every sample that several tiles hold one value in all of them: its own tile's (the
-    one holding it at [0, 0]-side indices 0..7) when that tile is kept, else, for a tile
-    corner, the next kept one in a fixed order. In place on v (M, 9, 9)."""
+    """Give every sample that several tiles hold one value in all of them: that of the tile
+    that owns it (holds it among its own 8x8 samples) when that tile is kept, else, for a
+    tile's corner, that of the first kept one of the others in a fixed order (the tile below
+    the owner, then the one left of it, then the one diagonally below and left). In place on
+    v (M, 9, 9)."""
     if not len(coords):
         return
     ny = bricks[1] + 2
