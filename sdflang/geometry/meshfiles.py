@@ -178,7 +178,8 @@ COMPRESSION_3MF = zipfile.ZIP_DEFLATED, 1  # the model part: deflate, fastest le
 def _3mf_model(mesh: Mesh) -> list[bytes]:
     """The 3D/3dmodel.model part, in pieces: one object of type model, its colours (one per
     distinct 8-bit sRGB colour) a colour group of the materials extension, referred to by
-    every triangle's p1 p2 p3."""
+    every triangle's pid and p1 p2 p3 (the object's pid would do by the specification, but
+    lib3mf, the 3MF consortium's own library, reads p1 p2 p3 only beside a pid)."""
     head = (f'<?xml version="1.0" encoding="UTF-8"?>\n<model unit="millimeter" '
             f'xml:lang="en-US" xmlns="{CORE_3MF}" xmlns:m="{MATERIAL_3MF}">\n'
             '<metadata name="Application">sdflang</metadata>\n<resources>\n')
@@ -205,7 +206,7 @@ def _3mf_model(mesh: Mesh) -> list[bytes]:
     row = [b'<triangle v1="', v[0], b'" v2="', v[1], b'" v3="', v[2]]
     if colored:
         p = [text.integers(index.ravel()[mesh.faces[:, k]]) for k in range(3)]
-        row += [b'" p1="', p[0], b'" p2="', p[1], b'" p3="', p[2]]
+        row += [b'" pid="1" p1="', p[0], b'" p2="', p[1], b'" p3="', p[2]]
     parts.append(text.rows(row + [b'"/>\n'], len(mesh.faces)))
     parts.append(b"</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n"
                  b'<item objectid="2" transform="' + Y_UP_TO_Z_UP.encode() + b'"/>\n'

@@ -61,7 +61,7 @@ def hex6(values) -> Column:
     return Column(chars, np.ones((1, 6), dtype=bool))
 
 
-def decimals_for(values, limit: int = 9) -> int:
+def decimals_for(values) -> int:
     """The number of decimals for writing float32 `values` in fixed point so that the rounding
     error is at most half float32's spacing at the largest |value| (what the values can hold at
     that size); negative for values so large that whole units are below that spacing."""
@@ -70,15 +70,16 @@ def decimals_for(values, limit: int = 9) -> int:
     if top == 0.0:
         return 0
     spacing = float(np.spacing(np.float32(top)))
-    return min(limit, math.ceil(-math.log10(spacing)))
+    return math.ceil(-math.log10(spacing))
 
 
 def fixed(values, decimals: int) -> list[Column]:
     """Finite floats in fixed point with `decimals` digits after the point, trailing zeros (and
-    a point with nothing after it) dropped, "-" for negative values ("-0" never). With negative
-    `decimals`, values are rounded to units of 10**-decimals and written as `Ne<-decimals>`."""
+    a point with nothing after it) dropped, "-" for negative values ("-0" never). Outside
+    0..15 decimals (values so large or so small that the digits would not fit an int64) they
+    are rounded to units of 10**-decimals and written as `Ne<-decimals>`."""
     x = np.asarray(values, dtype=np.float64).ravel()
-    if decimals < 0:
+    if not 0 <= decimals <= 15:
         q = np.rint(x / 10.0 ** -decimals).astype(np.int64)
         return [_sign(q), _digits(np.abs(q)), literal(f"e{-decimals}".encode(), len(q))]
     q = np.rint(x * 10.0 ** decimals).astype(np.int64)
