@@ -8,7 +8,9 @@ N = 512), unit normals, and per-vertex linear colours: three materials by octant
 what a scene's mesh has), a distinct colour per vertex (`gradient`: the worst case for 3MF's
 colour group and OBJ's colour columns) or none. Each writer runs `repeat` times into a
 temporary directory (through write_mesh: atomic, as the `mesh` command writes); the table gives
-the best time and the file's size.
+the best wall-clock time, the best CPU time of the process (all its threads: the 3MF writer
+deflates in a second thread; on a shared machine the CPU time moves less than the wall clock)
+and the file's size.
 """
 from __future__ import annotations
 
@@ -65,16 +67,17 @@ def main() -> None:
     mesh = sphere(args.rows, colors=args.colors)
     print(f"mesh: {len(mesh.vertices):,} vertices, {len(mesh.faces):,} triangles, "
           f"colours: {args.colors}; best of {args.repeat}")
-    print(f"| format | seconds | MB |\n|---|---|---|")
+    print("| format | wall s | CPU s | MB |\n|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in FORMATS:
             path = Path(tmp) / f"bench.{fmt}"
-            best = float("inf")
+            wall = cpu = float("inf")
             for _ in range(args.repeat):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 write_mesh(path, mesh)
-                best = min(best, time.perf_counter() - start)
-            print(f"| {fmt} | {best:.3f} | {os.path.getsize(path) / 1e6:.1f} |")
+                wall = min(wall, time.perf_counter() - start)
+                cpu = min(cpu, time.process_time() - start_cpu)
+            print(f"| {fmt} | {wall:.3f} | {cpu:.3f} | {os.path.getsize(path) / 1e6:.1f} |")
 
 
 if __name__ == "__main__":

@@ -368,6 +368,16 @@ def test_3mf_is_deflated_and_the_same_bytes_every_time(tmp_path):
         assert z.getinfo("3D/3dmodel.model").compress_type == zipfile.ZIP_DEFLATED
 
 
+@pytest.mark.parametrize("fmt", ["obj", "3mf"])
+def test_text_made_in_chunks_is_the_text_made_at_once(tmp_path, monkeypatch, fmt):
+    mesh = colored_cube()
+    mesh.faces = np.concatenate([mesh.faces] * 3)  # 36 triangles: 6 chunks of 7
+    write_mesh(tmp_path / f"whole.{fmt}", mesh)
+    monkeypatch.setattr(meshfiles, "CHUNK", 7)
+    write_mesh(tmp_path / f"parts.{fmt}", mesh)
+    assert (tmp_path / f"whole.{fmt}").read_bytes() == (tmp_path / f"parts.{fmt}").read_bytes()
+
+
 # ---- empty meshes, bad meshes, bad names, failed writes
 
 
@@ -526,3 +536,8 @@ def test_integers_and_hex_text():
     c = np.array([0, 0xABCDEF, 0xFFFFFF, 0x010203])
     assert text.rows([text.hex6(c), b","], len(c)) == b"000000,ABCDEF,FFFFFF,010203,"
     assert text.rows([text.integers(np.zeros(0, int))], 0) == b""
+    table = text.counting(12, start=1)
+    idx = np.array([0, 11, 9, 10])
+    assert text.rows([b"<", table[idx], b">"], len(idx)) == b"<1><12><10><11>"
+    with pytest.raises(ValueError):
+        text.literal(b"a\0b")

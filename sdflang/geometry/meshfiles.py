@@ -8,14 +8,19 @@ Vertex indices fit every format: Mesh.faces is int32, so there are fewer than 2*
 from __future__ import annotations
 
 import json
+import threading
 import zipfile
 from pathlib import Path
+from queue import Queue
 
 import numpy as np
 
 from ..image import linear_to_srgb
 from . import text
 from .types import Mesh
+
+
+CHUNK = 1 << 16  # rows of text made at a time (OBJ, 3MF): the text in memory stays small
 
 
 def _facet_normals(tri: np.ndarray) -> np.ndarray:
@@ -75,30 +80,28 @@ def _ply(f, mesh: Mesh) -> None:
     f.write(face.tobytes())
 
 
-def _xyz(values: np.ndarray) -> list:
-    """The three columns of (N, 3) float32 `values` in fixed point, space-separated: as many
-    decimals as float32 holds at the largest |value| (text.decimals_for)."""
-    d = text.decimals_for(values)
-    x, y, z = (text.fixed(values[:, k], d) for k in range(3))
-    return [x, b" ", y, b" ", z]
-
-
 def _obj(f, mesh: Mesh) -> None:
     """Wavefront OBJ: `v x y z` (with colours `v x y z r g b`, sRGB display values in [0, 1],
     the extension MeshLab, trimesh and Blender read), `vn` per vertex, faces `f a//a b//b c//c`
-    (1-based, vertex and normal alike)."""
-    v, n = len(mesh.vertices), len(mesh.faces)
+    (1-based, vertex and normal alike). Coordinates in fixed point, as many decimals as
+    float32 holds at the largest |coordinate| (text.decimals_for); CHUNK rows at a time."""
     f.write(b"# written by sdflang\n")
-    line = [b"v "] + _xyz(mesh.vertices)
-    if mesh.colors is not None:
-        rgb = linear_to_srgb(mesh.colors.astype(np.float64))
-        line += [b" ", text.fixed(rgb[:, 0], 4), b" ", text.fixed(rgb[:, 1], 4), b" ",
-                 text.fixed(rgb[:, 2], 4)]
-    f.write(text.rows(line + [b"\n"], v))
-    f.write(text.rows([b"vn "] + _xyz(mesh.normals) + [b"\n"], v))
-    one = mesh.faces.astype(np.int64) + 1
-    a, b, c = (text.integers(one[:, k]) for k in range(3))
-    f.write(text.rows([b"f ", a, b"//", a, b" ", b, b"//", b, b" ", c, b"//", c, b"\n"], n))
+    dv, dn = text.decimals_for(mesh.vertices), text.decimals_for(mesh.normals)
+    rgb = None if mesh.colors is None else linear_to_srgb(mesh.colors.astype(np.float64))
+    for kind, values, d in ((b"v ", mesh.vertices, dv), (b"vn ", mesh.normals, dn)):
+        for at in range(0, len(values), CHUNK):
+            x, y, z = (text.fixed(values[at:at + CHUNK, k], d) for k in range(3))
+            line = [kind, x, b" ", y, b" ", z]
+            if rgb is not None and kind == b"v ":
+                r, g, b = (text.fixed(rgb[at:at + CHUNK, k], 4) for k in range(3))
+                line += [b" ", r, b" ", g, b" ", b]
+            f.write(text.rows(line + [b"\n"], len(x)))
+    number = text.counting(len(mesh.vertices), start=1)
+    for at in range(0, len(mesh.faces), CHUNK):
+        faces = mesh.faces[at:at + CHUNK]
+        a, b, c = (number[faces[:, k]] for k in range(3))
+        f.write(text.rows([b"f ", a, b"//", a, b" ", b, b"//", b, b" ", c, b"//", c, b"\n"],
+                          len(faces)))
 
 
 def _pad(data: bytes, fill: bytes) -> bytes:
@@ -175,55 +178,100 @@ _3MF_PARTS = {
 COMPRESSION_3MF = zipfile.ZIP_DEFLATED, 1  # the model part: deflate, fastest level
 
 
-def _3mf_model(mesh: Mesh) -> list[bytes]:
+def _3mf_model(mesh: Mesh):
     """The 3D/3dmodel.model part, in pieces: one object of type model, its colours (one per
     distinct 8-bit sRGB colour) a colour group of the materials extension, referred to by
     every triangle's pid and p1 p2 p3 (the object's pid would do by the specification, but
     lib3mf, the 3MF consortium's own library, reads p1 p2 p3 only beside a pid)."""
-    head = (f'<?xml version="1.0" encoding="UTF-8"?>\n<model unit="millimeter" '
-            f'xml:lang="en-US" xmlns="{CORE_3MF}" xmlns:m="{MATERIAL_3MF}">\n'
-            '<metadata name="Application">sdflang</metadata>\n<resources>\n')
+    yield (f'<?xml version="1.0" encoding="UTF-8"?>\n<model unit="millimeter" '
+           f'xml:lang="en-US" xmlns="{CORE_3MF}" xmlns:m="{MATERIAL_3MF}">\n'
+           '<metadata name="Application">sdflang</metadata>\n<resources>\n').encode()
     if not len(mesh.faces):
-        return [(head + "</resources>\n<build/>\n</model>\n").encode()]
-    parts, colored = [], mesh.colors is not None
+        yield b"</resources>\n<build/>\n</model>\n"
+        return
+    colored = mesh.colors is not None
     if colored:
         rgb = srgb8(mesh.colors).astype(np.uint32)
         key = rgb[:, 0] << 16 | rgb[:, 1] << 8 | rgb[:, 2]
         palette, index = np.unique(key, return_inverse=True)
-        parts.append(b'<m:colorgroup id="1">\n'
-                     + text.rows([b'<m:color color="#', text.hex6(palette), b'"/>\n'],
-                                 len(palette))
-                     + b"</m:colorgroup>\n")
-        obj = '<object id="2" type="model" pid="1" pindex="0">'
+        index = index.ravel()
+        yield (b'<m:colorgroup id="1">\n'
+               + text.rows([b'<m:color color="#', text.hex6(palette), b'"/>\n'], len(palette))
+               + b"</m:colorgroup>\n")
+        yield b'<object id="2" type="model" pid="1" pindex="0">\n<mesh>\n<vertices>\n'
     else:
-        obj = '<object id="2" type="model">'
-    parts.append(f"{obj}\n<mesh>\n<vertices>\n".encode())
-    x, y, z = _xyz(mesh.vertices)[::2]
-    parts.append(text.rows([b'<vertex x="', x, b'" y="', y, b'" z="', z, b'"/>\n'],
-                           len(mesh.vertices)))
-    parts.append(b"</vertices>\n<triangles>\n")
-    v = [text.integers(mesh.faces[:, k]) for k in range(3)]
-    row = [b'<triangle v1="', v[0], b'" v2="', v[1], b'" v3="', v[2]]
-    if colored:
-        p = [text.integers(index.ravel()[mesh.faces[:, k]]) for k in range(3)]
-        row += [b'" pid="1" p1="', p[0], b'" p2="', p[1], b'" p3="', p[2]]
-    parts.append(text.rows(row + [b'"/>\n'], len(mesh.faces)))
-    parts.append(b"</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n"
-                 b'<item objectid="2" transform="' + Y_UP_TO_Z_UP.encode() + b'"/>\n'
-                 b"</build>\n</model>\n")
-    return [head.encode()] + parts
+        yield b'<object id="2" type="model">\n<mesh>\n<vertices>\n'
+    d = text.decimals_for(mesh.vertices)
+    for at in range(0, len(mesh.vertices), CHUNK):
+        x, y, z = (text.fixed(mesh.vertices[at:at + CHUNK, k], d) for k in range(3))
+        yield text.rows([b'<vertex x="', x, b'" y="', y, b'" z="', z, b'"/>\n'], len(x))
+    yield b"</vertices>\n<triangles>\n"
+    number = text.counting(max(len(mesh.vertices), len(palette) if colored else 0))
+    for at in range(0, len(mesh.faces), CHUNK):
+        faces = mesh.faces[at:at + CHUNK]
+        v = [number[faces[:, k]] for k in range(3)]
+        row = [b'<triangle v1="', v[0], b'" v2="', v[1], b'" v3="', v[2]]
+        if colored:
+            p = [number[index[faces[:, k]]] for k in range(3)]
+            row += [b'" pid="1" p1="', p[0], b'" p2="', p[1], b'" p3="', p[2]]
+        yield text.rows(row + [b'"/>\n'], len(faces))
+    yield (b"</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n"
+           b'<item objectid="2" transform="' + Y_UP_TO_Z_UP.encode() + b'"/>\n'
+           b"</build>\n</model>\n")
+
+
+def _in_turn(pieces, write) -> None:
+    """write(piece) for each of `pieces` in a second thread while the next piece is made (the
+    deflate of one chunk and the text of the next run at once: zlib and numpy let go of the
+    GIL). An error on either side stops both and is raised here."""
+    queue: Queue = Queue(maxsize=2)
+    failed = []
+
+    def drain():
+        while (piece := queue.get()) is not None:
+            if not failed:
+                try:
+                    write(piece)
+                except BaseException as e:  # raised again in the caller's thread
+                    failed.append(e)
+
+    writer = threading.Thread(target=drain, name="3mf-deflate", daemon=True)
+    writer.start()
+    try:
+        for piece in pieces:
+            if failed:
+                break
+            queue.put(piece)
+    finally:
+        queue.put(None)
+        writer.join()
+    if failed:
+        raise failed[0]
+
+
+def _zip_info(name: str, size: int) -> zipfile.ZipInfo:
+    method, level = COMPRESSION_3MF
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))  # same mesh, same bytes
+    info.compress_type = method
+    # the level of a streamed member is the ZipInfo's: public from Python 3.13, before that
+    # the attribute ZipFile.writestr sets
+    setattr(info, "compress_level" if hasattr(info, "compress_level") else "_compresslevel",
+            level)
+    info.file_size = size  # an upper bound: it decides whether the member needs zip64
+    return info
 
 
 def _3mf(f, mesh: Mesh) -> None:
     """3MF: an OPC zip of [Content_Types].xml, _rels/.rels and 3D/3dmodel.model (core
-    namespace, millimetres, the materials extension for colours). Same mesh, same bytes: the
-    parts carry a fixed date."""
-    method, level = COMPRESSION_3MF
-    model = b"".join(_3mf_model(mesh))
+    namespace, millimetres, the materials extension for colours), the model deflated as its
+    text is made."""
+    bound = 4096 + 160 * len(mesh.vertices) + 160 * len(mesh.faces)
     with zipfile.ZipFile(f, "w") as z:
-        for name, body in list(_3MF_PARTS.items()) + [("3D/3dmodel.model", model)]:
-            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-            z.writestr(info, body, compress_type=method, compresslevel=level)
+        for name, body in _3MF_PARTS.items():
+            with z.open(_zip_info(name, len(body)), "w") as part:
+                part.write(body.encode())
+        with z.open(_zip_info("3D/3dmodel.model", bound), "w") as part:
+            _in_turn(_3mf_model(mesh), part.write)
 
 
 WRITERS = {".stl": _stl, ".ply": _ply, ".obj": _obj, ".glb": _glb, ".3mf": _3mf}

@@ -1,10 +1,12 @@
 """Numbers as ASCII text, a whole column at a time (the text mesh formats: OBJ, 3MF).
 
 A row of text is a sequence of pieces: literal bytes, the same on every row, and columns of
-numbers. Each column becomes a block of character slots (N, W) with a mask of the slots in use;
-the blocks are laid side by side and the used slots read out row by row: no Python loop over
-the rows, no per-number string formatting. Digits come four at a time from a table of the
-10,000 four-digit strings.
+numbers. Every piece is held as 8-byte words, its text padded with NUL bytes: a column of N
+numbers is an (N, k) uint64 array. The pieces are laid side by side in one (N, K) array of
+words and the NULs deleted from its bytes in one pass, which leaves the rows: no Python loop
+over the rows and no per-number formatting. Digits come four at a time from a table of the
+10,000 four-digit strings, and a column of indices is gathered from the text of 0..n-1, made
+once (`counting`).
 """
 from __future__ import annotations
 
@@ -16,12 +18,13 @@ _FOUR = np.frombuffer("".join(f"{i:04d}" for i in range(10000)).encode(),
                       dtype=np.uint8).reshape(10000, 4).copy().view(np.uint32)[:, 0]
 
 
-class Column:
-    """Characters (N, W) uint8 and the mask of those in use ((N, W) or (1, W) bool), for one
-    piece of a row."""
-
-    def __init__(self, chars: np.ndarray, used: np.ndarray):
-        self.chars, self.used = chars, used
+def _words(chars: np.ndarray) -> np.ndarray:
+    """(N, W) uint8 characters, NUL where unused, as (N, ceil(W/8)) uint64 words."""
+    n, w = chars.shape
+    k = -(-w // 8)
+    out = np.zeros((n, 8 * k), dtype=np.uint8)
+    out[:, :w] = chars
+    return out.view(np.uint64)
 
 
 def _padded(q: np.ndarray, width: int) -> np.ndarray:
@@ -35,30 +38,37 @@ def _padded(q: np.ndarray, width: int) -> np.ndarray:
     return out.view(np.uint8).reshape(len(q), 4 * groups)[:, 4 * groups - width:]
 
 
-def _digits(q: np.ndarray) -> Column:
-    """The decimal digits of the non-negative int64 `q`, without leading zeros ("0" for 0)."""
+def _digits(q: np.ndarray) -> np.ndarray:
+    """The decimal digits of the non-negative int64 `q` without leading zeros ("0" for 0),
+    right-aligned: (N, W) uint8 with NUL before the digits."""
     top = int(q.max()) if q.size else 0
     width = len(str(top))
-    count = np.ones(len(q), dtype=np.int8)
+    lead = np.full(len(q), width - 1, dtype=np.int8)  # the leading zeros to blank
     for k in range(1, width):
-        count += q >= 10 ** k
-    return Column(_padded(q, width), np.arange(width) >= (width - count)[:, None])
+        lead -= q >= 10 ** k
+    chars = _padded(q, width)
+    return chars * (np.arange(width) >= lead[:, None])
 
 
-def integers(values) -> Column:
-    """Non-negative integers in decimal."""
+def integers(values) -> np.ndarray:
+    """Non-negative integers in decimal, as words."""
     q = np.asarray(values, dtype=np.int64).ravel()
     if q.size and q.min() < 0:
         raise ValueError("integers() takes non-negative values")
-    return _digits(q)
+    return _words(_digits(q))
 
 
-def hex6(values) -> Column:
+def counting(n: int, start: int = 0) -> np.ndarray:
+    """The text of start, start+1, …, start+n-1 as words: index it with a column of indices
+    (`counting(V)[faces[:, 0]]`) for that column's text."""
+    return integers(np.arange(start, start + max(n, 1)))
+
+
+def hex6(values) -> np.ndarray:
     """Integers below 2**24 as six upper-case hexadecimal digits (#RRGGBB without the #)."""
     q = np.asarray(values, dtype=np.int64).ravel()
     shifts = np.arange(20, -1, -4, dtype=np.int64)
-    chars = np.frombuffer(b"0123456789ABCDEF", dtype=np.uint8)[q[:, None] >> shifts & 15]
-    return Column(chars, np.ones((1, 6), dtype=bool))
+    return _words(np.frombuffer(b"0123456789ABCDEF", dtype=np.uint8)[q[:, None] >> shifts & 15])
 
 
 def decimals_for(values) -> int:
@@ -73,59 +83,53 @@ def decimals_for(values) -> int:
     return math.ceil(-math.log10(spacing))
 
 
-def fixed(values, decimals: int) -> list[Column]:
+def fixed(values, decimals: int) -> np.ndarray:
     """Finite floats in fixed point with `decimals` digits after the point, trailing zeros (and
-    a point with nothing after it) dropped, "-" for negative values ("-0" never). Outside
-    0..15 decimals (values so large or so small that the digits would not fit an int64) they
-    are rounded to units of 10**-decimals and written as `Ne<-decimals>`."""
+    a point with nothing after it) dropped, "-" for negative values ("-0" never), as words.
+    Outside 0..15 decimals (values so large or so small that the digits would not fit an
+    int64) they are rounded to units of 10**-decimals and written as `Ne<-decimals>`."""
     x = np.asarray(values, dtype=np.float64).ravel()
-    if not 0 <= decimals <= 15:
-        q = np.rint(x / 10.0 ** -decimals).astype(np.int64)
-        return [_sign(q), _digits(np.abs(q)), literal(f"e{-decimals}".encode(), len(q))]
-    q = np.rint(x * 10.0 ** decimals).astype(np.int64)
+    exponent = not 0 <= decimals <= 15
+    q = np.rint(x / 10.0 ** -decimals if exponent else x * 10.0 ** decimals).astype(np.int64)
     a = np.abs(q)
-    whole = _digits(a // 10 ** decimals)
-    if decimals == 0:
-        return [_sign(q), whole]
-    frac = a % 10 ** decimals
-    trailing = np.zeros(len(q), dtype=np.int8)
-    for k in range(1, decimals + 1):
-        trailing += frac % 10 ** k == 0
-    point = Column(np.full((1, 1), ord("."), dtype=np.uint8), (trailing < decimals)[:, None])
-    digits = Column(_padded(frac, decimals),
-                    np.arange(decimals) < (decimals - trailing)[:, None])
-    return [_sign(q), whole, point, digits]
+    whole = _digits(a if exponent or decimals == 0 else a // 10 ** decimals)
+    tail = np.zeros((len(q), 0), dtype=np.uint8)
+    if exponent:
+        tail = np.broadcast_to(np.frombuffer(f"e{-decimals}".encode(), dtype=np.uint8),
+                               (len(q), len(f"e{-decimals}")))
+    elif decimals:
+        frac = a % 10 ** decimals
+        trailing = np.zeros(len(q), dtype=np.int8)
+        for k in range(1, decimals + 1):
+            trailing += frac % 10 ** k == 0
+        point = np.where(trailing < decimals, np.uint8(ord(".")), np.uint8(0))[:, None]
+        digits = _padded(frac, decimals) * (np.arange(decimals) < (decimals - trailing)[:, None])
+        tail = np.concatenate([point, digits], axis=1)
+    sign = np.where(q < 0, np.uint8(ord("-")), np.uint8(0))[:, None]
+    return _words(np.concatenate([sign, whole, tail], axis=1))
 
 
-def _sign(q: np.ndarray) -> Column:
-    return Column(np.full((1, 1), ord("-"), dtype=np.uint8), (q < 0)[:, None])
-
-
-def literal(text: bytes, n: int) -> Column:
-    """The same bytes on each of `n` rows."""
-    return Column(np.frombuffer(text, dtype=np.uint8)[None, :],
-                  np.ones((1, len(text)), dtype=bool))
+def literal(text: bytes) -> np.ndarray:
+    """The same bytes on every row, as a (1, k) row of words."""
+    if b"\0" in text:
+        raise ValueError("text pieces cannot hold NUL")
+    return _words(np.frombuffer(text, dtype=np.uint8)[None, :])
 
 
 def rows(pieces: list, n: int) -> bytes:
-    """`n` rows, each the concatenation of `pieces` (bytes, a Column of n rows, or a list of
-    Columns). The slots not in use are set to NUL and deleted from the text in one pass (a
-    NUL is never part of the text)."""
+    """`n` rows, each the concatenation of `pieces` (bytes, or (n, k) words)."""
     if n == 0:
         return b""
-    cols = []
+    merged = []  # neighbouring literals as one: fewer words of padding
     for p in pieces:
-        if isinstance(p, bytes):
-            cols.append(literal(p, n))
-        elif isinstance(p, Column):
-            cols.append(p)
+        if isinstance(p, bytes) and merged and isinstance(merged[-1], bytes):
+            merged[-1] += p
         else:
-            cols.extend(p)
-    width = sum(c.chars.shape[1] for c in cols)
-    chars = np.empty((n, width), dtype=np.uint8)
+            merged.append(p)
+    cols = [literal(p) if isinstance(p, bytes) else p for p in merged]
+    out = np.empty((n, sum(c.shape[1] for c in cols)), dtype=np.uint64)
     at = 0
     for c in cols:
-        w = c.chars.shape[1]
-        np.multiply(c.chars, c.used, out=chars[:, at:at + w])
-        at += w
-    return chars.tobytes().translate(None, b"\0")
+        out[:, at:at + c.shape[1]] = c
+        at += c.shape[1]
+    return out.tobytes().translate(None, b"\0")
