@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 import zipfile
 import xml.etree.ElementTree as ET
@@ -23,6 +24,8 @@ trimesh = pytest.importorskip("trimesh")
 
 CORE = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 MAT = "{http://schemas.microsoft.com/3dmanufacturing/material/2015/02}"
+XML_LANG = "{http://www.w3.org/XML/1998/namespace}lang"
+ST_NUMBER = re.compile(r"[+-]?(\d+(\.\d+)?|\.\d+)([eE][+-]?\d+)?")  # the core's number
 
 
 def icosphere(subdivisions: int = 2, radius: float = 2.5) -> Mesh:
@@ -316,6 +319,20 @@ def test_3mf_model_follows_the_core_structure(tmp_path, mesh):
         seen[faces.ravel()] = palette[p.ravel()]
         assert np.abs(seen - srgb255(mesh.colors)).max() <= 0.5 + 1e-9
 
+    # only the attributes the core schema (and the materials extension) define, numbers in
+    # the core's ST_Number form
+    allowed = {CORE + "model": {"unit", XML_LANG}, CORE + "metadata": {"name"},
+               CORE + "object": {"id", "type", "pid", "pindex"},
+               CORE + "vertex": {"x", "y", "z"}, CORE + "item": {"objectid", "transform"},
+               CORE + "triangle": {"v1", "v2", "v3", "pid", "p1", "p2", "p3"},
+               MAT + "colorgroup": {"id"}, MAT + "color": {"color"}}
+    for el in model.iter():
+        assert set(el.attrib) <= allowed.get(el.tag, set()), el.tag
+    for v in mesh_el.find(CORE + "vertices"):
+        assert all(ST_NUMBER.fullmatch(v.get(a)) for a in "xyz")
+    assert all(ST_NUMBER.fullmatch(x) for x in item.get("transform").split())
+    assert model.find(CORE + "metadata").text == "sdflang"
+
     scene = load(path)
     np.testing.assert_allclose(scene.to_geometry().vertices,
                                mesh.vertices[:, [0, 2, 1]] * [1, -1, 1], atol=1e-6)
@@ -506,6 +523,26 @@ def test_a_writer_that_fails_midway_leaves_the_file_as_it_was(tmp_path, monkeypa
         write_mesh(target, icosphere(1))
     assert target.read_bytes() == b"before"
     assert [p.name for p in tmp_path.iterdir()] == [target.name]
+
+
+def test_a_3mf_whose_text_fails_midway_stops_its_deflate_thread(tmp_path, monkeypatch):
+    import threading
+
+    target = tmp_path / "m.3mf"
+    target.write_bytes(b"before")
+    real = meshfiles._3mf_model
+
+    def failing(mesh):
+        pieces = real(mesh)
+        yield next(pieces)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(meshfiles, "_3mf_model", failing)
+    with pytest.raises(KeyboardInterrupt):
+        write_mesh(target, colored_cube())
+    assert target.read_bytes() == b"before"
+    assert [p.name for p in tmp_path.iterdir()] == ["m.3mf"]
+    assert not any(t.name == "3mf-deflate" for t in threading.enumerate())
 
 
 # ---- numbers as text

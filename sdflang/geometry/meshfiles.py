@@ -74,10 +74,10 @@ def _ply(f, mesh: Mesh) -> None:
         rgb = srgb8(mesh.colors)
         for axis, name in enumerate(("red", "green", "blue")):
             vert[name] = rgb[:, axis]
-    f.write(vert.tobytes())
+    f.write(memoryview(vert).cast("B"))
     face = np.empty(len(mesh.faces), dtype=np.dtype([("n", "u1"), ("v", "<i4", 3)]))
     face["n"], face["v"] = 3, mesh.faces
-    f.write(face.tobytes())
+    f.write(memoryview(face).cast("B"))
 
 
 def _obj(f, mesh: Mesh) -> None:
