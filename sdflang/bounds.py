@@ -12,7 +12,9 @@ say otherwise (sphere tracing steps by d / lipschitz).
 
 Where a child's distance is only a bound, growing operations (`round`, `onion`, the smooth
 union's blend) cannot promise a box from the child's box (a bound may be small far from the
-solid), so they give None.
+solid), so they give None — except `round` and `onion` of a child that is `above` (outside its
+box never nearer than the box, e.g. a difference whose first child is exact), which grow its
+box by their radius.
 """
 from __future__ import annotations
 
@@ -262,4 +264,6 @@ def _box_exact(node: Node, kids: list) -> tuple:
     child = kids[0]
     if child.box is None or (op != "material" and not _const(*args)):
         return None, exact
-    return _point_box(op, args, child.box, child.exact), exact
+    # round and onion grow a box only where the child's distance is never below the distance
+    # to its box outside it (exact, or `above`: e.g. a difference of an exact first child)
+    return _point_box(op, args, child.box, child.exact or child.above), exact

@@ -132,3 +132,21 @@ def test_a_group_is_skipped_where_it_cannot_matter_and_the_union_is_unchanged():
     pts = np.random.default_rng(0).uniform(-2, 2, (2000, 3))
     d_cl = scene.eval(pts, backend="opencl")
     np.testing.assert_allclose(d_cl, np.linalg.norm(pts, axis=1) - 1, atol=2e-6)
+
+
+def test_round_of_a_difference_has_the_first_childs_box_grown():
+    """A difference is never below its first child's exact distance, so `round(r)` of it lies
+    within that child's box grown by r (the 2D badge's rounded frame had no box, and so no
+    default box for `sdflang contour`)."""
+    import numpy as np
+
+    from sdflang import bounds
+    from sdflang.field import field_of
+
+    scene = sdflang.load("round(0.1) difference { rect((2, 1)); circle(0.3); }\n")
+    box = bounds.info(scene.root).box
+    assert np.allclose(box, ((-1.1, -0.6), (1.1, 0.6)))
+    rng = np.random.default_rng(0)
+    p = rng.uniform(-3, 3, (20000, 2))
+    inside = field_of(scene, backend="python").distance(p) < 0
+    assert np.all((p[inside] >= box[0]) & (p[inside] <= box[1]))
