@@ -3,8 +3,11 @@
 (fidget and fogleman/sdf, installed outside the repository) run in the same invocation, since
 this machine's speed drifts and only figures from one run compare. A script, not a test.
 
-    python bench/geometry.py --fidget-cli /work/peers/fidget/target/release/fidget-cli \\
-        --sdfcad-python /work/peers/sdfcad-venv/bin/python --json bench/latest-geometry.json
+    python bench/geometry.py --fidget-cli $PEERS/fidget/target/release/fidget-cli \\
+        --sdfcad-python $PEERS/sdfcad-venv/bin/python --json bench/latest-geometry.json
+
+($PEERS: a directory outside the checkout where the peers are installed, bench/README.md,
+"Geometry"; without the two flags, or $FIDGET_CLI and $SDFCAD_PYTHON, they are skipped.)
 
 What it measures (the issue's targets; bench/README.md, "Geometry"):
   mesh N      scene A's geometry without its floor (a_mesh.sdf) over the cube [-10/3, 10/3]^3,
