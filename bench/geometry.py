@@ -113,13 +113,23 @@ def guarded(part, *args) -> dict:
 
 
 def timed(call, reps: int):
-    """(median seconds, all seconds, the last result) of `reps` calls of `call()`."""
-    times, out = [], None
+    """(median seconds, all seconds, the last result, median CPU seconds of this process's
+    threads) of `reps` calls of `call()`."""
+    times, cpus, out = [], [], None
     for _ in range(reps):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = call()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), times, out
+        cpus.append(time.process_time() - c0)
+    return statistics.median(times), times, out, statistics.median(cpus)
+
+
+def child_cpu() -> float:
+    """CPU seconds of the finished child processes so far (for a peer's whole process)."""
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def jsonable(v):
@@ -182,9 +192,9 @@ def sdflang_mesh(scene, n: int, reps: int) -> tuple[dict, object]:
         return skipped("Scene.mesh is not available in this checkout"), None
     call = lambda: scene.mesh(bounds=BOX, resolution=n)  # noqa: E731
     call()  # warm-up: the program's build and first launch
-    med, times, mesh = timed(call, reps)
+    med, times, mesh, cpu = timed(call, reps)
     stats = dict(getattr(mesh, "stats", {}) or {})
-    return {"seconds": med, "all_s": times, "triangles": int(len(mesh.faces)),
+    return {"seconds": med, "all_s": times, "cpu_s": cpu, "triangles": int(len(mesh.faces)),
             "vertices": int(len(mesh.vertices)), "stats": stats,
             "call": f"sdflang.load(a_mesh.sdf).mesh(bounds={BOX}, resolution={n})"}, mesh
 
@@ -197,16 +207,17 @@ def sdflang_cold(scene_path: Path, n: int) -> dict:
     cmd = [sys.executable, "-m", "sdflang", "mesh", str(scene_path), "-o", str(out),
            "--bounds", BOUNDS_TEXT, "--resolution", str(n)]
     env = {**os.environ, "PYTHONPATH": str(ROOT), "SDFLANG_CACHE_DIR": str(cache)}
-    t0 = time.perf_counter()
+    c0, t0 = child_cpu(), time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, child_cpu() - c0
     shown = "sdflang mesh a_mesh.sdf -o x.stl --bounds %s --resolution %d" % (BOUNDS_TEXT, n)
     if p.returncode != 0:
         if "no such command" in p.stderr.lower():
             return skipped("the `sdflang mesh` command is not available in this checkout")
         first = next((line for line in p.stderr.splitlines() if line.strip()), "")
         return skipped(f"`{shown}` failed (exit {p.returncode}): {first.strip()}")
-    result = {"seconds": wall, "cmd": shown, "cache": "fresh empty SDFLANG_CACHE_DIR"}
+    result = {"seconds": wall, "process_cpu_s": cpu, "cmd": shown,
+              "cache": "fresh empty SDFLANG_CACHE_DIR"}
     if out.exists():
         result["triangles"] = (out.stat().st_size - 84) // 50
     return result
@@ -230,8 +241,8 @@ def sdflang_contour(scene2d, n: int, reps: int) -> dict:
         return skipped("Scene.contours is not available in this checkout")
     call = lambda: scene2d.contours(resolution=n)  # noqa: E731
     call()
-    med, times, c = timed(call, reps)
-    return {"seconds": med, "all_s": times, "paths": len(c.paths),
+    med, times, c, cpu = timed(call, reps)
+    return {"seconds": med, "all_s": times, "cpu_s": cpu, "paths": len(c.paths),
             "points": int(sum(len(p) for p in c.paths)),
             "call": f"sdflang.load(examples/flat2d.sdf).contours(resolution={n})"}
 
@@ -246,7 +257,7 @@ def sdflang_writer(mesh, ext: str, reps: int) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="sdflang-geometry-"))
     path = tmp / ("a" + ext)
     meshfiles.write_mesh(path, mesh)  # warm-up (imports, the page cache)
-    med, times, _ = timed(lambda: meshfiles.write_mesh(path, mesh), reps)
+    med, times, _, _ = timed(lambda: meshfiles.write_mesh(path, mesh), reps)
     return {"seconds": med, "all_s": times, "bytes": path.stat().st_size,
             "triangles": int(len(mesh.faces))}
 
@@ -266,6 +277,8 @@ def fidget_mesh(cli: str | None, script: Path, n: int) -> dict:
     res = last_json_line(p.stdout)
     if p.returncode != 0 or not res or res.get("ms_per_frame") is None:
         return skipped(f"fidget failed: {(p.stderr or p.stdout).strip()[-300:]}")
+    # its own figure: the mean of 3 iterations of shape build + octree + dual contouring, in
+    # one process (the first iteration's JIT included); the process's CPU time is all three
     return {"seconds": res["ms_per_frame"] / 1000, "triangles": res.get("triangles"),
             "cmd": f"FIDGET_CLI=… python {script.name} " + " ".join(cmd[2:-2]), "raw": res}
 
@@ -278,11 +291,16 @@ def fogleman_mesh(python: str | None, script: Path, n: int) -> dict:
     if not script.exists():
         return skipped(f"fogleman/sdf: {script} is not there")
     cmd = [python, str(script), "--grid", str(n)]
+    c0, t0 = child_cpu(), time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - t0, child_cpu() - c0
     res = last_json_line(p.stdout)
     if p.returncode != 0 or not res or "generate_s" not in res:
         return skipped(f"fogleman/sdf failed: {(p.stderr or p.stdout).strip()[-300:]}")
+    # its own figure: sdf.generate (field + marching cubes, a triangle soup); the process's
+    # wall and CPU time include Python's start-up, the imports and its np.unique of the vertices
     return {"seconds": res["generate_s"], "triangles": res.get("triangles"),
+            "process_wall_s": wall, "process_cpu_s": cpu,
             "cmd": f"python {script.name} --grid {n}", "raw": res}
 
 
