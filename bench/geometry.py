@@ -18,7 +18,8 @@ What it measures (the issue's targets; bench/README.md, "Geometry"):
               256` process with a fresh, empty SDFLANG_CACHE_DIR (PoCL's build included)
   evals 512   the field evaluations of the 512 mesh (its `stats`)
   bake 512    the memory of `Scene.bake(bounds=..., resolution=512, band=3)` (SparseGrid.nbytes)
-  contour     `Scene.contours(resolution=4096)` of examples/flat2d.sdf, warm (median)
+  contour     `Scene.contours(bounds=FLAT_BOX, resolution=4096)` of examples/flat2d.sdf, warm
+              (median)
   writers     binary STL and 3MF of the 512 mesh (geometry.meshfiles.write_mesh, median)
   peers       fidget's CLI (dual contouring, octree depth 8 and 9 = 256 and 512 cells) through
               ../shared/bench/peers/fidget/run_fidget.py, and fogleman/sdf (its PyPI fork
@@ -53,6 +54,8 @@ DEFAULT_SHARED = next((d for d in (ROOT.parent / "shared" / "bench",
 
 BOUNDS_TEXT = "-3.3333,-3.3333,-3.3333,3.3333,3.3333,3.3333"
 BOX = ((-3.3333,) * 3, (3.3333,) * 3)
+# flat2d's box is given: the language cannot promise one for it (a `round` of a difference)
+FLAT_BOX = ((-2.8, -2.2), (2.8, 2.0))
 SIZES = (256, 512)
 PARTS = ("mesh", "cold", "bake", "contour", "writers", "fidget", "sdf")
 FIDGET_DEPTH = {256: 8, 512: 9}  # fidget's octree depth: 2^depth cells along the cube
@@ -239,12 +242,13 @@ def sdflang_bake(scene, n: int, band: int) -> dict:
 def sdflang_contour(scene2d, n: int, reps: int) -> dict:
     if not hasattr(scene2d, "contours"):
         return skipped("Scene.contours is not available in this checkout")
-    call = lambda: scene2d.contours(resolution=n)  # noqa: E731
+    call = lambda: scene2d.contours(bounds=FLAT_BOX, resolution=n)  # noqa: E731
     call()
     med, times, c, cpu = timed(call, reps)
     return {"seconds": med, "all_s": times, "cpu_s": cpu, "paths": len(c.paths),
             "points": int(sum(len(p) for p in c.paths)),
-            "call": f"sdflang.load(examples/flat2d.sdf).contours(resolution={n})"}
+            "call": f"sdflang.load(examples/flat2d.sdf).contours(bounds={FLAT_BOX}, "
+                    f"resolution={n})"}
 
 
 def sdflang_writer(mesh, ext: str, reps: int) -> dict:
