@@ -15,7 +15,8 @@ What it measures (the issue's targets; bench/README.md, "Geometry"):
               calls after a first warm-up one (field + extraction + welded mesh in memory),
               with its triangle count
   cold 256    a whole `python -m sdflang mesh a_mesh.sdf -o x.stl --bounds ... --resolution
-              256` process with a fresh, empty SDFLANG_CACHE_DIR (PoCL's build included)
+              256` process with a fresh, empty SDFLANG_CACHE_DIR (PoCL's build included), then
+              the same process again on the caches it left
   evals 512   the field evaluations of the 512 mesh (its `stats`)
   bake 512    the memory of `Scene.bake(bounds=..., resolution=512, band=3)` (SparseGrid.nbytes)
   contour     `Scene.contours(bounds=FLAT_BOX, resolution=4096)` of examples/flat2d.sdf, warm
@@ -65,6 +66,7 @@ TARGETS = (
     ("mesh_256", "mesh 256³, warm", "≤ 0.15 s", 0.15, "s"),
     ("mesh_512", "mesh 512³, warm", "≤ 0.4 s", 0.4, "s"),
     ("cold_256", "mesh 256³, cold (whole process, PoCL build)", "≤ 1.5 s", 1.5, "s"),
+    ("process_256", "mesh 256³, whole process, caches warm", "—", None, "s"),
     ("evaluations_512", "field evaluations, 512³", "≤ 6 M", 6e6, "count"),
     ("bake_512", "bake 512³, band ±3 cells, memory", "≤ 16 MiB", 16 * 2 ** 20, "bytes"),
     ("contour_4096", "contour 4096², flat2d.sdf, warm", "≤ 0.1 s", 0.1, "s"),
@@ -150,6 +152,12 @@ def jsonable(v):
     return str(v)
 
 
+def evaluation_parts(stats: dict) -> dict:
+    """The parts of the evaluations a job's stats name (`evaluations_lattice`, …), by part."""
+    return {k[len("evaluations_"):]: int(v) for k, v in stats.items()
+            if str(k).startswith("evaluations_") and isinstance(v, (int, float))}
+
+
 def evaluations_of(stats: dict):
     """The field evaluations a geometry job reports in its stats, or None."""
     for key in ("evaluations", "field_evaluations", "evals"):
@@ -202,28 +210,43 @@ def sdflang_mesh(scene, n: int, reps: int) -> tuple[dict, object]:
             "call": f"sdflang.load(a_mesh.sdf).mesh(bounds={BOX}, resolution={n})"}, mesh
 
 
-def sdflang_cold(scene_path: Path, n: int) -> dict:
+def sdflang_processes(scene_path: Path, n: int) -> tuple[dict, dict]:
+    """The whole `sdflang mesh` process twice: with a fresh, empty SDFLANG_CACHE_DIR (cold:
+    PoCL's build and the parser's tables included), then again on the caches it left (once
+    any background build it started is over)."""
     tmp = Path(tempfile.mkdtemp(prefix="sdflang-geometry-"))
     cache = tmp / "cache"
     cache.mkdir()
     out = tmp / "x.stl"
     cmd = [sys.executable, "-m", "sdflang", "mesh", str(scene_path), "-o", str(out),
            "--bounds", BOUNDS_TEXT, "--resolution", str(n)]
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "SDFLANG_CACHE_DIR": str(cache)}
-    c0, t0 = child_cpu(), time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    wall, cpu = time.perf_counter() - t0, child_cpu() - c0
+    # PoCL's cache goes with sdflang's: drop the one this process's sdflang pointed PoCL at
+    env = {k: v for k, v in os.environ.items() if not k.startswith("POCL_")}
+    env.update(PYTHONPATH=str(ROOT), SDFLANG_CACHE_DIR=str(cache))
     shown = "sdflang mesh a_mesh.sdf -o x.stl --bounds %s --resolution %d" % (BOUNDS_TEXT, n)
-    if p.returncode != 0:
-        if "no such command" in p.stderr.lower():
-            return skipped("the `sdflang mesh` command is not available in this checkout")
-        first = next((line for line in p.stderr.splitlines() if line.strip()), "")
-        return skipped(f"`{shown}` failed (exit {p.returncode}): {first.strip()}")
-    result = {"seconds": wall, "process_cpu_s": cpu, "cmd": shown,
-              "cache": "fresh empty SDFLANG_CACHE_DIR"}
-    if out.exists():
-        result["triangles"] = (out.stat().st_size - 84) // 50
-    return result
+
+    def once(what: str) -> dict:
+        c0, t0 = child_cpu(), time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        wall, cpu = time.perf_counter() - t0, child_cpu() - c0
+        if p.returncode != 0:
+            if "no such command" in p.stderr.lower():
+                return skipped("the `sdflang mesh` command is not available in this checkout")
+            first = next((line for line in p.stderr.splitlines() if line.strip()), "")
+            return skipped(f"`{shown}` failed (exit {p.returncode}): {first.strip()}")
+        result = {"seconds": wall, "process_cpu_s": cpu, "cmd": shown, "cache": what}
+        if out.exists():
+            result["triangles"] = (out.stat().st_size - 84) // 50
+        return result
+
+    cold = once("fresh empty SDFLANG_CACHE_DIR")
+    if "skipped" in cold:
+        return cold, skipped("no cold run")
+    cold["cache_files_after"] = sum(1 for p in cache.rglob("*") if p.is_file())
+    deadline = time.time() + 120
+    while list(cache.rglob("*.building")) and time.time() < deadline:
+        time.sleep(0.1)
+    return cold, once("the caches the cold run left")
 
 
 def sdflang_bake(scene, n: int, band: int) -> dict:
@@ -320,7 +343,10 @@ def cell(entry, unit: str = "s") -> str:
     if entry is None or (isinstance(entry, dict) and "skipped" in entry):
         return "—"
     if unit == "count":
-        return f"{entry / 1e6:.2f} M"
+        if not isinstance(entry, dict):
+            return f"{entry / 1e6:.2f} M"
+        parts = ", ".join(f"{v / 1e6:.2f} M {k}" for k, v in entry.get("parts", {}).items())
+        return f"{entry['count'] / 1e6:.2f} M" + (f" ({parts})" if parts else "")
     if unit == "bytes":
         return f"{entry['bytes'] / 2 ** 20:.1f} MiB"
     sec = entry["seconds"]
@@ -334,7 +360,7 @@ def value_of(entry, unit: str):
     if entry is None or (isinstance(entry, dict) and "skipped" in entry):
         return None
     if unit == "count":
-        return entry
+        return entry["count"] if isinstance(entry, dict) else entry
     return entry["bytes"] if unit == "bytes" else entry["seconds"]
 
 
@@ -344,7 +370,7 @@ def table(figures: dict) -> str:
     lines = ["| job | sdflang | target | fidget | fogleman/sdf |", "|---|---|---|---|---|"]
     for key, job, target_text, target, unit in TARGETS:
         v = value_of(ours.get(key), unit)
-        mark = "" if v is None else " ✓" if v <= target else " ✗"
+        mark = "" if v is None or target is None else " ✓" if v <= target else " ✗"
         lines.append(f"| {job} | {cell(ours.get(key), unit)}{mark} | {target_text} | "
                      f"{cell(fid.get(key), unit)} | {cell(fog.get(key), unit)} |")
     return "\n".join(lines)
@@ -365,6 +391,8 @@ def met(figures: dict) -> dict:
     ours = figures.get("sdflang", {})
     out = {}
     for key, _, _, target, unit in TARGETS:
+        if target is None:
+            continue
         v = value_of(ours.get(key), unit)
         out[key] = None if v is None else bool(v <= target)
     return out
@@ -396,8 +424,9 @@ def run(args) -> dict:
                 mesh512 = mesh
                 if "skipped" not in ours[key]:
                     ev = evaluations_of(ours[key]["stats"])
-                    ours["evaluations_512"] = ev if ev is not None else skipped(
-                        "the mesh's stats name no field evaluations")
+                    ours["evaluations_512"] = skipped(
+                        "the mesh's stats name no field evaluations") if ev is None else {
+                        "count": ev, "parts": evaluation_parts(ours[key]["stats"])}
                 else:
                     ours["evaluations_512"] = skipped("no 512³ mesh")
             print(f"# sdflang {key}: {cell(ours[key])}", file=sys.stderr, flush=True)
@@ -422,7 +451,8 @@ def run(args) -> dict:
         # byte-compile the package as `pip install` does, so the cold process does not
         subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "sdflang")],
                        check=True)
-        ours["cold_256"] = guarded(sdflang_cold, scene_path, 256)
+        got = guarded(sdflang_processes, scene_path, 256)
+        ours["cold_256"], ours["process_256"] = (got, got) if isinstance(got, dict) else got
     return {"sdflang": ours, "fidget": fid, "fogleman/sdf": fog}
 
 

@@ -27,6 +27,7 @@ FAKE = {
         "mesh_256": {"seconds": 0.12, "triangles": 170000},
         "mesh_512": {"seconds": 0.55, "triangles": 690000},
         "cold_256": {"skipped": "the `sdflang mesh` command is not available in this checkout"},
+        "process_256": {"seconds": 0.8, "triangles": 170000},
         "evaluations_512": 5_200_000,
         "bake_512": {"bytes": 12 * 2 ** 20},
         "contour_4096": {"seconds": 0.004},
@@ -66,8 +67,10 @@ def test_table(geometry):
     assert by_job["contour 4096², flat2d.sdf, warm"][1] == "4.00 ms ✓"
     assert by_job["mesh 256³, cold (whole process, PoCL build)"][1] == "—"
     assert by_job["write 3MF, 512³ mesh"][1] == "—"
+    assert by_job["mesh 256³, whole process, caches warm"][1:3] == ["0.800 s (170k triangles)", "—"]
     met = geometry.met(FAKE)
     assert met["mesh_256"] is True and met["mesh_512"] is False and met["cold_256"] is None
+    assert "process_256" not in met  # no target
     notes = geometry.notes(FAKE)
     assert "sdflang cold_256: the `sdflang mesh` command is not available in this checkout" in notes
     assert "fidget mesh_512: fidget: no --fidget-cli / $FIDGET_CLI given" in notes
@@ -81,6 +84,11 @@ def test_figures_as_json(geometry):
     assert geometry.evaluations_of({"evaluations": 7}) == 7
     assert geometry.evaluations_of({"field_evaluations_total": 9.0}) == 9
     assert geometry.evaluations_of({"bricks": 3}) is None
+    stats = {"evaluations": 8, "evaluations_lattice": 5, "evaluations_refine": 3, "bricks": 1}
+    entry = {"count": 8_000_000, "parts": {"lattice": 5_000_000, "refine": 3_000_000}}
+    assert geometry.evaluation_parts(stats) == {"lattice": 5, "refine": 3}
+    assert geometry.cell(entry, "count") == "8.00 M (5.00 M lattice, 3.00 M refine)"
+    assert geometry.value_of(entry, "count") == 8_000_000
     assert geometry.guarded(lambda: 1 / 0)["skipped"].startswith("failed: ZeroDivisionError")
 
 
