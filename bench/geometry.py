@@ -108,6 +108,14 @@ def skipped(why: str) -> dict:
     return {"skipped": why}
 
 
+_SCRATCH: list = []  # the temporary directories of a run, removed at its end
+
+
+def scratch() -> Path:
+    _SCRATCH.append(Path(tempfile.mkdtemp(prefix="sdflang-geometry-")))
+    return _SCRATCH[-1]
+
+
 def guarded(part, *args) -> dict:
     """`part(*args)`, or a note of why it failed: one broken part does not lose the others'
     figures (the peers' above all)."""
@@ -214,7 +222,7 @@ def sdflang_processes(scene_path: Path, n: int) -> tuple[dict, dict]:
     """The whole `sdflang mesh` process twice: with a fresh, empty SDFLANG_CACHE_DIR (cold:
     PoCL's build and the parser's tables included), then again on the caches it left (once
     any background build it started is over)."""
-    tmp = Path(tempfile.mkdtemp(prefix="sdflang-geometry-"))
+    tmp = scratch()
     cache = tmp / "cache"
     cache.mkdir()
     out = tmp / "x.stl"
@@ -281,7 +289,7 @@ def sdflang_writer(mesh, ext: str, reps: int) -> dict:
         return skipped("no 512³ mesh to write")
     if meshfiles.format_of("x" + ext) is None:
         return skipped(f"no {ext} writer in sdflang.geometry.meshfiles in this checkout")
-    tmp = Path(tempfile.mkdtemp(prefix="sdflang-geometry-"))
+    tmp = scratch()
     path = tmp / ("a" + ext)
     meshfiles.write_mesh(path, mesh)  # warm-up (imports, the page cache)
     med, times, _, _ = timed(lambda: meshfiles.write_mesh(path, mesh), reps)
@@ -297,7 +305,7 @@ def fidget_mesh(cli: str | None, script: Path, n: int) -> dict:
         return skipped(f"fidget: {cli} is not an executable")
     if not script.exists():
         return skipped(f"fidget: {script} is not there")
-    tmp = tempfile.mkdtemp(prefix="sdflang-geometry-fidget-")
+    tmp = str(scratch())
     cmd = [sys.executable, str(script), "--jobs", f"mesh{FIDGET_DEPTH[n]}", "--threads",
            str(os.cpu_count() or 2), "--frames", "3", "--out", tmp]
     p = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "FIDGET_CLI": cli})
@@ -467,7 +475,13 @@ def main(argv=None) -> int:
         mach["opencl_device"] = runtime.get_runtime().describe()
     except Exception as e:  # noqa: BLE001 - the device is a note, not a requirement
         mach["opencl_device"] = f"none ({type(e).__name__}: {e})"
-    figures = run(args)
+    try:
+        figures = run(args)
+    finally:
+        import shutil
+
+        for d in _SCRATCH:
+            shutil.rmtree(d, ignore_errors=True)
     mach["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     print(f"# geometry benchmark, {started:%Y-%m-%d %H:%M} UTC, {mach['cpu']}, "
           f"{mach['cores']} cores, load {mach.get('load_average')}; only same-run ratios compare")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -114,7 +114,11 @@ def test_fidget_output_read(geometry, tmp_path):
                     "open(out, 'wb').write(bytes(84 + 50 * 10))\n"
                     "print('Rendered 3x at 12.5 ms/iter')\n")
     fake.chmod(0o755)
-    got = geometry.fidget_mesh(str(fake), script, 256)
+    try:
+        got = geometry.fidget_mesh(str(fake), script, 256)
+    finally:
+        for d in geometry._SCRATCH:
+            shutil.rmtree(d, ignore_errors=True)
     assert got["seconds"] == pytest.approx(0.0125) and got["triangles"] == 10
     assert "mesh8" in got["cmd"]
     assert "skipped" in geometry.fidget_mesh(str(tmp_path / "none"), script, 256)
