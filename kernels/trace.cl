@@ -1,9 +1,9 @@
-// sdflang tracer: camera, sphere tracing in packets of LANES (8 or 16) pixels, normals,
-// shading, and the evaluation kernels. Concatenated after prelude.cl, sdf.cl, ops.cl and the
-// generated scene, which defines
+// sdflang tracer: camera, sphere tracing in packets of LANES (8 or 16) pixels, normals and
+// shading (the kernels that evaluate the field at points are in field.cl). Concatenated after
+// prelude.cl, sdf.cl, ops.cl, the generated scene (or tape.cl) and field.cl; the scene defines
 //     VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS)
 //     VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh)
-// (2D scenes take (x, y) and have no tracer).
+// (2D scenes take (x, y): their render shows the plane z = 0, or the flat view).
 //
 // Everything that may change between frames lives in the uniform buffer U (its layout:
 // sdflang/opencl/layout.py), so a new camera, light or param never rebuilds.
@@ -191,8 +191,7 @@ FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT
     return VSEL((VT)(tmax), t1, crossed);
 }
 
-// the normal step: float32 needs it to grow with the distance from the origin
-FN VT normal_step(VT x, VT y, VT z) { return vmax((VT)(5e-4f), 2e-5f * vlen3(x, y, z)); }
+// (normal_step, the normals' central-difference step, is field.cl's: the gradient's too)
 
 // unit normal by the tetrahedral stencil; (0, 1, 0) where the gradient vanishes
 FN void normal_at(VT x, VT y, VT z, SCENE_PARAMS, VT *nx, VT *ny, VT *nz) {
@@ -580,48 +579,3 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     }
 }
 #endif
-
-// ---------------------------------------------------------------- evaluation at points
-// Points come as planes x[], y[], z[] (z ignored in 2D), padded by the host to a multiple of
-// LANES; each work-item takes LANES of them.
-
-#if LANES == 1
-#define VLOAD(p, i) ((p)[i])
-#define VSTORE(v, p, i) ((p)[i] = (v))
-#else
-#define VLOAD(p, i) VLOADN((p) + (i))
-#define VSTORE(v, p, i) VSTOREN((v), (p) + (i))
-#endif
-#ifdef SCENE_3D
-#define AT_POINT x, y, z
-#else
-#define AT_POINT x, y
-#endif
-
-// distances at n points
-SDF_KERNEL
-kernel void eval_dist(global const float *restrict px, global const float *restrict py,
-                      global const float *restrict pz, global float *restrict out,
-                      constant float *U, global const float *restrict T, int n) {
-    const int i = get_global_id(0) * LANES;
-    if (i >= n) return;
-    VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
-    (void)z;
-    VSTORE(scene_dist(AT_POINT, SCENE_ARGS), out, i);
-}
-
-// material colours at n points, as planes r[0:n], g[n:2n], b[2n:3n] of out
-SDF_KERNEL
-kernel void eval_color(global const float *restrict px, global const float *restrict py,
-                       global const float *restrict pz, global float *restrict out,
-                       constant float *U, global const float *restrict T, int n) {
-    const int i = get_global_id(0) * LANES;
-    if (i >= n) return;
-    VT x = VLOAD(px, i), y = VLOAD(py, i), z = VLOAD(pz, i);
-    (void)z;
-    VT r, g, b, sp, sh;
-    scene_mat(AT_POINT, SCENE_ARGS, &r, &g, &b, &sp, &sh);
-    VSTORE(r, out, i);
-    VSTORE(g, out + n, i);
-    VSTORE(b, out + 2 * n, i);
-}

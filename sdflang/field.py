@@ -6,7 +6,9 @@ unbounded), its Lipschitz factor, and, at batches of points, its signed distance
 colours and gradients, and its values on lattices of bricks (`lattice`). The oracle
 (`PythonField`, numpy float64) and OpenCL (`opencl.field.OpenCLField`, float32, either engine)
 implement it; `evaluations` counts the points evaluated so far (a gradient counts its
-stencil's points), which the benchmark reports.
+stencil's points), which the benchmark reports. Each also traces frames of the scene
+(`trace`: the oracle's tracer, or the OpenCL program's render kernel), so that render, eval,
+mesh, contour and bake all take a Field and none switches on the back end.
 """
 from __future__ import annotations
 
@@ -27,21 +29,48 @@ class Field:
 
     backend = ""
     dtype = np.float64
+    engine = ""  # OpenCL's: compiled or tape
 
     def __init__(self, scene, values: dict):
         self.scene = scene
         self.values = values  # the param values, checked (Scene.param_values)
         self.dim = scene.dim
         self.evaluations = 0
-        info = bounds.info(scene.root)
-        self.box = info.box if info.box is not None and bounds.finite(info.box) else None
-        self.lipschitz = float(info.lipschitz)
+        self._info = None
+
+    # the box and the Lipschitz factor, found when first asked for (a Scene.eval asks neither)
+    @property
+    def box(self):
+        """The scene's bounding box ((lo, hi) of dim floats each), None when unbounded."""
+        info = self._bounds()
+        return info.box if info.box is not None and bounds.finite(info.box) else None
+
+    @property
+    def lipschitz(self) -> float:
+        return float(self._bounds().lipschitz)
+
+    def _bounds(self):
+        if self._info is None:
+            self._info = bounds.info(self.scene.root)
+        return self._info
 
     # -------------------------------------------------------------- implementations give these
     def _distance(self, p: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
     def _color(self, p: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def trace(self, width: int, height: int, settings, progress=None,
+              aov: bool = True) -> tuple:
+        """A W x H frame of the scene with the field's params, one sample per pixel: (RGBA
+        (H, W, 4) linear, the AOVs (H, W, 5): t, normal xyz, steps — or None when not `aov`
+        and not made anyway). `settings`: the RenderSettings, resolved for the params;
+        `progress(done, total)` as render's."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """What evaluates the field (the device), for the user."""
         raise NotImplementedError
 
     # -------------------------------------------------------------- the interface
@@ -110,6 +139,15 @@ class PythonField(Field):
         _, (rgb, _, _) = run_deep(self._interp.material, self.scene.root, p,
                                   default_material(len(p)))
         return rgb
+
+    def trace(self, width, height, settings, progress=None, aov=True):
+        from .deep import run_deep
+        from .oracle import trace
+
+        return run_deep(trace.render, self.scene, width, height, self.values, settings)
+
+    def describe(self) -> str:
+        return "python (numpy float64 oracle)"
 
 
 def field_of(scene, params: dict | None = None, backend: str = "opencl",

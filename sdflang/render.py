@@ -1,4 +1,5 @@
-"""Rendering a scene with either back end: settings merged with overrides, supersampling, AOVs.
+"""Rendering a scene's field (field.Field, either back end: each traces its own frames):
+settings merged with overrides, supersampling, AOVs, debug views.
 
 `aa = N` traces N x N samples per pixel on a regular grid (the image at N times the size, each
 N x N block averaged); the AOVs come from a separate pass of the pixel-centre rays.
@@ -86,12 +87,23 @@ def _downsample(img: np.ndarray, n: int) -> np.ndarray:
 VIEWS = ("beauty", "normals", "depth", "steps", "material")
 
 
-def view_image(view: str, scene, rgba, aov, st, params, backend, device,
-               engine=None) -> np.ndarray:
+def frame_work(scene, width: int, height: int, params: dict, render_settings) -> float:
+    """Rays times (1 + shadow-casting lights): a frame's work, by which OpenCL's `auto` engine
+    chooses (opencl/program.COMPILE_FROM_WORK)."""
+    shadowed = 0
+    if scene.dim == 3 and render_settings.shadows != "none":
+        from .shading import lights
+
+        shadowed = len(lights(scene.settings, params))
+    return float(width * height * (1 + shadowed))
+
+
+def view_image(view: str, field, rgba, aov, st) -> np.ndarray:
     """A debug view (H, W, 4) made from the pixel-centre AOVs, the same for both back ends, in
     display values (written without sRGB encoding): normals as 0.5 + 0.5*n, depth as
     1 - log(1 + t)/log(1 + t_far) (t_far the farthest hit), steps as a blue-to-red heat map of
-    steps/max_steps, material as the unlit material colour."""
+    steps/max_steps, material as the unlit material colour (from `field`, a field.Field)."""
+    scene, params = field.scene, field.values
     hit = aov[..., 0] < np.inf
     out = np.zeros(rgba.shape, dtype=np.float64)
     out[..., 3] = hit
@@ -116,8 +128,7 @@ def view_image(view: str, scene, rgba, aov, st, params, backend, device,
             eye, dirs = primary_rays(scene.settings, params, w, h)
             p = eye + dirs[idx] * aov[..., 0].ravel()[idx, None]
             flat = out[..., :3].reshape(-1, 3)
-            flat[idx] = scene.color(p, params=params, backend=backend, device=device,
-                                    engine=engine)
+            flat[idx] = field.color(p)
         elif len(idx):
             out[..., :3] = np.where(hit[..., None], rgba[..., :3], 0.0)
     else:
@@ -131,37 +142,34 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`.
     `settings` override the scene's render settings (settings.RenderSettings; SdfError for an
     unknown one or a bad value); `engine` (OpenCL only): auto, compiled or tape."""
+    from .field import field_of
+    from .scene import BACKENDS
+
     if view not in VIEWS:
         raise ValueError(f"unknown view `{view}` (one of {', '.join(VIEWS)})")
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown back end `{backend}`")
+    values = scene.param_values(params)
+    st = merged_settings(scene, values, width=width, height=height,
+                         aa=aa if view == "beauty" else 1, **settings)
+    work = frame_work(scene, st.width * st.aa, st.height * st.aa, values, st)
+    field = field_of(scene, values, backend, device, engine, work=work)
+    return render_field(field, st, aov=aov, progress=progress, view=view)
+
+
+def render_field(field, st, aov: bool = False, progress=None, view: str = "beauty") -> Rendered:
+    """Render the scene of `field` (field.Field) with its params and the resolved render
+    settings `st`: what `render` does once it has the field."""
     if view != "beauty":
-        r = render(scene, width=width, height=height, aa=1, params=params, backend=backend,
-                   aov=True, device=device, progress=progress, engine=engine, **settings)
-        values = scene.param_values(params)
-        img = view_image(view, scene, r.rgba, r.aov, r.settings, values, backend, device, engine)
+        r = render_field(field, st, aov=True, progress=progress)
+        img = view_image(view, field, r.rgba, r.aov, r.settings)
         return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True,
                         r.engine)
-    values = scene.param_values(params)
-    st = merged_settings(scene, values, width=width, height=height, aa=aa, **settings)
     w, h, n = st.width, st.height, st.aa
     t0 = time.perf_counter()
-    if backend == "python":
-        from .deep import run_deep
-        from .oracle import trace
-
-        rgba, aovs = run_deep(trace.render, scene, w * n, h * n, values, st)
-        if n > 1 and aov:
-            _, aovs = run_deep(trace.render, scene, w, h, values, st)
-        dev = "python (numpy float64 oracle)"
-    elif backend == "opencl":
-        from .opencl import runtime
-        frame = runtime.render(scene, w * n, h * n, values, st, device, progress,
-                               aov=aov and n == 1, engine=engine)
-        rgba, aovs, engine = frame.rgba, frame.aov, frame.engine
-        if n > 1 and aov:
-            aovs = runtime.render(scene, w, h, values, st, device, engine=engine).aov
-        dev = runtime.get_runtime(device).describe()
-    else:
-        raise ValueError(f"unknown back end `{backend}`")
+    rgba, aovs = field.trace(w * n, h * n, st, progress, aov=aov and n == 1)
+    if n > 1 and aov:
+        _, aovs = field.trace(w, h, st)
     rgba = _downsample(rgba, n)  # a fresh array (or the frame's own): changed in place
     exposure, tonemap = st.exposure, st.tonemap
     if exposure != 1.0 or tonemap != "none":  # else the image is already final
@@ -170,5 +178,5 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
         with np.errstate(over="ignore"):  # too bright for float32 is inf: white
             rgba[..., :3] = tone(rgba[..., :3], exposure, tonemap)
     _check_numbers(rgba)
-    return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, dev, st,
-                    engine=engine if backend == "opencl" else "")
+    return Rendered(rgba, aovs if aov else None, time.perf_counter() - t0, field.describe(), st,
+                    engine=field.engine)

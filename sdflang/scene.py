@@ -134,19 +134,10 @@ class Scene:
         return out.reshape(lead + out.shape[1:])
 
     def _evaluate_flat(self, p, params, backend, device, color: bool, engine) -> np.ndarray:
-        values = self.param_values(params)
-        if backend == "python":
-            from .deep import run_deep
-            from .oracle.field import Field, default_material
-            field = Field(values)
-            if not color:
-                return run_deep(field.distance, self.root, p)
-            _, (rgb, _, _) = run_deep(field.material, self.root, p, default_material(len(p)))
-            return rgb
-        if backend == "opencl":
-            from .opencl.runtime import evaluate
-            return evaluate(self, p, values, color=color, device=device, engine=engine)
-        _unavailable(backend)
+        from .field import field_of
+
+        field = field_of(self, params, backend, device, engine, work=len(p))
+        return field.color(p) if color else field.distance(p)
 
     def render(self, width: int | None = None, height: int | None = None,
                backend: str = "opencl", params: dict | None = None, aa: int | None = None,

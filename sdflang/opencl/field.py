@@ -1,5 +1,8 @@
 """The OpenCL implementation of `sdflang.field.Field`: float32, on the compiled engine or the
-tape, chosen once per field (program.engine_for) for the work it is told to expect."""
+tape, chosen once per field (program.engine_for) for the work it is told to expect, through
+the scene's program (scene_program.SceneProgram): the field's kernels (kernels/field.cl) for
+distances, colours, gradients and lattices (their points made on the device), the tracer for
+frames."""
 from __future__ import annotations
 
 import numpy as np
@@ -14,18 +17,33 @@ class OpenCLField(Field):
     def __init__(self, scene, values: dict, device: str | None = None,
                  engine: str | None = None, work: float | None = None):
         super().__init__(scene, values)
-        from .program import engine_for
+        from .scene_program import SceneProgram
 
         self.device = device
-        self.engine = engine_for(scene, engine, work=work)
+        self.program = SceneProgram(scene, values, device=device, engine=engine, work=work)
+        self.engine = self.program.engine
 
     def _distance(self, p):
-        from .runtime import evaluate
-
-        return evaluate(self.scene, p, self.values, device=self.device, engine=self.engine)
+        return self.program.at_points("distance", p)
 
     def _color(self, p):
-        from .runtime import evaluate
+        return self.program.at_points("color", p)
 
-        return evaluate(self.scene, p, self.values, color=True, device=self.device,
-                        engine=self.engine)
+    def gradient(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += 2 * self.dim * len(p)
+        if not len(p):
+            return np.zeros((0, self.dim), dtype=self.dtype)
+        return self.program.at_points("gradient", p)
+
+    def lattice(self, origins, h: float, n: int) -> np.ndarray:
+        o = np.asarray(origins, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += len(o) * n ** self.dim
+        return self.program.lattice(o, h, n)
+
+    def trace(self, width, height, settings, progress=None, aov=True):
+        frame = self.program.render(width, height, settings, progress, aov)
+        return frame.rgba, frame.aov
+
+    def describe(self) -> str:
+        return self.program.rt.describe()

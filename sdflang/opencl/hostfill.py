@@ -153,7 +153,7 @@ def fill_source(scene, render, slots, escape: dict) -> str:
     body = "\n".join(w.lines)
     return f"""// ---- sdf_fill_uniforms: BEGIN (OpenCL C, and C99 with <math.h> for a host)
 // Fills the uniform buffer u (SDF_UNIFORMS floats, zeroed before; then set U_CONTRACT,
-// u[{FIELDS['CONTRACT'].at}], to 1 for eval_dist and eval_color) from the params, each param's
+// u[{FIELDS['CONTRACT'].at}], to 1 for the eval_* kernels) from the params, each param's
 // components in order:
 //   params: {names} (SDF_PARAMS floats)
 // The camera, lights, render settings and background are the scene's own, for these params.

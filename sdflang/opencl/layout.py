@@ -1,14 +1,25 @@
-"""The uniform buffer U's header: one table of its fields, from which come the `#define U_…`
-offsets every program starts with (kernels/prelude.cl, kernels/trace.cl and kernels/tape.cl
-read U by them), the offsets the host writes (program.uniforms) and the layout the standalone
-file's header describes. The scene's own slots follow at SCENE_BASE (codegen.py)."""
+"""The uniform buffer U: one table of its fields, from which come the `#define U_…` offsets
+every program starts with (kernels/prelude.cl, field.cl, trace.cl and tape.cl read U by them),
+the buffer the host packs (`pack`, from program.field_values and program.frame_values) and the
+layout the standalone file's header describes (`describe`).
+
+U has two parts. The field's part is what every kernel that evaluates the scene reads:
+U_CONTRACT and the scene's own param-dependent slots from U_SCENE (codegen.py; the tape engine
+carries its values in its buffer T instead). The frame's part is the tracer's alone (camera,
+render settings, background, lights, the escape block, the flat view): a field job (eval_*,
+the lattice, the gradient) packs only the field's part and leaves the frame's zero, so it never
+computes a camera or a light.
+"""
 from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 from .codegen import SCENE_BASE
 
 LIGHT_STRIDE = 8  # floats per light
+PARTS = ("field", "frame")
 
 
 class Field(NamedTuple):
@@ -16,24 +27,30 @@ class Field(NamedTuple):
     at: int
     size: int
     doc: str
+    part: str  # "field" or "frame"
 
     @property
     def slice(self) -> slice:
         return slice(self.at, self.at + self.size)
 
 
-def _fields(rows) -> dict[str, Field]:
+def _fields(parts) -> dict[str, Field]:
     out, at = {}, 0
-    for row in rows:
-        name, size, doc, *fixed = row
-        at = fixed[0] if fixed else at
-        out[name] = Field(name, at, size, doc)
-        at += size
+    for part, rows in parts:
+        for row in rows:
+            name, size, doc, *fixed = row
+            at = fixed[0] if fixed else at
+            out[name] = Field(name, at, size, doc, part)
+            at += size
     return out
 
 
-# (name, floats, doc[, fixed offset])
-FIELDS: dict[str, Field] = _fields((
+# (name, floats, doc[, fixed offset]), the field's part first
+FIELD_PART = (
+    ("CONTRACT", 1, "1 for the contract's distances (the field's kernels); 0, the tracer's "
+                    "tighter bounds outside groups' boxes, for render"),
+)
+FRAME_PART = (
     ("EYE", 3, "eye"),
     ("FWD", 3, "forward (unit)"),
     ("RIGHT", 3, "right (unit)"),
@@ -49,10 +66,8 @@ FIELDS: dict[str, Field] = _fields((
     ("NLIGHTS", 1, "number of lights"),
     ("AO", 1, "ambient occlusion on"),
     ("FOG", 1, "fog density"),
-    ("CONTRACT", 1, "1 for the contract's distances (set it for eval_dist/eval_color; 0, the "
-                    "tracer's tighter bounds outside groups' boxes, for render)"),
     ("FLAT", 4, "a 2D scene without a camera, shown flat: the window's centre xy and "
-                "half-extents (half-height max([31], [30]*H/W); either half-extent > 0: flat)"),
+                "half-extents (half-height max([+3], [+2]*H/W); either half-extent > 0: flat)"),
     ("LIGHTS", 8 * LIGHT_STRIDE, f"light i at +{LIGHT_STRIDE}*i: kind (0 directional, 1 point), "
                                  "xyz (unit vector towards the light, or position), "
                                  "rgb * intensity", 32),
@@ -67,9 +82,12 @@ FIELDS: dict[str, Field] = _fields((
     ("SPANS", 1, "1: primary rays march only inside the box and land on the planes (the same "
                  "condition)"),
     ("FLOOR", 1, "1: shadow rays take the one plane's steps in one go"),
-))
+)
+FIELDS: dict[str, Field] = _fields((("field", FIELD_PART), ("frame", FRAME_PART)))
 HEADER_SIZE = max(f.at + f.size for f in FIELDS.values())
 assert HEADER_SIZE <= SCENE_BASE, "the header overlaps the scene's slots"
+assert all(a.at + a.size <= b.at for a, b in zip(FIELDS.values(), list(FIELDS.values())[1:])), \
+    "the fields overlap"
 
 
 def defines() -> str:
@@ -79,10 +97,36 @@ def defines() -> str:
     return "\n".join(lines) + "\n"
 
 
-def describe(prefix: str = "//   ") -> str:
-    """The layout as comment lines, one field a line."""
+def pack(values: dict, slots=(), parts=PARTS) -> np.ndarray:
+    """U as float32: `values` (field name -> its floats, a field's first floats when shorter;
+    LIGHTS may hold several lights) put at the table's offsets, the scene's `slots` (floats)
+    from U_SCENE, everything else 0. Only fields of `parts` may be given (KeyError else)."""
+    u = np.zeros(SCENE_BASE + len(slots), dtype=np.float64)
+    for name, v in values.items():
+        f = FIELDS[name]
+        if f.part not in parts:
+            raise KeyError(f"U_{name} is the {f.part}'s, not in {parts}")
+        v = np.asarray(v, dtype=np.float64).ravel()
+        if len(v) > f.size:
+            raise ValueError(f"{len(v)} values for U_{name} of {f.size}")
+        u[f.at:f.at + len(v)] = v
+    u[SCENE_BASE:] = np.asarray(slots, dtype=np.float64)
+    with np.errstate(over="ignore"):  # none is beyond float32 (float32.py): else inf
+        return u.astype(np.float32)
+
+
+def describe(prefix: str = "//   ", slots: str | None = None) -> str:
+    """The layout as comment lines, one field a line, by part; `slots`: what to say of the
+    scene's slots (their values), or nothing of them."""
     rows = []
-    for f in FIELDS.values():
-        where = f"[{f.at}]" if f.size == 1 else f"[{f.at}:{f.at + f.size}]"
-        rows.append(f"{prefix}{where} U_{f.name}: {f.doc}")
+    for part in PARTS:
+        rows.append(f"{prefix}the {part}'s part" + (" (every kernel):" if part == "field" else
+                                                     " (render only; 0 for the others):"))
+        for f in FIELDS.values():
+            if f.part == part:
+                where = f"[{f.at}]" if f.size == 1 else f"[{f.at}:{f.at + f.size}]"
+                rows.append(f"{prefix}  {where} U_{f.name}: {f.doc}")
+        if part == "field" and slots is not None:
+            rows.append(f"{prefix}  [{SCENE_BASE}:] U_SCENE: the scene's param-dependent "
+                        f"values, at the default params: {slots}")
     return "\n".join(rows)

@@ -28,8 +28,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from .. import cachedir, files
 from .program import (compiled_is_built, compiled_source, first_of_machine, mark_built,
                       small_enough, source_of, tape_is_built, tape_program)
@@ -150,19 +148,16 @@ def start(scene, path: str | os.PathLike, device: str | None = None,
 
 def _warm(scene, engine: str, device: str | None) -> None:
     """Build `scene`'s program on `engine` and keep it as a binary (runtime.Runtime._build),
-    with the tape interpreter's too, then launch its kernels once on one work-item's worth:
-    PoCL makes a kernel's machine code at its first launch (and keeps it), so the next render
-    starts at full speed."""
+    with the tape interpreter's too, then launch each of its kernels once
+    (scene_program.SceneProgram.warm): the tracer's and the field's (eval, and the gradient and
+    lattice a mesh, contour or bake job runs), since PoCL makes a kernel's machine code at its
+    first launch (and keeps it), so that the next job of any kind starts at full speed."""
     from . import runtime
+    from .scene_program import SceneProgram
 
     rt = runtime.get_runtime(device)
     rt.program(scene, engine="tape", keep=True)  # the interpreter: kept whichever is built
-    if engine != "tape":
-        rt.program(scene, engine=engine, keep=True)
-    params = scene.param_values()
-    runtime.render(scene, 8, 6, params, scene.settings.render, device, aov=False,
-                   engine=engine)
-    runtime.evaluate(scene, np.zeros((16, scene.dim)), params, device=device, engine=engine)
+    SceneProgram(scene, scene.param_values(), device, engine).warm()
     mark_built(source_of(scene, engine)[1])  # (the build marks it; so does a program in memory)
 
 

@@ -1,5 +1,9 @@
-"""The whole OpenCL program of a scene: the hand-written library and tracer around the
-generated scene functions, and the uniform buffer that feeds it."""
+"""The whole OpenCL program of a scene: the hand-written library, field kernels and tracer
+around the generated scene functions (or the tape interpreter), and the uniform buffer that
+feeds it: its field's part (`field_values`: what every kernel reads) and its frame's part
+(`frame_values`: the camera, lights and the rest that only the tracer reads), packed by the
+layout table (layout.py). One program serves every consumer: render, eval, mesh, contour and
+bake (the object that owns it on a device: opencl/scene_program.py)."""
 from __future__ import annotations
 
 import hashlib
@@ -16,11 +20,12 @@ from ..shading import (AMBIENT, SHADOW_MODES, camera_basis, flat_background, fla
                        shadow_escape, vec)
 from .codegen import SCENE_BASE, Emitted, emit_scene
 from .hostfill import fill_source
-from .layout import FIELDS, LIGHT_STRIDE, describe, defines as layout_defines
+from .layout import LIGHT_STRIDE, describe, defines as layout_defines, pack
 from .tape import DEPTH, Tape, TooDeep, defines, encode
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
-TRACER = "trace.cl"
+FIELD = "field.cl"  # the kernels at points and on lattices
+TRACER = "trace.cl"  # camera, tracer, shading
 INTERPRETER = "tape.cl"
 # lanes -> (TX, TY, PACKETS): a work-item traces PACKETS packets of TX x TY pixels, one pixel a
 # lane: 8 x 2 with 16 lanes (AVX-512), 8 x 1 with 8 (AVX2); three packets interleaved step by step
@@ -188,64 +193,77 @@ def _library(header: str) -> list[str]:
 
 
 def full_source(scene, header: str = "") -> str:
-    """One self-contained OpenCL C text: library, scene, tracer and kernels."""
+    """One self-contained OpenCL C text: library, scene, field kernels and tracer."""
     parts = _library(header)
     parts.append("// ---- the scene\n" + scene_code(scene).source)
-    parts.append(f"// ---- kernels/{TRACER}\n" + read_text("kernels", TRACER))
-    return "\n".join(parts)
+    return "\n".join(parts + _kernels())
+
+
+def _kernels() -> list[str]:
+    return [f"// ---- kernels/{name}\n" + read_text("kernels", name) for name in (FIELD, TRACER)]
 
 
 def tape_source(dim: int) -> str:
     """The tape engine's program for every scene of dimension `dim`: library, interpreter,
-    tracer and kernels."""
+    field kernels and tracer."""
     parts = _library("")
     parts.append(f"// ---- the tape interpreter's opcodes (sdflang/opencl/tape.py)\n"
                  f"#define SCENE_{dim}D 1\n#define TAPE_DEPTH {DEPTH}\n{defines()}")
     parts.append(f"// ---- kernels/{INTERPRETER}\n" + read_text("kernels", INTERPRETER))
-    parts.append(f"// ---- kernels/{TRACER}\n" + read_text("kernels", TRACER))
-    return "\n".join(parts)
+    return "\n".join(parts + _kernels())
 
 
 def tape_values(scene, params: dict) -> np.ndarray:
     return scene_tape(scene).values(params)
 
 
-def uniforms(scene, params: dict, render, engine: str = "compiled") -> np.ndarray:
-    """The uniform buffer U (float32): the tracer's header (opencl/layout.py) then, for the
-    compiled engine, the scene's param-dependent slots (the tape carries its own). `render`:
-    the scene's RenderSettings, resolved for `params`."""
+def field_values(scene, params: dict, engine: str = "compiled") -> tuple[dict, list]:
+    """The field's part of U (layout.py) for `params`: its fields by name (U_CONTRACT 1: the
+    contract's distances) and, for the compiled engine, the scene's slots (the tape carries
+    its own)."""
     slots = scene_code(scene).slots if engine == "compiled" else ()
-    u = np.zeros(SCENE_BASE + len(slots), dtype=np.float64)
+    memo: dict = {}
+    return {"CONTRACT": (1.0,)}, [float(eval_sym(x, params, memo)) for x in slots]
 
-    def put(name, value, at=0):
-        f = FIELDS[name]
-        u[f.at + at:f.at + at + np.size(value)] = value
 
+def field_uniforms(scene, params: dict, engine: str = "compiled") -> np.ndarray:
+    """U for the field's kernels: its field's part, the frame's left 0."""
+    values, slots = field_values(scene, params, engine)
+    return pack(values, slots, parts=("field",))
+
+
+def frame_values(scene, params: dict, render) -> dict:
+    """The frame's part of U (layout.py) by field name: camera, render settings, background,
+    lights, the escape block, the flat view. `render`: the scene's RenderSettings, resolved
+    for `params`."""
+    out: dict = {}
     st = scene.settings
     eye, fwd, right, up, tan_half = camera_basis(st, params)
-    for name, v in (("EYE", eye), ("FWD", fwd), ("RIGHT", right), ("UP", up), ("TAN", tan_half),
-                    ("EPS", render.epsilon), ("TMAX", render.max_distance),
-                    ("SHADOWS", SHADOW_MODES[render.shadows]),
-                    ("SOFT", render.shadow_softness), ("AMBIENT", AMBIENT),
-                    ("AO", float(render.ao)), ("FOG", render.fog)):
-        put(name, v)
+    out.update(EYE=eye, FWD=fwd, RIGHT=right, UP=up, TAN=(tan_half,), EPS=(render.epsilon,),
+               TMAX=(render.max_distance,), SHADOWS=(SHADOW_MODES[render.shadows],),
+               SOFT=(render.shadow_softness,), AMBIENT=(AMBIENT,), AO=(float(render.ao),),
+               FOG=(render.fog,))
     memo: dict = {}
     flat = flat_view(scene)  # a 2D scene without a camera: shown flat (kernels/trace.cl)
     top, bottom = st.background if flat is None else flat_background(scene)
     if flat is not None:
-        put("FLAT", flat)
-    put("BG_TOP", vec(top, params, memo))
-    put("BG_BOTTOM", vec(bottom, params, memo))
+        out["FLAT"] = flat
+    out["BG_TOP"] = vec(top, params, memo)
+    out["BG_BOTTOM"] = vec(bottom, params, memo)
     ls = lights(st, params) if scene.dim == 3 else []
-    put("NLIGHTS", len(ls))
-    for i, (kind, v, rgb) in enumerate(ls):
-        put("LIGHTS", (kind, *v, *rgb), i * LIGHT_STRIDE)
-    for name, values in escape_values(scene).items():
-        put(name, values)
-    for i, x in enumerate(slots):
-        u[SCENE_BASE + i] = float(eval_sym(x, params, memo))
-    with np.errstate(over="ignore"):  # none is beyond float32 (float32.py): else inf
-        return u.astype(np.float32)
+    out["NLIGHTS"] = (len(ls),)
+    rows = [(kind, *v, *rgb) for kind, v, rgb in ls]
+    out["LIGHTS"] = [x for row in rows for x in (*row, *(0.0,) * (LIGHT_STRIDE - len(row)))]
+    out.update(escape_values(scene))
+    return out
+
+
+def uniforms(scene, params: dict, render, engine: str = "compiled") -> np.ndarray:
+    """The whole uniform buffer U (float32) of a render: both parts (layout.py), U_CONTRACT 0
+    (the tracer's tighter bounds outside groups' boxes). `render`: the scene's RenderSettings,
+    resolved for `params`."""
+    values, slots = field_values(scene, params, engine)
+    return pack({**values, "CONTRACT": (0.0,), **frame_values(scene, params, render)}, slots)
 
 
 def escape_values(scene) -> dict[str, tuple]:
@@ -275,20 +293,26 @@ def standalone_source(scene) -> str:
     name = "".join(ch if ch.isprintable() else "?" for ch in scene.source.name)
     header = f"""// Generated by sdflang from {name}: a self-contained OpenCL C 1.2 program.
 //
-// Kernels (global sizes: render (ceil(tile_w/TX), ceil(tile_h/(TY*PACKETS))), eval_* (n/LANES)):
+// Kernels (global sizes: render (ceil(tile_w/TX), ceil(tile_h/(TY*PACKETS))), eval_* (n/LANES),
+// eval_lattice (m)):
 //   render(float *rgba, float *aov, constant float *U, float *T, int W, int H, int ox, int oy,
 //          int tw, int th, int max_steps, int want_aov)
 //          -> RGBA (4 floats/pixel) and t, normal xyz, steps (5/pixel)
 //   eval_dist(float *x, float *y, float *z, float *out, constant float *U, float *T, int n)
-//          (n a multiple of LANES)
+//          (n a multiple of LANES; points as planes, z unused in 2D)
 //   eval_color(float *x, float *y, float *z, float *rgb_planes, constant float *U, float *T, int n)
+//   eval_gradient(float *x, float *y, float *z, float *xyz_planes, constant float *U, float *T,
+//          int n): central differences, step max(5e-4, 2e-5*|p|)
+//   eval_lattice(float *ox, float *oy, float *oz, float *out, constant float *U, float *T,
+//          float h, int n, int m): distances at origin[b] + h*(i, j, k) for m bricks of n^3
+//          (n^2 in 2D) points, out[b][i][j][k], the last axis fastest
+// The eval_* kernels read only the field's part of U (set U_CONTRACT to 1 for them).
 // T is not read by this (straight-line) program: pass any buffer of one float.
 // Build options (all optional): -DLANES=16|8|1 -DTX=8 -DTY=2|1 -DPACKETS=3 (TX*TY = LANES:
 // 16 lanes for AVX-512 CPUs, 8 for AVX2), and -DSDF_TARGET_FIX
 // on x86-64 PoCL (restores inlining of builtins there).
 // The uniform buffer U (floats), at the offsets the program's U_* #defines name:
-{describe()}
-//   [{SCENE_BASE}:] the scene's param-dependent values, at the default params: {slots}
+{describe(slots=slots)}
 // ({scene.dim}D scene, {len(code.slots)} scene uniforms)
 // To set params, fill U with sdf_fill_uniforms(u, params) (at the end of this file: plain C
 // too, to copy into a host program) or run its kernel fill_uniforms on the device.

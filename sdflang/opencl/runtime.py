@@ -1,5 +1,6 @@
-"""pyopencl runtime: device choice, sdflang's own PoCL cache, one program per scene source,
-and launching the kernels (tiles for the tracer, padded batches for evaluation).
+"""pyopencl runtime: device choice, sdflang's own PoCL cache and one built program per scene
+source (the launches are opencl/scene_program.SceneProgram's: tiles for the tracer, padded
+batches and bricks for the field).
 
 PoCL compiles a kernel's real code at its first launch, once per local size and per global
 offset being zero or not (docs/rendering.md, Engines): the local size is fixed and tile offsets
@@ -12,7 +13,6 @@ import hashlib
 import os
 import platform
 import shutil
-import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,9 +24,7 @@ from .. import cachedir
 from ..cachedir import cache_dir
 from ..stopping import held
 from . import poclcache
-from .layout import FIELDS
-from .program import (PACKET_SHAPES, engine_for, is_built, mark_built, source_of, tape_values,
-                      uniforms)
+from .program import PACKET_SHAPES, is_built, mark_built, source_of
 
 ENV_DEVICE = "SDFLANG_DEVICE"
 ENV_LANES = "SDFLANG_LANES"  # 8 or 16: the packet width instead of the device's own
@@ -256,13 +254,6 @@ BUILD_NOTES = {
 }
 
 
-def tape_buffer(rt: "Runtime", scene, params: dict, engine: str):
-    """The buffer T: the scene's tape for the tape engine, one unused float otherwise."""
-    cl = _cl()
-    data = tape_values(scene, params) if engine == "tape" else np.zeros(1, dtype=np.float32)
-    return cl.Buffer(rt.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=data)
-
-
 def get_runtime(spec: str | None = None) -> Runtime:
     ident, p, d = choose(spec)
     rt = _RUNTIMES.get(ident)
@@ -274,122 +265,33 @@ def get_runtime(spec: str | None = None) -> Runtime:
     return rt
 
 
-# ------------------------------------------------------------------ evaluation
+# ------------------------------------------------------------------ one call each
+# (the program, its buffers and its launches are opencl/scene_program.SceneProgram's)
 def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
              device: str | None = None, lanes: int | None = None,
              engine: str | None = None) -> np.ndarray:
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
-    cl = _cl()
-    rt = get_runtime(device)
-    engine = engine_for(scene, engine, work=len(points))
-    lanes = lanes or rt.lanes
-    _, kernels = rt.program(scene, lanes, engine)
-    n = len(points)
-    npad = max(lanes, -(-n // lanes) * lanes)
-    planes = np.zeros((3, npad), dtype=np.float32)
-    planes[: points.shape[1], :n] = points.T
-    mf = cl.mem_flags
-    bufs = [cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(c))
-            for c in planes]
-    u = uniforms(scene, params, scene.settings.render.resolved(params), engine)
-    u[FIELDS["CONTRACT"].at] = 1.0  # the contract's distances, not the tracer's tighter bounds
-    ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
-    tbuf = tape_buffer(rt, scene, params, engine)
-    out = np.empty((3 if color else 1) * npad, dtype=np.float32)
-    obuf = cl.Buffer(rt.ctx, mf.WRITE_ONLY, out.nbytes)
-    k = kernels["eval_color" if color else "eval_dist"]
-    k.set_args(*bufs, obuf, ubuf, tbuf, np.int32(npad))
-    cl.enqueue_nd_range_kernel(rt.queue, k, (npad // lanes,), LOCAL_SIZE[:1])
-    cl.enqueue_copy(rt.queue, out, obuf)
-    rt.queue.finish()
-    rt.record()
-    if color:
-        return out.reshape(3, npad)[:, :n].T.copy()
-    return out[:n].copy()
+    from .scene_program import SceneProgram
 
-
-# ------------------------------------------------------------------ rendering
-@dataclass
-class Frame:
-    rgba: np.ndarray  # (H, W, 4) linear RGB, A
-    aov: np.ndarray  # (H, W, 5): t, normal xyz, steps
-    seconds: float
-    first_tile_s: float = 0.0  # when the first tile of pixels was done, from the start
-    engine: str = ""  # the engine that rendered it
-
-
-def render_work(scene, width: int, height: int, params: dict, render_settings) -> float:
-    """Rays times (1 + shadow-casting lights): the frame's share of program.COMPILE_FROM_WORK."""
-    shadowed = 0
-    if scene.dim == 3 and render_settings.shadows != "none":
-        shadowed = len(shading.lights(scene.settings, params))
-    return float(width * height * (1 + shadowed))
+    prog = SceneProgram(scene, params, device, engine, work=len(points), lanes=lanes)
+    return prog.at_points("color" if color else "distance", points)
 
 
 def render(scene, width: int, height: int, params: dict, render_settings,
            device: str | None = None, progress=None, aov: bool = True,
-           engine: str | None = None) -> Frame:
-    """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is called
-    with pixel counts after each tile, and `progress.building(text)`, where it exists, before
-    a build this machine has not made before. Ctrl-C stops between tiles (KeyboardInterrupt
-    propagates). Without `aov` the AOVs are not written (Frame.aov is None).
-    `render_settings`: the RenderSettings (a setting that depends on a param takes its value
-    for `params`)."""
-    cl = _cl()
-    rt = get_runtime(device)
-    engine = engine_for(scene, engine, work=render_work(scene, width, height, params,
-                                                       render_settings))
-    _, kernels = rt.program(scene, rt.lanes, engine,
-                            announce=getattr(progress, "building", None))
-    k = kernels["render"]
-    mf = cl.mem_flags
-    render_settings = render_settings.resolved(params)
-    u = uniforms(scene, params, render_settings, engine)
-    ubuf = cl.Buffer(rt.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=u)
-    tbuf = tape_buffer(rt, scene, params, engine)
-    rgba = np.empty((height, width, 4), dtype=np.float32)
-    aovs = np.empty((height, width, 5) if aov else (1, 1, 5), dtype=np.float32)
-    rbuf = rt.buffer("rgba", rgba.nbytes)
-    abuf = rt.buffer("aov", aovs.nbytes)
-    tx, ty, packets = PACKET_SHAPES[rt.lanes]
-    rows_step = ty * packets
+           engine: str | None = None):
+    """A W x H frame (scene_program.Frame) of `scene` with `params` (SceneProgram.render), on
+    `engine` (auto: chosen for the frame's work, render_work)."""
+    from .scene_program import SceneProgram, render_work
 
-    def whole(pixels):  # rows for about this many pixels, in whole work-items
-        return max(rows_step, -(-max(1, pixels // width) // rows_step) * rows_step)
+    work = render_work(scene, width, height, params, render_settings)
+    prog = SceneProgram(scene, params, device, engine, work=work)
+    return prog.render(width, height, render_settings, progress, aov)
 
-    first, rows = min(whole(FIRST_TILE_PIXELS), height), whole(TILE_PIXELS)
-    tiles = [(0, 0, width, first)] + [(0, y, width, min(rows, height - y))
-                                      for y in range(first, height, rows)]
-    t0 = time.perf_counter()
-    pending: list = []
-    done = 0
 
-    def launch(tile):
-        ox, oy, tw, th = tile
-        k.set_args(rbuf, abuf, ubuf, tbuf, np.int32(width), np.int32(height), np.int32(ox),
-                   np.int32(oy), np.int32(tw), np.int32(th),
-                   np.int32(render_settings.max_steps), np.int32(aov))
-        gsize = (-(-tw // tx), -(-th // rows_step))
-        pending.append(cl.enqueue_nd_range_kernel(rt.queue, k, gsize, LOCAL_SIZE))
+def __getattr__(name: str):
+    if name in ("Frame", "render_work"):  # where they were before SceneProgram
+        from . import scene_program
 
-    try:
-        for tile in tiles[:IN_FLIGHT]:
-            launch(tile)
-        first_tile = None
-        for i in range(len(tiles)):
-            pending.pop(0).wait()
-            if first_tile is None:
-                first_tile = time.perf_counter() - t0
-            if i + IN_FLIGHT < len(tiles):
-                launch(tiles[i + IN_FLIGHT])
-            if progress is not None:
-                done += tiles[i][2] * tiles[i][3]
-                progress(done, width * height)
-    finally:
-        rt.queue.finish()
-    cl.enqueue_copy(rt.queue, rgba, rbuf)
-    if aov:
-        cl.enqueue_copy(rt.queue, aovs, abuf)
-    rt.queue.finish()
-    rt.record()
-    return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0, engine)
+        return getattr(scene_program, name)
+    raise AttributeError(name)
