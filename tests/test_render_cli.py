@@ -146,14 +146,14 @@ def test_showcase_renders_from_the_readme_command(tmp_path, capsys, monkeypatch)
 
 
 def test_interrupted_render_writes_nothing(work, capsys, monkeypatch):
-    from sdflang.opencl import runtime
+    from sdflang.opencl.scene_program import SceneProgram
 
     (work / "scene.png").write_bytes(b"old")
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runtime, "render", interrupted)
+    monkeypatch.setattr(SceneProgram, "render", interrupted)
     rc, _, err = run(capsys, "render", "scene.sdf")
     assert rc == 1 and "interrupted" in err
     assert (work / "scene.png").read_bytes() == b"old"
