@@ -458,7 +458,9 @@ def cache_dir_cmd():
     return 0
 
 
-from . import cli_geometry  # noqa: E402,F401 - registers mesh, contour and bake
+from . import cli_geometry  # noqa: E402 - registers mesh, contour and bake
+
+del cli_geometry
 
 
 def _save_npy(tmp: str, arr) -> None:

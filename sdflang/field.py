@@ -42,12 +42,24 @@ class Field:
     @property
     def box(self):
         """The scene's bounding box ((lo, hi) of dim floats each), None when unbounded."""
+        if "_box" in self.__dict__:
+            return self.__dict__["_box"]
         info = self._bounds()
         return info.box if info.box is not None and bounds.finite(info.box) else None
 
+    @box.setter
+    def box(self, value):  # a field made otherwise (a test's formula) says its own
+        self.__dict__["_box"] = value
+
     @property
     def lipschitz(self) -> float:
+        if "_lipschitz" in self.__dict__:
+            return self.__dict__["_lipschitz"]
         return float(self._bounds().lipschitz)
+
+    @lipschitz.setter
+    def lipschitz(self, value):
+        self.__dict__["_lipschitz"] = float(value)
 
     def _bounds(self):
         if self._info is None:
