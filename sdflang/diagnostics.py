@@ -185,6 +185,12 @@ class LikelyMistake(Warn):
     code = "W001"
 
 
+class ThinFeature(Warn):
+    """A shape thinner than a geometry job's voxel: the lattice may miss it or break it up."""
+
+    code = "W002"
+
+
 class SdfError(Exception):
     """An error in a scene, or in what was asked of it (a param value, a render setting):
     `diagnostics` holds every diagnostic found (at least one), `warnings` the warnings met

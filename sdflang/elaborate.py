@@ -168,7 +168,7 @@ class Elaborator:
                 raise dg.SdfError([b.diag], self.warnings) from None
         return Scene(root=root, dim=dim, params=dict(self.params), settings=self.settings,
                      checks=tuple(self.checks), source=ctx.source, node_count=len(self.nodes),
-                     warnings=tuple(self.warnings),
+                     spans=self.nodes.spans, warnings=tuple(self.warnings),
                      files=(*([ctx.path] if ctx.path is not None else []), *self.imports))
 
     def fatal(self, diag):

@@ -33,6 +33,13 @@ class Interner:
 
     def __init__(self):
         self._table: dict = {}
+        self.spans: dict = {}  # Node -> the source span of the call that first made it
+
+    def spanned(self, node: Node, span) -> Node:
+        """`node`, noted as made by the call at `span` (the first such call is kept)."""
+        if span is not None:
+            self.spans.setdefault(node, span)
+        return node
 
     def __len__(self) -> int:
         return len(self._table)

@@ -43,7 +43,8 @@ def shape(nodes: Interner, b: Bound) -> ShapeV:
     args = tuple([encode(vals[p.name]) for p in e.forms[b.form]])
     if e.name == "regular_polygon":
         args = (int(args[0]), args[1])
-    return ShapeV(nodes.node(e.name, args), 3 if e.kind == "shape3" else 2)
+    return ShapeV(nodes.spanned(nodes.node(e.name, args), b.call_span),
+                  3 if e.kind == "shape3" else 2)
 
 
 def color_node(nodes: Interner, v) -> Node:
@@ -274,7 +275,9 @@ def modify(nodes: Interner, mod: ModifierV, child: ShapeV, span, warn=None) -> S
         return node("repeat_polar", (int(v["n"].c[0]),))
     if name in ("round", "onion"):
         key = "r" if name == "round" else "t"
-        return node(name, (v[key].c[0],))
+        out = node(name, (v[key].c[0],))
+        nodes.spanned(out.node, mod.span)
+        return out
     if name == "extrude":
         return node("extrude", (v["h"].c[0],), 3)
     if name == "revolve":

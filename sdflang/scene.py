@@ -53,6 +53,7 @@ class Scene:
     source: dg.Source
     node_count: int = 0
     warnings: tuple = ()  # dg.Warn diagnostics: reported, but the scene is fine
+    spans: dict | None = None  # IR Node -> the span of the call that made it (primitives, onion)
     files: tuple = ()  # Paths: the scene's file, then its imports
 
     # ------------------------------------------------------------------ params
@@ -165,6 +166,31 @@ class Scene:
         from .render import render
         return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
                       device=device, engine=engine, **settings).rgba
+
+    def mesh(self, voxel: float | None = None, resolution: int | None = None, bounds=None,
+             params: dict | None = None, backend: str = "opencl", device: str | None = None,
+             engine: str | None = None, progress=None):
+        """A closed triangle mesh of the 3D scene's surface (a `geometry.types.Mesh`: vertices,
+        faces counter-clockwise from outside, normals, colours, warnings, stats) by marching
+        cubes on the lattice of cell size `voxel`, or `resolution` cells along the box's
+        longest side (default 256). `bounds` ((x0, y0, z0), (x1, y1, z1)) is the box, by
+        default the scene's own grown by 2 cells; a shape it cuts is closed on its faces.
+        SdfError for what cannot be meshed (an unbounded scene without bounds, a bad size, a
+        2D scene, no surface in the box); `progress(done, total)` is called as it goes."""
+        self._need_root()
+        if backend not in BACKENDS:
+            _unavailable(backend)
+        if self.dim != 3:
+            raise dg.SdfError([dg.UsageErr(None, "a mesh is made of a 3D scene; a 2D scene "
+                                           "has contours")])
+        from .field import field_of
+        from .geometry.job import job_lattice
+        from .geometry.mesh import expected_evaluations, mesh
+
+        lat = job_lattice(self, bounds, voxel=voxel, resolution=resolution)
+        field = field_of(self, params, backend, device=device, engine=engine,
+                         work=expected_evaluations(lat))
+        return mesh(field, lat, progress=progress)
 
     def opencl_source(self) -> str:
         """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the

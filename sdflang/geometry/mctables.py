@@ -31,8 +31,12 @@ for _a in range(3):
     _b, _c = sorted({0, 1, 2} - {_a})
     for _q in range(4):
         EDGE_OFF[4 * _a + _q, _b], EDGE_OFF[4 * _a + _q, _c] = _q >> 1, _q & 1
+AXIS_EDGES = np.array([0, 4, 8])  # the edges from corner 0, along x, y, z
 EDGE_CORNERS = np.array([[int((o * (4, 2, 1)).sum()), int((o * (4, 2, 1)).sum()) + (4, 2, 1)[a]]
                          for o, a in zip(EDGE_OFF, EDGE_AXIS)], dtype=np.int64)
+
+_CODES = np.arange(256)[:, None]
+CROSSED = ((_CODES >> EDGE_CORNERS[:, 0]) & 1) != ((_CODES >> EDGE_CORNERS[:, 1]) & 1)  # (256, 12)
 
 
 def _faces():

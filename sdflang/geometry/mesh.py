@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from .. import diagnostics as dg
-from . import mctables as mt
+from . import mctables as mt, thin
 from .lattice import BRICK, Lattice, brick_values, descend
 from .types import Mesh
 
@@ -68,6 +68,14 @@ def _box_normal(lat: Lattice, p: np.ndarray) -> np.ndarray:
     return n
 
 
+def expected_evaluations(lat: Lattice) -> float:
+    """About how many points a mesh job evaluates: the bricks near a surface of a few times
+    the box's largest face, their corners, the vertices' refinement, normals and colours (30
+    per cell of the largest face on the benchmark scene)."""
+    a, b = sorted(lat.cells)[-2:]
+    return 30.0 * a * b
+
+
 def mesh(field, lat: Lattice, progress=None) -> Mesh:
     """The triangle mesh of `field`'s surface inside `lat`'s box, closed by the box. SdfError
     when there is none."""
@@ -86,17 +94,19 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
         np.zeros((0, N, N, N), dtype=field.dtype)
     stats["evaluations_lattice"] = field.evaluations - evaluations0
     phase("bricks")
-    values = np.where(values == 0, np.asarray(np.finfo(values.dtype).tiny, values.dtype), values)
+    values[values == 0] = np.finfo(values.dtype).tiny  # no vertex exactly at a sample
     nbr = _neighbours(coords, lat.bricks) if len(coords) else np.zeros((0, 8), dtype=np.int64)
     _shared(values, nbr)
-    inside = values < 0
+    inside = (values < 0).view(np.uint8)
 
     # the cells with a sign change and their corner codes
     code = np.zeros((len(coords), BRICK, BRICK, BRICK), dtype=np.uint8)
     for c, (dx, dy, dz) in enumerate(mt.CORNERS.tolist()):
-        code |= inside[:, dx:dx + BRICK, dy:dy + BRICK, dz:dz + BRICK].astype(np.uint8) << c
-    cells = np.nonzero((code != 0) & (code != 255))
+        code |= inside[:, dx:dx + BRICK, dy:dy + BRICK, dz:dz + BRICK] << np.uint8(c)
+    cellmask = (code != 0) & (code != 255)
+    cells = np.nonzero(cellmask)
     code = code[cells].astype(np.int64)
+    C = len(code)
     m = cells[0]
     local = np.stack(cells[1:], axis=1)  # (C, 3)
     base = ((m * N + local[:, 0]) * N + local[:, 1]) * N + local[:, 2]
@@ -120,42 +130,34 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
             bits[np.nonzero(amb)[0]] |= joined.astype(np.int64) << f
     cfg = code * 64 + bits
 
-    # the vertices: one per crossed edge, numbered by the brick that owns the edge (the one
-    # holding its lower end among its own 8^3 samples)
-    owned = np.zeros((len(coords), 3, BRICK, BRICK, BRICK), dtype=bool)
-    ends = inside[:, :BRICK, :BRICK, :BRICK]
-    owned[:, 0] = ends != inside[:, 1:, :BRICK, :BRICK]
-    owned[:, 1] = ends != inside[:, :BRICK, 1:, :BRICK]
-    owned[:, 2] = ends != inside[:, :BRICK, :BRICK, 1:]
-    vm, va, vi, vj, vk = np.nonzero(owned)
-    ids = np.full(owned.shape, -1, dtype=np.int64)
-    ids[vm, va, vi, vj, vk] = np.arange(len(vm))
-    V = len(vm)
-
-    # each cell's crossed edges -> vertex ids
-    crossed = ((code[:, None] >> mt.EDGE_CORNERS[None, :, 0]) & 1) != \
-        ((code[:, None] >> mt.EDGE_CORNERS[None, :, 1]) & 1)  # (C, 12)
+    # the vertices: one per crossed lattice edge, numbered by the cell that has the edge's
+    # lower end as its corner 0 (edges 0, 4, 8)
+    crossed = mt.CROSSED[code]  # (C, 12)
+    own = crossed[:, mt.AXIS_EDGES]  # (C, 3)
+    vc, va = np.nonzero(own)
+    V = len(vc)
+    own_id = np.full((C, 3), -1, dtype=np.int64)
+    own_id[vc, va] = np.arange(V)
+    index = np.full(cellmask.shape, -1, dtype=np.int32)  # the crossing cells' numbers
+    index[cells] = np.arange(C, dtype=np.int32)
     ci, ce = np.nonzero(crossed)
-    lo = local[ci] + mt.EDGE_OFF[ce]  # the edge's lower end, in the cell's brick
-    wrap = lo >= BRICK
-    owner = nbr[m[ci], (wrap * (4, 2, 1)).sum(axis=1)]
-    lo -= BRICK * wrap
-    vid = np.full((len(code), 14), -1, dtype=np.int64)
-    found = owner >= 0
-    vid[ci[found], ce[found]] = ids[owner[found], mt.EDGE_AXIS[ce[found]],
-                                     lo[found, 0], lo[found, 1], lo[found, 2]]
-    if not found.all():  # cannot happen when the descent keeps what it must
+    at = local[ci] + mt.EDGE_OFF[ce]  # the owning cell, in the cell's brick or a neighbour
+    wrap = at >= BRICK
+    owner_brick = nbr[m[ci], (wrap * (4, 2, 1)).sum(axis=1)]
+    at -= BRICK * wrap
+    if (owner_brick < 0).any():  # cannot happen when the descent keeps what it must
         raise AssertionError("a crossed edge's brick was dropped by the descent")
+    owner = index[owner_brick, at[:, 0], at[:, 1], at[:, 2]]
+    vid = np.full((C, 14), -1, dtype=np.int64)
+    vid[ci, ce] = own_id[owner, mt.EDGE_AXIS[ce]]
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
     axis_vec = np.eye(3)[va]
-    start = np.stack([vi, vj, vk], axis=1) + coords[vm].astype(np.int64) * BRICK
+    start = local[vc] + coords[m[vc]].astype(np.int64) * BRICK
     p0 = np.asarray(lat.origin) + h * start
-    flat = ((vm * N + vi) * N + vj) * N + vk
-    step = np.array([N * N, N, 1])[va]
-    fa = values.reshape(-1)[flat].astype(np.float64)
-    fb = values.reshape(-1)[flat + step].astype(np.float64)
+    fa = corner[vc, 0]
+    fb = corner[vc, mt.EDGE_CORNERS[mt.AXIS_EDGES[va], 1]]
     ta, tb = np.zeros(V), np.ones(V)
     t = np.clip(fa / (fa - fb), END, 1 - END)
     todo = np.arange(V)
@@ -203,9 +205,10 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
                  triangles=len(faces))
     phase("triangles")
+    scene = getattr(field, "scene", None)
+    warnings = thin.features(scene, h) if getattr(scene, "root", None) is not None else []
     if not len(faces):
-        raise dg.SdfError([dg.UsageErr(None, "the mesh is empty: no surface inside the box "
-                                       "at this voxel size")])
+        raise dg.SdfError([empty(lat, warnings)], warnings)
 
     # normals: the field's gradient, the box's face on the caps it cuts
     cap = lat.box_distance(verts) >= -END * h
@@ -231,4 +234,17 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     stats["evaluations"] = field.evaluations - evaluations0
     stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
     return Mesh(vertices=verts.astype(np.float32), faces=faces.astype(np.int32),
-                normals=normals.astype(np.float32), colors=colors, stats=stats)
+                normals=normals.astype(np.float32), colors=colors, warnings=tuple(warnings),
+                stats=stats)
+
+
+def empty(lat: Lattice, warnings) -> dg.Diagnostic:
+    """The error of a mesh without triangles: why, and what to try."""
+    if warnings:
+        return dg.UsageErr(None, f"the mesh is empty: every shape inside the box is thinner "
+                           f"than the voxel ({lat.h:.3g})", help=warnings[0].help)
+    return dg.UsageErr(None, "the mesh is empty: no surface crosses the box "
+                       f"({', '.join(f'{a:g}' for a in lat.lo)} to "
+                       f"{', '.join(f'{b:g}' for b in lat.hi)})",
+                       help="the shapes are all outside the box, or it lies inside one: "
+                            "give --bounds around them")
