@@ -98,6 +98,73 @@ class reported:
 
 
 # ---------------------------------------------------------------------------- mesh
+def _mesh_formats() -> str:
+    from .geometry import meshfiles
+
+    return ", ".join("." + e for e in meshfiles.FORMATS)
+
+
+class _MeshProgress:
+    """The descent's levels as the progress line, on a terminal once a job has taken a
+    second (console.Progress)."""
+
+    def __init__(self, console):
+        from .console import Progress
+
+        self.line = Progress(console)
+
+    def __call__(self, done: int, total: int) -> None:
+        import time
+
+        line = self.line
+        if time.perf_counter() - line.start >= line.SHOW_AFTER_S and done < total:
+            line.console.status(f"meshing: finding the surface, level {done} of {total}")
+
+    def close(self) -> None:
+        self.line.close()
+
+
+@cli.command()
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help=f"the mesh file: {_mesh_formats()}, by its extension")
+@geometry_options
+def mesh(scene, output, voxel, resolution, bounds_text, sets, backend, device, engine, quiet):
+    """Write a closed triangle mesh of the 3D SCENE's surface (marching cubes)."""
+    from .console import Console
+    from .geometry import meshfiles
+    from .geometry.mesh import expected_evaluations, mesh as make_mesh
+
+    if output is not None and output != "" and meshfiles.format_of(output) is None:
+        raise click.UsageError(f"cannot write {output}: a mesh is written as {_mesh_formats()} "
+                               f"(by the extension)")
+    job = Job(scene, output, sets, "mesh")
+    if job.scene.dim != 3:
+        raise click.UsageError(f"{scene} is a 2D scene: `mesh` takes a 3D one (`contour` "
+                               f"draws a 2D scene's outlines)")
+    lat = job.lattice(bounds_text, voxel, resolution)
+    field = job.field(backend, device, engine, work=expected_evaluations(lat))
+    console = Console(quiet)
+    progress = _MeshProgress(console)
+    try:
+        with reported():
+            m = make_mesh(field, lat, progress=progress)
+    finally:
+        progress.close()
+    for w in m.warnings:
+        console.diagnostic(w)
+    meshfiles.write_mesh(job.out, m)
+    if backend == "opencl":
+        from .opencl import runtime
+
+        with reported():
+            on = f"{runtime.get_runtime(device).describe()}, {field.engine} engine"
+    else:
+        on = "python (numpy float64 oracle)"
+    console.note(f"{job.out}: {len(m.faces)} triangles, {len(m.vertices)} vertices, "
+                 f"{m.stats['seconds']:.2f} s on {on}")
+    return 0
+
 
 
 # ---------------------------------------------------------------------------- contour

@@ -241,8 +241,9 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
 def empty(lat: Lattice, warnings) -> dg.Diagnostic:
     """The error of a mesh without triangles: why, and what to try."""
     if warnings:
-        return dg.UsageErr(None, f"the mesh is empty: every shape inside the box is thinner "
-                           f"than the voxel ({lat.h:.3g})", help=warnings[0].help)
+        return dg.UsageErr(None, f"the mesh is empty: no surface was found in the box, and "
+                           f"{len(warnings)} shape(s) are thinner than the voxel ({lat.h:.3g}), "
+                           f"which the lattice may have missed", help=warnings[0].help)
     return dg.UsageErr(None, "the mesh is empty: no surface crosses the box "
                        f"({', '.join(f'{a:g}' for a in lat.lo)} to "
                        f"{', '.join(f'{b:g}' for b in lat.hi)})",
