@@ -304,7 +304,8 @@ def test_a_thin_feature_is_named_with_a_voxel_to_try():
     assert "0.025" in w.message and w.help == "try --voxel 0.0125 or smaller"
     assert oracle_mesh("sphere(1);", 24).warnings == ()
     param = sdflang.load("param r = 0.01; sphere(1); translate(2, 0, 0) sphere(r);")
-    assert param.mesh(resolution=24, backend="python").warnings == ()  # a param's size: skipped
+    m = param.mesh(resolution=24, bounds=((-2, -2, -2), (3, 2, 2)), backend="python")
+    assert m.warnings == ()  # a size that depends on a param: skipped
 
 
 def test_an_empty_mesh_is_an_error():
