@@ -25,6 +25,8 @@ REFINE_STEPS = 2  # regula-falsi evaluations per vertex at most
 CONVERGED = 1e-3  # |f| below this many cells: a vertex needs no more steps
 END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
+CORNER_OFFSETS = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)  # in a brick's flat 9^3 samples
+EDGE_OFFSETS = mt.EDGE_AXIS * N ** 3 + (mt.EDGE_OFF * (N * N, N, 1)).sum(axis=1)  # in (3, 9^3)
 
 
 def _neighbours(coords: np.ndarray, nb: tuple) -> np.ndarray:
@@ -42,21 +44,31 @@ def _neighbours(coords: np.ndarray, nb: tuple) -> np.ndarray:
     return np.where(keys[at] == want, at, -1)
 
 
-def _shared(values: np.ndarray, nbr: np.ndarray) -> None:
-    """Make every sample two bricks share hold one value (the brick above's), in place: the
-    same point computed from two bricks' origins may differ in its last bit, and so its sign."""
+def _shared(grid: np.ndarray, nbr: np.ndarray) -> None:
+    """Copy, in place, into each brick's upper layer (index BRICK of its last three axes) the
+    lower layer of the brick above it, axis after axis (so the rows and corners shared by
+    more bricks come from the brick that owns them). For the samples, every sample that two
+    bricks hold then has one value: the same point computed from two bricks' origins may
+    differ in its last bit, and so in its sign."""
     for a, d in ((0, 4), (1, 2), (2, 1)):
-        has = nbr[:, d] >= 0
-        dst = [slice(None)] * 4
-        src = [slice(None)] * 4
-        dst[a + 1], src[a + 1] = BRICK, 0
-        dst[0], src[0] = np.nonzero(has)[0], nbr[has, d]
-        values[tuple(dst)] = values[tuple(src)]
+        has = np.nonzero(nbr[:, d] >= 0)[0]
+        dst = [slice(None)] * (grid.ndim - 1)
+        src = list(dst)
+        dst[grid.ndim - 4 + a], src[grid.ndim - 4 + a] = BRICK, 0
+        grid[(has, *dst)] = grid[(nbr[has, d], *src)]
+
+
+def _box_max(lat: Lattice, p: np.ndarray) -> np.ndarray:
+    """A bound of the box's distance with the same sign and zero set, max over the axes of the
+    distance to the faces (cheaper than the exact distance, and the same roots)."""
+    lo, hi = np.asarray(lat.lo), np.asarray(lat.hi)
+    return (np.abs(p - (lo + hi) / 2) - (hi - lo) / 2).max(axis=1)
 
 
 def _cut(field, lat: Lattice, p: np.ndarray) -> np.ndarray:
-    """The exact field cut by the box at points (N, 3), float64."""
-    return np.maximum(field.distance(p).astype(np.float64), lat.box_distance(p))
+    """The exact field cut by the box at points (N, 3), float64 (for root finding: the box's
+    part has the box's zero set, not its distance off it)."""
+    return np.maximum(field.distance(p).astype(np.float64), _box_max(lat, p))
 
 
 def _box_normal(lat: Lattice, p: np.ndarray) -> np.ndarray:
@@ -99,19 +111,16 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     _shared(values, nbr)
     inside = (values < 0).view(np.uint8)
 
-    # the cells with a sign change and their corner codes
-    code = np.zeros((len(coords), BRICK, BRICK, BRICK), dtype=np.uint8)
-    for c, (dx, dy, dz) in enumerate(mt.CORNERS.tolist()):
-        code |= inside[:, dx:dx + BRICK, dy:dy + BRICK, dz:dz + BRICK] << np.uint8(c)
-    cellmask = (code != 0) & (code != 255)
-    cells = np.nonzero(cellmask)
+    # the cells with a sign change and their corner codes (bit 4x + 2y + z: that corner inside)
+    code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
+    code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
+    code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
+    cells = np.nonzero((code != 0) & (code != 255))
     code = code[cells].astype(np.int64)
     C = len(code)
     m = cells[0]
-    local = np.stack(cells[1:], axis=1)  # (C, 3)
-    base = ((m * N + local[:, 0]) * N + local[:, 1]) * N + local[:, 2]
-    offs = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)
-    corner = values.reshape(-1)[base[:, None] + offs[None, :]].astype(np.float64)  # (C, 8)
+    base = ((m * N + cells[1]) * N + cells[2]) * N + cells[3]  # the cell's corner 0
+    corner = values.reshape(-1)[base[:, None] + CORNER_OFFSETS].astype(np.float64)  # (C, 8)
     phase("cells")
 
     # the configurations: the corner code and the decisions of the ambiguous faces
@@ -130,34 +139,29 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
             bits[np.nonzero(amb)[0]] |= joined.astype(np.int64) << f
     cfg = code * 64 + bits
 
-    # the vertices: one per crossed lattice edge, numbered by the cell that has the edge's
-    # lower end as its corner 0 (edges 0, 4, 8)
-    crossed = mt.CROSSED[code]  # (C, 12)
-    own = crossed[:, mt.AXIS_EDGES]  # (C, 3)
-    vc, va = np.nonzero(own)
+    # the vertices: one per crossed lattice edge, numbered by the cell whose corner 0 is the
+    # edge's lower end (its edge 0, 4 or 8); a brick's grid of edge -> vertex (M, 3, 9, 9, 9)
+    # gets its upper layers from its neighbours, so that a cell finds its 12 edges' vertices
+    # in its own brick's grid
+    vc, va = np.nonzero(mt.CROSSED[code][:, mt.AXIS_EDGES])
     V = len(vc)
-    own_id = np.full((C, 3), -1, dtype=np.int64)
-    own_id[vc, va] = np.arange(V)
-    index = np.full(cellmask.shape, -1, dtype=np.int32)  # the crossing cells' numbers
-    index[cells] = np.arange(C, dtype=np.int32)
-    ci, ce = np.nonzero(crossed)
-    at = local[ci] + mt.EDGE_OFF[ce]  # the owning cell, in the cell's brick or a neighbour
-    wrap = at >= BRICK
-    owner_brick = nbr[m[ci], (wrap * (4, 2, 1)).sum(axis=1)]
-    at -= BRICK * wrap
-    if (owner_brick < 0).any():  # cannot happen when the descent keeps what it must
-        raise AssertionError("a crossed edge's brick was dropped by the descent")
-    owner = index[owner_brick, at[:, 0], at[:, 1], at[:, 2]]
-    vid = np.full((C, 14), -1, dtype=np.int64)
-    vid[ci, ce] = own_id[owner, mt.EDGE_AXIS[ce]]
+    vm = m[vc]
+    vi, vj, vk = cells[1][vc], cells[2][vc], cells[3][vc]
+    ids = np.full((len(coords), 3, N, N, N), -1, dtype=np.int32)
+    ids[vm, va, vi, vj, vk] = np.arange(V, dtype=np.int32)
+    _shared(ids, nbr)
+    vid = np.full((C, 14), -1, dtype=np.int32)
+    vid[:, :12] = ids.reshape(-1)[(m * 3 * N ** 3 + base - m * N ** 3)[:, None] + EDGE_OFFSETS]
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
     axis_vec = np.eye(3)[va]
-    start = local[vc] + coords[m[vc]].astype(np.int64) * BRICK
+    start = np.stack([vi, vj, vk], axis=1) + coords[vm].astype(np.int64) * BRICK
     p0 = np.asarray(lat.origin) + h * start
-    fa = corner[vc, 0]
-    fb = corner[vc, mt.EDGE_CORNERS[mt.AXIS_EDGES[va], 1]]
+    flat = ((vm * N + vi) * N + vj) * N + vk
+    fa = values.reshape(-1)[flat].astype(np.float64)
+    fb = values.reshape(-1)[flat + np.array([N * N, N, 1])[va]].astype(np.float64)
+    near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
     ta, tb = np.zeros(V), np.ones(V)
     t = np.clip(fa / (fa - fb), END, 1 - END)
     todo = np.arange(V)
@@ -165,7 +169,10 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     for _ in range(REFINE_STEPS):
         if not len(todo):
             break
-        ft = _cut(field, lat, p0[todo] + (t[todo] * h)[:, None] * axis_vec[todo])
+        p = p0[todo] + (t[todo] * h)[:, None] * axis_vec[todo]
+        ft = field.distance(p).astype(np.float64)
+        cut = near_box[todo]
+        ft[cut] = np.maximum(ft[cut], _box_max(lat, p[cut]))
         done = np.abs(ft) <= CONVERGED * h
         same = (ft < 0) == (fa[todo] < 0)
         ia, ib = todo[same], todo[~same]
@@ -182,10 +189,12 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
 
     # the loops around an extra centre vertex (rare: a loop holding both segments of a face)
     tris_t, ntris_t, centres_t = mt.tables()
-    cen = centres_t[cfg]  # (C, 2, 12)
+    with_centre = np.nonzero(centres_t.any(axis=(1, 2))[cfg])[0]
+    cen = centres_t[cfg[with_centre]]  # (K', 2, 12)
     cc, cs = np.nonzero(cen.any(axis=2))
     if len(cc):
         members = cen[cc, cs]  # (K, 12)
+        cc = with_centre[cc]
         pos = verts[np.where(members, vid[cc, :12], 0)]
         centre = (pos * members[..., None]).sum(axis=1) / members.sum(axis=1)[:, None]
         g = field.gradient(centre).astype(np.float64)
@@ -199,9 +208,10 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
 
     # the triangles
     nt = ntris_t[cfg].astype(np.int64)
-    slot = np.arange(mt.MAX_TRIANGLES)[None, :] < nt[:, None]
-    tc, tk = np.nonzero(slot)
-    faces = np.take_along_axis(vid[tc], tris_t[cfg[tc], tk].astype(np.int64), axis=1)
+    tc = np.repeat(np.arange(C), nt)  # each triangle's cell, and its number in the cell
+    tk = np.arange(len(tc)) - np.repeat(np.cumsum(nt) - nt, nt)
+    faces = vid.reshape(-1)[tris_t.reshape(-1, 3)[cfg[tc] * mt.MAX_TRIANGLES + tk]
+                            + 14 * tc[:, None]]
     stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
                  triangles=len(faces))
     phase("triangles")
@@ -211,7 +221,9 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
         raise dg.SdfError([empty(lat, warnings)], warnings)
 
     # normals: the field's gradient, the box's face on the caps it cuts
-    cap = lat.box_distance(verts) >= -END * h
+    cap = np.zeros(len(verts), dtype=bool)
+    near = np.nonzero(np.concatenate([near_box, np.ones(len(verts) - V, dtype=bool)]))[0]
+    cap[near] = _box_max(lat, verts[near]) >= -END * h
     normals = np.zeros_like(verts)
     if cap.any():
         normals[cap] = _box_normal(lat, verts[cap])
