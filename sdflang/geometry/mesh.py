@@ -58,6 +58,56 @@ def _shared(grid: np.ndarray, nbr: np.ndarray) -> None:
         grid[(has, *dst)] = grid[(nbr[has, d], *src)]
 
 
+def _regions():
+    """For each neighbour d (1..7) above a brick: the part of the brick's 9^3 corners that
+    lies in it (slices), the same part in the neighbour's own 8^3 samples, and its points as
+    (K, 3) offsets from the brick's first sample."""
+    out = []
+    for d in range(1, 8):
+        off = NEIGHBOURS[d]
+        here = tuple(slice(BRICK, N) if o else slice(0, BRICK) for o in off)
+        there = tuple(slice(0, 1) if o else slice(0, BRICK) for o in off)
+        grid = np.stack(np.meshgrid(*[np.arange(s.start, s.stop) for s in here],
+                                    indexing="ij"), -1).reshape(-1, 3)
+        out.append((d, here, there, grid))
+    return out
+
+
+REGIONS = _regions()
+
+
+def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.ndarray:
+    """The bricks' 9^3 corner values (M, 9, 9, 9) of the field cut by the box, each sample
+    evaluated once: a brick's own 8^3 samples, and its upper layers from the bricks above it,
+    or, where such a brick was dropped, evaluated on their own (once, however many bricks
+    share them). So every sample that two bricks hold has one value, and so one sign."""
+    own = brick_values(field, lat, coords, n=BRICK, clip=True)
+    values = np.empty((len(coords), N, N, N), dtype=own.dtype)
+    values[:, :BRICK, :BRICK, :BRICK] = own
+    keys, where = [], []
+    dims = np.asarray(lat.samples, dtype=np.int64) + BRICK  # room for the last brick's layer
+    for d, here, there, grid in REGIONS:
+        has = nbr[:, d] >= 0
+        values[(np.nonzero(has)[0],) + here] = own[(nbr[has, d],) + there]
+        miss = np.nonzero(~has)[0]
+        g = coords[miss].astype(np.int64)[:, None, :] * BRICK + grid[None]  # (K, P, 3)
+        keys.append(((g[..., 0] * dims[1] + g[..., 1]) * dims[2] + g[..., 2]).reshape(-1))
+        where.append((miss, here))
+    keys_all = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
+    unique, inverse = np.unique(keys_all, return_inverse=True)
+    g = np.stack([unique // (dims[1] * dims[2]), unique // dims[2] % dims[1],
+                  unique % dims[2]], axis=1)
+    p = np.asarray(lat.origin) + lat.h * g
+    f = np.maximum(field.distance(p), lat.box_distance(p).astype(own.dtype)) if len(p) else \
+        np.zeros(0, dtype=own.dtype)
+    at = 0
+    for (miss, here), k in zip(where, keys):
+        shape = (len(miss),) + tuple(s.stop - s.start for s in here)
+        values[(miss,) + here] = f[inverse[at:at + len(k)]].reshape(shape)
+        at += len(k)
+    return values
+
+
 def _box_max(lat: Lattice, p: np.ndarray) -> np.ndarray:
     """A bound of the box's distance with the same sign and zero set, max over the axes of the
     distance to the faces (cheaper than the exact distance, and the same roots)."""
@@ -102,13 +152,11 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     h = lat.h
     coords = descend(field, lat, 0.0, clip=True, progress=progress)
     phase("descend")
-    values = brick_values(field, lat, coords, n=N, clip=True) if len(coords) else \
-        np.zeros((0, N, N, N), dtype=field.dtype)
+    nbr = _neighbours(coords, lat.bricks) if len(coords) else np.zeros((0, 8), dtype=np.int64)
+    values = _corners(field, lat, coords, nbr)
     stats["evaluations_lattice"] = field.evaluations - evaluations0
     phase("bricks")
     values[values == 0] = np.finfo(values.dtype).tiny  # no vertex exactly at a sample
-    nbr = _neighbours(coords, lat.bricks) if len(coords) else np.zeros((0, 8), dtype=np.int64)
-    _shared(values, nbr)
     inside = (values < 0).view(np.uint8)
 
     # the cells with a sign change and their corner codes (bit 4x + 2y + z: that corner inside)
