@@ -105,8 +105,8 @@ def _mesh_formats() -> str:
 
 
 class _MeshProgress:
-    """The descent's levels as the progress line, on a terminal once a job has taken a
-    second (console.Progress)."""
+    """The share of a mesh job done as the progress line, on a terminal once it has taken a
+    second (as console.Progress)."""
 
     def __init__(self, console):
         from .console import Progress
@@ -118,7 +118,7 @@ class _MeshProgress:
 
         line = self.line
         if time.perf_counter() - line.start >= line.SHOW_AFTER_S and done < total:
-            line.console.status(f"meshing: finding the surface, level {done} of {total}")
+            line.console.status(f"meshing {100 * done / total:3.0f}%")
 
     def close(self) -> None:
         self.line.close()

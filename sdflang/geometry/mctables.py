@@ -113,6 +113,8 @@ def _triangles(code: int, bits: int):
 
 
 MAX_TRIANGLES = 12
+AMBIGUOUS_FACES = np.array([sum((fc in AMBIGUOUS) << f for f, fc in enumerate(face_codes(code)))
+                            for code in range(256)], dtype=np.int64)  # bit f: face f ambiguous
 
 
 @lru_cache(maxsize=1)

@@ -21,6 +21,7 @@ from .lattice import BRICK, Lattice, brick_values, descend
 from .types import Mesh
 
 N = BRICK + 1  # a brick's corner samples along each side
+assert BRICK == 8  # a cell's number in its brick is 9 bits: brick << 9 | x << 6 | y << 3 | z
 REFINE_STEPS = 2  # regula-falsi evaluations per vertex at most
 CONVERGED = 1e-3  # |f| below this many cells: a vertex needs no more steps
 END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
@@ -138,19 +139,27 @@ def expected_evaluations(lat: Lattice) -> float:
     return 30.0 * a * b
 
 
+# the share of a typical job done (in %) at the end of each phase, for the progress line
+PROGRESS = {"descend": 5, "bricks": 55, "cells": 60, "topology": 65, "refine": 75,
+            "triangles": 78, "normals": 97, "colors": 100}
+
+
 def mesh(field, lat: Lattice, progress=None) -> Mesh:
-    """The triangle mesh of `field`'s surface inside `lat`'s box, closed by the box. SdfError
-    when there is none."""
+    """The triangle mesh of `field`'s surface inside `lat`'s box, closed by the box; SdfError
+    when there is none. `progress(done, total)` is told the share done after each phase."""
     stats, clock = {}, [time.perf_counter()]
 
     def phase(name):
         now = time.perf_counter()
         stats[f"seconds_{name}"] = now - clock[0]
         clock[0] = now
+        if progress is not None:
+            progress(PROGRESS[name], 100)
 
     evaluations0 = field.evaluations
     h = lat.h
-    coords = descend(field, lat, 0.0, clip=True, progress=progress)
+    coords = descend(field, lat, 0.0, clip=True, progress=progress and (
+        lambda level, levels: progress(PROGRESS["descend"] * level // levels, 100)))
     phase("descend")
     nbr = _neighbours(coords, lat.bricks) if len(coords) else np.zeros((0, 8), dtype=np.int64)
     values = _corners(field, lat, coords, nbr)
@@ -163,29 +172,27 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
     code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
     code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
-    cells = np.nonzero((code != 0) & (code != 255))
-    code = code[cells].astype(np.int64)
+    flat = np.flatnonzero(code - np.uint8(1) < 254)  # neither 0 nor 255 (uint8 wraps)
+    code = code.reshape(-1)[flat].astype(np.int64)
     C = len(code)
+    cells = (flat >> 9, (flat >> 6) & 7, (flat >> 3) & 7, flat & 7)  # brick, x, y, z (BRICK 8)
     m = cells[0]
     base = ((m * N + cells[1]) * N + cells[2]) * N + cells[3]  # the cell's corner 0
     corner = values.reshape(-1)[base[:, None] + CORNER_OFFSETS].astype(np.float64)  # (C, 8)
     phase("cells")
 
     # the configurations: the corner code and the decisions of the ambiguous faces
-    bits = np.zeros(len(code), dtype=np.int64)
+    cfg = code * 64
+    some = np.nonzero(mt.AMBIGUOUS_FACES[code])[0]  # the cells with an ambiguous face
     for f in range(6):
-        fc = np.zeros(len(code), dtype=np.int64)
-        for i, c in enumerate(mt.FACE_CORNERS[f].tolist()):
-            fc |= ((code >> c) & 1) << i
-        amb = (fc == mt.AMBIGUOUS[0]) | (fc == mt.AMBIGUOUS[1])
-        if amb.any():
+        amb = some[(mt.AMBIGUOUS_FACES[code[some]] >> f) & 1 == 1]
+        if len(amb):
             fv = corner[amb][:, mt.FACE_CORNERS[f]]
             p02, p13 = fv[:, 0] * fv[:, 2], fv[:, 1] * fv[:, 3]
             # the inside corners are joined when their diagonal's product is the larger
             # (the bilinear saddle is inside): the same four values decide for both cells
-            joined = np.where(fc[amb] == mt.AMBIGUOUS[0], p02 > p13, p13 > p02)
-            bits[np.nonzero(amb)[0]] |= joined.astype(np.int64) << f
-    cfg = code * 64 + bits
+            joined = np.where(fv[:, 0] < 0, p02 > p13, p13 > p02)
+            cfg[amb] |= joined.astype(np.int64) << f
 
     # the vertices: one per crossed lattice edge, numbered by the cell whose corner 0 is the
     # edge's lower end (its edge 0, 4 or 8); a brick's grid of edge -> vertex (M, 3, 9, 9, 9)
@@ -203,36 +210,37 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
-    axis_vec = np.eye(3)[va]
     start = np.stack([vi, vj, vk], axis=1) + coords[vm].astype(np.int64) * BRICK
     p0 = np.asarray(lat.origin) + h * start
     flat = ((vm * N + vi) * N + vj) * N + vk
     fa = values.reshape(-1)[flat].astype(np.float64)
     fb = values.reshape(-1)[flat + np.array([N * N, N, 1])[va]].astype(np.float64)
     near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
-    ta, tb = np.zeros(V), np.ones(V)
     t = np.clip(fa / (fa - fb), END, 1 - END)
-    todo = np.arange(V)
     e0 = field.evaluations
+    todo = np.arange(V)  # the vertices not yet within CONVERGED of the surface, and their
+    ta, tb = np.zeros(V), np.ones(V)  # brackets (ta, fa), (tb, fb): the field's signs differ
     for _ in range(REFINE_STEPS):
         if not len(todo):
             break
-        p = p0[todo] + (t[todo] * h)[:, None] * axis_vec[todo]
+        ts = t[todo]
+        p = p0[todo]
+        p[np.arange(len(todo)), va[todo]] += ts * h
         ft = field.distance(p).astype(np.float64)
         cut = near_box[todo]
         ft[cut] = np.maximum(ft[cut], _box_max(lat, p[cut]))
-        done = np.abs(ft) <= CONVERGED * h
-        same = (ft < 0) == (fa[todo] < 0)
-        ia, ib = todo[same], todo[~same]
-        ta[ia], fa[ia] = t[ia], ft[same]
-        tb[ib], fb[ib] = t[ib], ft[~same]
-        todo_next = todo[~done]
-        tn = ta[todo_next] - fa[todo_next] * (tb[todo_next] - ta[todo_next]) / \
-            (fb[todo_next] - fa[todo_next])
-        t[todo_next] = np.clip(tn, END, 1 - END)
-        todo = todo_next
+        left = np.abs(ft) > CONVERGED * h
+        todo, ts, ft = todo[left], ts[left], ft[left]
+        same = (ft < 0) == (fa < 0)[todo]
+        ta[todo] = np.where(same, ts, ta[todo])
+        fa[todo] = np.where(same, ft, fa[todo])
+        tb[todo] = np.where(same, tb[todo], ts)
+        fb[todo] = np.where(same, fb[todo], ft)
+        a_, b_ = ta[todo], tb[todo]
+        t[todo] = np.clip(a_ - fa[todo] * (b_ - a_) / (fb[todo] - fa[todo]), END, 1 - END)
     stats["evaluations_refine"] = field.evaluations - e0
-    verts = p0 + (t * h)[:, None] * axis_vec
+    verts = p0
+    verts[np.arange(V), va] += t * h
     phase("refine")
 
     # the loops around an extra centre vertex (rare: a loop holding both segments of a face)
