@@ -128,8 +128,11 @@ class _MeshProgress:
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help=f"the mesh file: {_mesh_formats()}, by its extension")
+@click.option("--method", type=click.Choice(["mc", "dual"]), default="mc", show_default=True,
+              help="marching cubes, or dual contouring (sharp edges and corners)")
 @geometry_options
-def mesh(scene, output, voxel, resolution, bounds_text, sets, backend, device, engine, quiet):
+def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, device, engine,
+         quiet):
     """Write a closed triangle mesh of the 3D SCENE's surface (marching cubes)."""
     from .console import Console
     from .geometry import meshfiles
@@ -148,7 +151,7 @@ def mesh(scene, output, voxel, resolution, bounds_text, sets, backend, device, e
     progress = _MeshProgress(console)
     try:
         with reported():
-            m = make_mesh(field, lat, progress=progress)
+            m = make_mesh(field, lat, progress=progress, method=method)
     finally:
         progress.close()
     for w in m.warnings:

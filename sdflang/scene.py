@@ -169,14 +169,15 @@ class Scene:
 
     def mesh(self, voxel: float | None = None, resolution: int | None = None, bounds=None,
              params: dict | None = None, backend: str = "opencl", device: str | None = None,
-             engine: str | None = None, progress=None):
+             engine: str | None = None, progress=None, method: str = "mc"):
         """A closed triangle mesh of the 3D scene's surface (a `geometry.types.Mesh`: vertices,
         faces counter-clockwise from outside, normals, colours, warnings, stats) by marching
         cubes on the lattice of cell size `voxel`, or `resolution` cells along the box's
         longest side (default 256). `bounds` ((x0, y0, z0), (x1, y1, z1)) is the box, by
         default the scene's own grown by 2 cells; a shape it cuts is closed on its faces.
         SdfError for what cannot be meshed (an unbounded scene without bounds, a bad size, a
-        2D scene, no surface in the box); `progress(done, total)` is called as it goes."""
+        2D scene, no surface in the box); `progress(done, total)` is called as it goes.
+        `method`: "mc" (marching cubes) or "dual" (dual contouring: sharp edges and corners)."""
         self._need_root()
         if backend not in BACKENDS:
             _unavailable(backend)
@@ -185,12 +186,16 @@ class Scene:
                                            "has contours")])
         from .field import field_of
         from .geometry.job import job_lattice
-        from .geometry.mesh import expected_evaluations, mesh
+        from .geometry.mesh import METHODS, expected_evaluations, mesh
 
+        if method not in METHODS:
+            raise dg.SdfError([dg.UsageErr(None, f"unknown mesh method "
+                                           f"`{dg.printable(str(method))}` (one of: "
+                                           f"{', '.join(METHODS)})")])
         lat = job_lattice(self, bounds, voxel=voxel, resolution=resolution)
         field = field_of(self, params, backend, device=device, engine=engine,
                          work=expected_evaluations(lat))
-        return mesh(field, lat, progress=progress)
+        return mesh(field, lat, progress=progress, method=method)
 
     def opencl_source(self) -> str:
         """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the

@@ -151,11 +151,11 @@ class GridField(Field):
         return np.zeros((len(p), 3))
 
 
-def grid_mesh(table):
+def grid_mesh(table, method="mc"):
     field = GridField(table)
     lat = lattice_for(field.box, 3, voxel=1.0)
     assert lat.samples == field.table.shape
-    return mesh(field, lat), field
+    return mesh(field, lat, method=method), field
 
 
 # the corners inside (as (x, y, z) of the cell) of the classic cases with ambiguous faces
@@ -188,7 +188,8 @@ def test_the_cases_ambiguous_faces():
 
 @pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("inverted", [False, True])
-def test_ambiguous_cases_are_closed(case, inverted):
+@pytest.mark.parametrize("method", ["mc", "dual"])
+def test_ambiguous_cases_are_closed(case, inverted, method):
     """The case's cell among neighbours (3x3x3 cells of random values around it, outside at
     the box's faces), with magnitudes that send the asymptotic decider both ways: closed and
     manifold every time, and both decisions met on the case's faces."""
@@ -203,7 +204,7 @@ def test_ambiguous_cases_are_closed(case, inverted):
             sign = -sign
         table[1:3, 1:3, 1:3] = np.abs(table[1:3, 1:3, 1:3]) * sign
         table[[0, -1], :, :] = table[:, [0, -1], :] = table[:, :, [0, -1]] = 1.0
-        m, field = grid_mesh(table)
+        m, field = grid_mesh(table, method)
         closed_manifold(m.faces)
         assert volume_area(m.vertices, m.faces)[0] > 0
         v = table[1:3, 1:3, 1:3].reshape(-1)
@@ -214,14 +215,16 @@ def test_ambiguous_cases_are_closed(case, inverted):
     assert decisions == ({True, False} if ambiguous_faces(CASES[case]) else set())
 
 
-def test_random_sign_grids_are_closed():
-    """Every configuration sooner or later: random values on a 6^3 grid of cells."""
+@pytest.mark.parametrize("method", ["mc", "dual"])
+def test_random_sign_grids_are_closed(method):
+    """Every configuration sooner or later: random values on a 6^3 grid of cells (for dual
+    contouring, with many loops that hold both segments of a face)."""
     rng = np.random.default_rng(7)
     seen = set()
     for trial in range(30):
         table = rng.uniform(-1, 1, (8, 8, 8))
         table[[0, -1], :, :] = table[:, [0, -1], :] = table[:, :, [0, -1]] = 1.0
-        m, _ = grid_mesh(table)
+        m, _ = grid_mesh(table, method)
         closed_manifold(m.faces)
         inside = table < 0
         code = sum(inside[x:x + 7, y:y + 7, z:z + 7].astype(int) << (4 * x + 2 * y + z)
@@ -267,6 +270,44 @@ def test_a_box_inside_a_shape_is_a_closed_cube():
     h = 2 / 16  # the cube's edges are chamfered by at most half a cell
     assert 8 - 12 * 2 * h * h / 8 <= vol < 8 and 24 - 12 * 2 * h <= area < 24
     assert np.abs(np.abs(m.vertices).max(axis=1) - 1).max() < 1e-6
+
+
+# --------------------------------------------------------------------------- dual contouring
+@pytest.mark.parametrize("src, chi", [("sphere(1);", 2), ("torus(1, 0.3);", 0),
+                                      ("difference { box(1.5); sphere(0.9); }", -8)])
+def test_dual_contouring_is_closed_and_manifold(tmp_path, src, chi):
+    s = sdflang.load(src)
+    lat = job_lattice(s, resolution=32)
+    m = mesh(PythonField(s, s.param_values()), lat, method="dual")
+    closed_manifold(m.faces)
+    assert euler(m.vertices, m.faces) == chi
+    write_mesh(tmp_path / "m.stl", m)
+    v, f, _ = read_stl(tmp_path / "m.stl")
+    closed_manifold(f)
+    assert volume_area(v, f)[0] > 0
+    # each loop's vertex stays in its cell: within a cell's diagonal of the surface
+    d = np.abs(PythonField(s, s.param_values()).distance(m.vertices.astype(np.float64)))
+    assert d.max() <= math.sqrt(3) * lat.h and np.median(d) < 0.05 * lat.h
+
+
+def test_dual_contouring_keeps_sharp_edges():
+    """A box's volume and area within 0.1 % at 24 cells (marching cubes chamfers its edges by
+    up to half a cell: 2 % of the area there), its corners within 1 % of a cell."""
+    s = sdflang.load("box((1, 1.4, 1.8));")
+    dual = s.mesh(resolution=24, backend="python", method="dual")
+    mc = s.mesh(resolution=24, backend="python")
+    vol, area = volume_area(dual.vertices, dual.faces)
+    assert abs(vol / 2.52 - 1) < 0.001 and abs(area / 11.44 - 1) < 0.001
+    assert abs(volume_area(mc.vertices, mc.faces)[1] / 11.44 - 1) > 0.01
+    corners = np.array(list(itertools.product((-0.5, 0.5), (-0.7, 0.7), (-0.9, 0.9))))
+    gap = np.linalg.norm(dual.vertices[None] - corners[:, None], axis=2).min(axis=1)
+    h = 1.8 / 20
+    assert gap.max() < 0.01 * h
+
+
+def test_an_unknown_method_is_an_error():
+    with pytest.raises(sdflang.SdfError, match="unknown mesh method `qef`"):
+        sdflang.load("sphere(1);").mesh(backend="python", method="qef")
 
 
 # --------------------------------------------------------------------------- independent readers
@@ -349,6 +390,20 @@ def test_cli_bad_input(tmp_path, capsys, args, message):
                      *[a.format(d=tmp_path) for a in args])
     assert rc == 2 and "error[E030]" in err and message in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.sdf"]  # no partial file
+
+
+def test_cli_dual_contouring(tmp_path, capsys):
+    scene = tmp_path / "s.sdf"
+    scene.write_text("box(1);\n")
+    out = tmp_path / "s.stl"
+    rc, _, err = cli(capsys, "mesh", scene, "-o", out, "--resolution", "16", "--backend",
+                     "python", "--method", "dual")
+    assert rc == 0, err
+    v, f, _ = read_stl(out)
+    closed_manifold(f)
+    assert abs(volume_area(v, f)[0] - 1) < 1e-3
+    rc, _, err = cli(capsys, "mesh", scene, "-o", out, "--method", "qef")
+    assert rc == 2 and "--method" in err
 
 
 def test_cli_a_2d_scene(tmp_path, capsys):

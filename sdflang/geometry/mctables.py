@@ -85,15 +85,16 @@ def face_codes(code: int) -> list:
 
 
 def _triangles(code: int, bits: int):
-    """The triangles (as slots: edges 0..11, centres 12..13) and the centres' loops of one
-    configuration."""
+    """The triangles (as slots: edges 0..11, centres 12..13), the centres' loops, the loops
+    (lists of edges) and the segments (pairs of edges) of the faces a loop holds both segments
+    of, of one configuration."""
     nxt, face_of = {}, {}
     for f, fc in enumerate(face_codes(code)):
         for a, b in face_segments(fc, bool(bits >> f & 1)):
             ea, eb = _FACE_EDGES[f][a], _FACE_EDGES[f][b]
             assert ea not in nxt
             nxt[ea], face_of[ea] = eb, f
-    tris, centres = [], []
+    tris, centres, loops, doubled = [], [], [], []
     seen = set()
     for start in sorted(nxt):
         if start in seen:
@@ -102,37 +103,51 @@ def _triangles(code: int, bits: int):
         while nxt[loop[-1]] != start:
             loop.append(nxt[loop[-1]])
         seen.update(loop)
+        loops.append(loop)
         faces = [face_of[e] for e in loop]
+        doubled += [(e, nxt[e]) for e, f in zip(loop, faces) if faces.count(f) > 1]
         if len(set(faces)) < len(faces):  # two segments of one face: around a centre
             slot = 12 + len(centres)
             centres.append(loop)
             tris += [(slot, e, nxt[e]) for e in loop]
         else:
             tris += [(loop[0], loop[i], loop[i + 1]) for i in range(1, len(loop) - 1)]
-    return tris, centres
+    return tris, centres, loops, doubled
 
 
 MAX_TRIANGLES = 12
+MAX_DOUBLED = 12
 AMBIGUOUS_FACES = np.array([sum((fc in AMBIGUOUS) << f for f, fc in enumerate(face_codes(code)))
                             for code in range(256)], dtype=np.int64)  # bit f: face f ambiguous
 
 
 @lru_cache(maxsize=1)
 def tables():
-    """(TRIS (16384, MAX_TRIANGLES, 3) int8 slots, -1 past the end; NTRIS (16384,) int8;
-    CENTRES (16384, 2, 12) bool: the edges of the loop around each centre slot)."""
+    """Marching cubes: TRIS (16384, MAX_TRIANGLES, 3) int8 slots, -1 past the end; NTRIS
+    (16384,) int8; CENTRES (16384, 2, 12) bool: the edges of the loop around each centre slot.
+    Dual contouring: LOOP_OF (16384, 12) int8, the loop of each crossed edge (-1: none);
+    NLOOPS (16384,) int8; DOUBLED (16384, MAX_DOUBLED, 2) int8, the segments (pairs of edges)
+    on the faces some loop holds both segments of, -1 past the end."""
     tris = np.full((256 * 64, MAX_TRIANGLES, 3), -1, dtype=np.int8)
     ntris = np.zeros(256 * 64, dtype=np.int8)
     centres = np.zeros((256 * 64, 2, 12), dtype=bool)
+    loop_of = np.full((256 * 64, 12), -1, dtype=np.int8)
+    nloops = np.zeros(256 * 64, dtype=np.int8)
+    doubled = np.full((256 * 64, MAX_DOUBLED, 2), -1, dtype=np.int8)
     for code in range(1, 255):
         amb = [f for f, fc in enumerate(face_codes(code)) if fc in AMBIGUOUS]
         for k in range(1 << len(amb)):
             bits = sum(((k >> i) & 1) << f for i, f in enumerate(amb))
-            t, cs = _triangles(code, bits)
-            assert len(t) <= MAX_TRIANGLES and len(cs) <= 2
+            t, cs, loops, dbl = _triangles(code, bits)
+            assert len(t) <= MAX_TRIANGLES and len(cs) <= 2 and len(dbl) <= MAX_DOUBLED
             cfg = code * 64 + bits
             tris[cfg, :len(t)] = t
             ntris[cfg] = len(t)
             for s, loop in enumerate(cs):
                 centres[cfg, s, loop] = True
-    return tris, ntris, centres
+            for i, loop in enumerate(loops):
+                loop_of[cfg, loop] = i
+            nloops[cfg] = len(loops)
+            if dbl:
+                doubled[cfg, :len(dbl)] = dbl
+    return tris, ntris, centres, loop_of, nloops, doubled

@@ -22,7 +22,7 @@ from .types import Mesh
 
 N = BRICK + 1  # a brick's corner samples along each side
 assert BRICK == 8  # a cell's number in its brick is 9 bits: brick << 9 | x << 6 | y << 3 | z
-REFINE_STEPS = 2  # regula-falsi evaluations per vertex at most
+REFINE_STEPS = 8  # regula-falsi evaluations per vertex at most (nearly all take 1 or 2)
 CONVERGED = 1e-3  # |f| below this many cells: a vertex needs no more steps
 END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
@@ -144,9 +144,14 @@ PROGRESS = {"descend": 5, "bricks": 55, "cells": 60, "topology": 65, "refine": 7
             "triangles": 78, "normals": 97, "colors": 100}
 
 
-def mesh(field, lat: Lattice, progress=None) -> Mesh:
+METHODS = ("mc", "dual")  # marching cubes; dual contouring (geometry/dual.py)
+
+
+def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     """The triangle mesh of `field`'s surface inside `lat`'s box, closed by the box; SdfError
-    when there is none. `progress(done, total)` is told the share done after each phase."""
+    when there is none. `progress(done, total)` is told the share done after each phase.
+    `method`: "mc", marching cubes, or "dual", dual contouring on the same cells (sharp edges
+    and corners)."""
     stats, clock = {}, [time.perf_counter()]
 
     def phase(name):
@@ -220,6 +225,7 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     e0 = field.evaluations
     todo = np.arange(V)  # the vertices not yet within CONVERGED of the surface, and their
     ta, tb = np.zeros(V), np.ones(V)  # brackets (ta, fa), (tb, fb): the field's signs differ
+    kept = np.zeros(V, dtype=np.int8)  # the end the last step moved: 1 a, 2 b
     for _ in range(REFINE_STEPS):
         if not len(todo):
             break
@@ -236,6 +242,12 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
         fa[todo] = np.where(same, ft, fa[todo])
         tb[todo] = np.where(same, tb[todo], ts)
         fb[todo] = np.where(same, fb[todo], ft)
+        # Illinois: an end that stays twice has its value halved, so that a field flat on one
+        # side (near an edge of a box) does not hold the steps there
+        moved = np.where(same, 1, 2).astype(np.int8)
+        fb[todo] *= np.where(same & (kept[todo] == 1), 0.5, 1)
+        fa[todo] *= np.where(~same & (kept[todo] == 2), 0.5, 1)
+        kept[todo] = moved
         a_, b_ = ta[todo], tb[todo]
         t[todo] = np.clip(a_ - fa[todo] * (b_ - a_) / (fb[todo] - fa[todo]), END, 1 - END)
     stats["evaluations_refine"] = field.evaluations - e0
@@ -243,8 +255,42 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
     verts[np.arange(V), va] += t * h
     phase("refine")
 
+    if method == "dual":
+        from .dual import contour
+
+        lower_inside = values.reshape(-1)[flat] < 0  # each crossed edge's lower end
+        crossing_normals = _normals(field, lat, verts, near_box, None)
+        verts, faces = contour(lat, cells, coords, cfg, vid, verts, crossing_normals, va,
+                               lower_inside)
+        near_box = np.ones(len(verts), dtype=bool)
+    else:
+        verts, faces = _triangulate(field, lat, cfg, vid, verts)
+    stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
+                 triangles=len(faces))
+    phase("triangles")
+    scene = getattr(field, "scene", None)
+    warnings = thin.features(scene, h) if getattr(scene, "root", None) is not None else []
+    if not len(faces):
+        raise dg.SdfError([empty(lat, warnings)], warnings)
+
+    normals = _normals(field, lat, verts, np.concatenate(
+        [near_box, np.ones(len(verts) - len(near_box), dtype=bool)]), faces)
+    phase("normals")
+    colors = field.color(verts).astype(np.float32)
+    phase("colors")
+    stats["evaluations"] = field.evaluations - evaluations0
+    stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
+    return Mesh(vertices=verts.astype(np.float32), faces=faces.astype(np.int32),
+                normals=normals.astype(np.float32), colors=colors, warnings=tuple(warnings),
+                stats=stats)
+
+
+def _triangulate(field, lat: Lattice, cfg, vid, verts):
+    """Marching cubes' triangles of the cells (configurations `cfg`, vertex slots `vid` (C,
+    14)), and the vertices with the loops' centres added."""
+    h, V, C = lat.h, len(verts), len(cfg)
     # the loops around an extra centre vertex (rare: a loop holding both segments of a face)
-    tris_t, ntris_t, centres_t = mt.tables()
+    tris_t, ntris_t, centres_t = mt.tables()[:3]
     with_centre = np.nonzero(centres_t.any(axis=(1, 2))[cfg])[0]
     cen = centres_t[cfg[with_centre]]  # (K', 2, 12)
     cc, cs = np.nonzero(cen.any(axis=2))
@@ -262,23 +308,20 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
         vid[cc, 12 + cs] = V + np.arange(len(cc))
         verts = np.concatenate([verts, centre])
 
-    # the triangles
     nt = ntris_t[cfg].astype(np.int64)
     tc = np.repeat(np.arange(C), nt)  # each triangle's cell, and its number in the cell
     tk = np.arange(len(tc)) - np.repeat(np.cumsum(nt) - nt, nt)
     faces = vid.reshape(-1)[tris_t.reshape(-1, 3)[cfg[tc] * mt.MAX_TRIANGLES + tk]
                             + 14 * tc[:, None]]
-    stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
-                 triangles=len(faces))
-    phase("triangles")
-    scene = getattr(field, "scene", None)
-    warnings = thin.features(scene, h) if getattr(scene, "root", None) is not None else []
-    if not len(faces):
-        raise dg.SdfError([empty(lat, warnings)], warnings)
+    return verts, faces
 
-    # normals: the field's gradient, the box's face on the caps it cuts
+
+def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
+    """Unit normals at `verts`: the field's gradient, the box's face on the caps it cuts
+    (`near_box`: the vertices it may cut), the faces' where the gradient vanishes."""
+    h = lat.h
     cap = np.zeros(len(verts), dtype=bool)
-    near = np.nonzero(np.concatenate([near_box, np.ones(len(verts) - V, dtype=bool)]))[0]
+    near = np.nonzero(near_box)[0]
     cap[near] = _box_max(lat, verts[near]) >= -END * h
     normals = np.zeros_like(verts)
     if cap.any():
@@ -287,7 +330,7 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
         normals[~cap] = field.gradient(verts[~cap]).astype(np.float64)
     length = np.linalg.norm(normals, axis=1)
     bad = ~(length > 0) | ~np.isfinite(length)
-    if bad.any():  # a zero gradient: the faces' normals there
+    if bad.any() and faces is not None:  # a zero gradient: the faces' normals there
         tri = verts[faces]
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         acc = np.zeros_like(verts)
@@ -295,15 +338,7 @@ def mesh(field, lat: Lattice, progress=None) -> Mesh:
             np.add.at(acc, faces[:, i], fn)
         normals[bad] = acc[bad]
         length = np.linalg.norm(normals, axis=1)
-    normals /= np.where(length > 0, length, 1)[:, None]
-    phase("normals")
-    colors = field.color(verts).astype(np.float32)
-    phase("colors")
-    stats["evaluations"] = field.evaluations - evaluations0
-    stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
-    return Mesh(vertices=verts.astype(np.float32), faces=faces.astype(np.int32),
-                normals=normals.astype(np.float32), colors=colors, warnings=tuple(warnings),
-                stats=stats)
+    return normals / np.where(length > 0, length, 1)[:, None]
 
 
 def empty(lat: Lattice, warnings) -> dg.Diagnostic:

@@ -72,8 +72,8 @@ def features(scene, h: float) -> list:
     out = []
     for node, size in sorted(found.items(), key=lambda kv: kv[1]):
         what = "an onion shell" if node.op == "onion" else f"this {node.op}"
-        out.append(dg.ThinFeature(spans.get(node), f"{what} is thinner than the voxel: its smallest "
-                               f"half size is {size:.3g}, the voxel {h:.3g}, so the mesh may "
-                               f"miss it or break it up",
-                               help=f"try --voxel {size / 2:.3g} or smaller"))
+        out.append(dg.ThinFeature(
+            spans.get(node), f"{what} is thinner than the voxel: its smallest half size is "
+            f"{size:.3g}, the voxel {h:.3g}, so the mesh may miss it or break it up",
+            help=f"try --voxel {size / 2:.3g} or smaller"))
     return out
