@@ -7,7 +7,9 @@ on the face's four values, so both cells that share a face decide alike). A vert
 lattice edge (one vertex per crossed edge, never welded by position); it starts where the
 linear interpolation of the edge's samples vanishes and is moved onto the surface by a few
 regula-falsi steps on the exact field cut by the box. Normals are the field's gradient (the
-box's face normal on the caps where the box cuts a shape), colours the materials'.
+box's face normal on the caps where the box cuts a shape), colours the materials'. With
+`method="dual"` the same cells and crossings make the dual mesh instead (geometry/dual.py:
+dual contouring, which keeps sharp edges).
 """
 from __future__ import annotations
 
@@ -211,7 +213,8 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     ids[vm, va, vi, vj, vk] = np.arange(V, dtype=np.int32)
     _shared(ids, nbr)
     vid = np.full((C, 14), -1, dtype=np.int32)
-    vid[:, :12] = ids.reshape(-1)[(m * 3 * N ** 3 + base - m * N ** 3)[:, None] + EDGE_OFFSETS]
+    local = base - m * N ** 3  # the cell's corner 0 among its brick's 9^3 samples
+    vid[:, :12] = ids.reshape(-1)[(m * 3 * N ** 3 + local)[:, None] + EDGE_OFFSETS]
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
