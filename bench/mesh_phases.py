@@ -4,7 +4,7 @@ the whole is the field's own evaluation (the back end's distance and colour call
 the extraction around it, warm (the program built, a first job run before).
 
     python bench/mesh_phases.py                        # the benchmark scene at 256 and 512
-    python bench/mesh_phases.py --resolution 512 --reps 9 --backend opencl
+    python bench/mesh_phases.py --resolution 512 --reps 9 --engine compiled
 
 The scene is ../shared/bench/scenes/a_mesh.sdf beside the checkout over the cube
 [-10/3, 10/3]^3 (as `sdflang mesh a_mesh.sdf --bounds -3.3333,…,3.3333 --resolution N`).
@@ -30,10 +30,10 @@ SCENES = [d / "shared" / "bench" / "scenes" / "a_mesh.sdf" for d in ROOT.parents
 BOX = ((-3.3333,) * 3, (3.3333,) * 3)
 
 
-def run(path: Path, resolution: int, reps: int, backend: str) -> None:
+def run(path: Path, resolution: int, reps: int, backend: str, engine: str | None) -> None:
     scene = sdflang.load(path.read_text(encoding="utf-8"))
     lat = job_lattice(scene, BOX, resolution=resolution)
-    field = field_of(scene, backend=backend, work=expected_evaluations(lat))
+    field = field_of(scene, backend=backend, engine=engine, work=expected_evaluations(lat))
     spent = [0.0]
 
     def timed(fn):
@@ -58,7 +58,8 @@ def run(path: Path, resolution: int, reps: int, backend: str) -> None:
     field_s = min(r[1] for r in runs)
     rest = min(r[0] - r[1] for r in runs)
     st = runs[-1][2]
-    print(f"N={resolution} ({backend}): {total:.3f} s in all; the back end's evaluations "
+    on = f"{backend}, {field.engine} engine" if backend == "opencl" else backend
+    print(f"N={resolution} ({on}): {total:.3f} s in all; the back end's evaluations "
           f"{field_s:.3f} s, the rest {rest:.3f} s")
     print("  phases (ms): " + ", ".join(f"{k[len('seconds_'):]} {v * 1e3:.0f}"
                                         for k, v in best.items()))
@@ -73,13 +74,14 @@ def main() -> None:
     ap.add_argument("--resolution", type=int, action="append")
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--backend", default="opencl", choices=["opencl", "python"])
+    ap.add_argument("--engine", choices=["auto", "compiled", "tape"])
     ap.add_argument("--scene", type=Path, help="[default: ../shared/bench/scenes/a_mesh.sdf]")
     args = ap.parse_args()
     path = args.scene or next((p for p in SCENES if p.is_file()), None)
     if path is None:
         sys.exit(f"mesh_phases: no {SCENES[0]}: give --scene")
     for n in args.resolution or [256, 512]:
-        run(path, n, args.reps, args.backend)
+        run(path, n, args.reps, args.backend, args.engine)
 
 
 if __name__ == "__main__":

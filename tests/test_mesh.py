@@ -117,6 +117,14 @@ def test_vertices_on_the_surface(src):
     assert m.colors is not None and m.colors.shape == m.vertices.shape
 
 
+def test_progress_by_phase():
+    done = []
+    sdflang.load("sphere(1);").mesh(resolution=24, backend="python",
+                                    progress=lambda d, t: done.append((d, t)))
+    assert all(t == 100 for _, t in done) and done[-1][0] == 100
+    assert [d for d, _ in done] == sorted(d for d, _ in done)
+
+
 def test_colours_from_the_materials():
     m = oracle_mesh("color(1, 0, 0) sphere(1); translate(3, 0, 0) color(0, 0, 1) sphere(1);", 40)
     left = m.vertices[:, 0] < 1.5
