@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""Draw docs/gallery/mesh.png: a mesh made by `Scene.mesh`, read back from the STL file that
-`sdflang mesh` writes, drawn flat-shaded with its triangles' edges, by a small numpy z-buffer
-(no renderer of sdflang's own is involved: this is the file's content as it is).
+"""Draw docs/gallery/mesh.png and mesh-sharp.png: meshes made by `Scene.mesh`, read back from
+the STL files that `sdflang mesh` writes, drawn flat-shaded with their triangles' edges, by a
+small numpy z-buffer (no renderer of sdflang's own is involved: this is the files' content as
+it is).
 
     python docs/make_mesh_picture.py
 
-The scene is the benchmark's four shapes (a sphere, a box, a torus and a capsule) at 56 cells
-along its box's longest side.
+mesh.png is the benchmark's four shapes (a sphere, a box, a torus and a capsule) at 56 cells
+along its box's longest side; mesh-sharp.png a box with a ball taken out of it at 28 cells,
+by marching cubes (left) and by dual contouring (right).
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ clay {
   capsule((-1.2, -0.6, 2.2), (1.4, 0.4, 2.4), 0.4);
 }
 """
+SHARP = "difference { box(1.5); sphere(0.95); }"
 WIDTH, HEIGHT, SUPER = 960, 480, 3
 
 
@@ -51,11 +54,12 @@ def look_at(eye, target):
     return r, np.cross(r, f), f
 
 
-def draw(tri: np.ndarray) -> np.ndarray:
-    w, h = WIDTH * SUPER, HEIGHT * SUPER
-    eye = np.array([1.0, 4.6, 6.4])
-    r, u, f = look_at(eye, (0.0, -0.35, 0.7))
-    focal = 3.5 * h / 2
+def draw(tri: np.ndarray, eye=(1.0, 4.6, 6.4), target=(0.0, -0.35, 0.7), zoom=3.5,
+         width=WIDTH) -> np.ndarray:
+    w, h = width * SUPER, HEIGHT * SUPER
+    eye = np.asarray(eye, dtype=np.float64)
+    r, u, f = look_at(eye, target)
+    focal = zoom * h / 2
     cam = np.stack([(tri - eye) @ r, (tri - eye) @ u, (tri - eye) @ f], axis=-1)
     sx = w / 2 + focal * cam[..., 0] / cam[..., 2]
     sy = h / 2 - focal * cam[..., 1] / cam[..., 2]
@@ -98,21 +102,33 @@ def draw(tri: np.ndarray) -> np.ndarray:
         rgb[y0:y1 + 1, x0:x1 + 1][win] = colour[win]
     background = np.array([0.82, 0.85, 0.9])
     rgb[np.isinf(zbuf)] = background
-    return rgb.reshape(HEIGHT, SUPER, WIDTH, SUPER, 3).mean(axis=(1, 3))
+    return rgb.reshape(HEIGHT, SUPER, width, SUPER, 3).mean(axis=(1, 3))
 
 
-def main() -> None:
-    scene = sdflang.load(SCENE)
-    m = scene.mesh(resolution=56)
+def through_stl(m):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "mesh.stl"
         write_mesh(path, m)
-        tri = read_stl(path)
-    rgb = draw(tri)
+        return read_stl(path)
+
+
+def save(rgb, name: str, what: str) -> None:
     rgba = np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,))], axis=-1).astype(np.float32)
-    out = DOCS / "gallery" / "mesh.png"
+    out = DOCS / "gallery" / name
     image.write(out, rgba)
-    print(f"{out}: {len(m.faces)} triangles, {len(m.vertices)} vertices")
+    print(f"{out}: {what}")
+
+
+def main() -> None:
+    m = sdflang.load(SCENE).mesh(resolution=56)
+    save(draw(through_stl(m)), "mesh.png", f"{len(m.faces)} triangles, {len(m.vertices)} vertices")
+    sharp = sdflang.load(SHARP)
+    panels = []
+    for method in ("mc", "dual"):
+        m = sharp.mesh(resolution=28, method=method)
+        panels.append(draw(through_stl(m), eye=(2.2, 2.6, 3.4), target=(0, -0.05, 0), zoom=2.6,
+                           width=WIDTH // 2))
+    save(np.concatenate(panels, axis=1), "mesh-sharp.png", "marching cubes | dual contouring")
 
 
 if __name__ == "__main__":

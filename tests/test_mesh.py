@@ -311,6 +311,10 @@ def test_dual_contouring_keeps_sharp_edges():
     gap = np.linalg.norm(dual.vertices[None] - corners[:, None], axis=2).min(axis=1)
     h = 1.8 / 20
     assert gap.max() < 0.01 * h
+    turned = sdflang.load("rotate(20, 30, 0) box((1, 1.4, 1.8));").mesh(
+        resolution=32, backend="python", method="dual")
+    vol, area = volume_area(turned.vertices, turned.faces)
+    assert abs(vol / 2.52 - 1) < 1e-4 and abs(area / 11.44 - 1) < 1e-4
 
 
 def test_an_unknown_method_is_an_error():

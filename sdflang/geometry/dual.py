@@ -4,8 +4,8 @@ Marching cubes' surface (mctables: loops of face segments, the ambiguous faces d
 by both cells) is a closed manifold whose polygons are the cells' loops and whose vertices are
 the crossed lattice edges. Its dual is one too: a vertex per loop, at the minimiser of the
 quadratic error of the loop's crossings (their points and the field's normals there: the
-planes of the surface near the cell, so that edges and corners come out sharp), kept in its
-cell; and a quad per crossed edge, joining the loops of the four cells around it. One thing
+planes of the surface near the cell, so that edges and corners come out sharp), kept within
+half a cell of its cell; and a quad per crossed edge, joining the loops of the four cells around it. One thing
 breaks the dual as a vertex-indexed mesh: a loop that holds both segments of a face, when the
 cell across holds both in one loop too, joins the same two vertices twice; so each segment of
 such a face gets a vertex of its own in the middle (its two crossings' midpoint), and the two
@@ -19,6 +19,7 @@ from . import mctables as mt
 from .lattice import BRICK, Lattice
 
 DETERMINED = 0.1  # a direction of the quadratic error counts from this share of the largest
+MARGIN = 0.5  # how far (in cells) a vertex may leave its cell for a crease just outside it
 CYCLE = np.array([0, 2, 3, 1])  # the four cells around an edge, in turn (see _quads)
 
 
@@ -49,13 +50,13 @@ def _vertices(lat, cells, coords, cfg, vid, points, normals):
     keep = lam >= DETERMINED * lam[:, 2:]
     coef = np.where(keep, np.einsum("dki,dk->di", u, r) / np.where(keep, lam, 1), 0)
     x = mean + np.einsum("dki,di->dk", u, coef)
-    # kept in the cell (the vertex of each loop: the cell of its first entry)
+    # kept near the cell (each loop's cell: the cell of its entries)
     cell_of = np.zeros(D, dtype=np.int64)
     cell_of[d] = ci
     m = cells[0][cell_of]
     lo = np.asarray(lat.origin) + lat.h * (coords[m].astype(np.int64) * BRICK
                                            + np.stack([c[cell_of] for c in cells[1:]], axis=1))
-    return np.clip(x, lo, lo + lat.h), ci, ce, v, d
+    return np.clip(x, lo - MARGIN * lat.h, lo + (1 + MARGIN) * lat.h), ci, ce, v, d
 
 
 def _quads(V, ce, v, d, axis, lower_inside):
@@ -74,6 +75,23 @@ def _quads(V, ce, v, d, axis, lower_inside):
     return quad
 
 
+def _split(verts, quad) -> list:
+    """Each quad as two triangles, along the diagonal whose two triangles fold the less (the
+    larger cosine between their normals): across a crease, the one that follows it."""
+    p = verts[quad]  # (V, 4, 3)
+
+    def fold(a, b, c, d):  # triangles (a, b, c) and (a, c, d)
+        n1 = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, a])
+        n2 = np.cross(p[:, c] - p[:, a], p[:, d] - p[:, a])
+        return (n1 * n2).sum(axis=1) / np.maximum(
+            np.linalg.norm(n1, axis=1) * np.linalg.norm(n2, axis=1), 1e-300)
+
+    other = fold(1, 2, 3, 0) > fold(0, 1, 2, 3)
+    first = np.where(other[:, None], quad[:, [1, 2, 3]], quad[:, [0, 1, 2]])
+    second = np.where(other[:, None], quad[:, [1, 3, 0]], quad[:, [0, 2, 3]])
+    return [first, second]
+
+
 def contour(lat: Lattice, cells, coords, cfg, vid, points, normals, axis, lower_inside):
     """The dual mesh (vertices (D', 3) float64, faces (F, 3)) of marching cubes' cells:
     `cells` (brick, x, y, z) of each cell, `cfg` its configuration, `vid` (C, 14) its edges'
@@ -82,7 +100,7 @@ def contour(lat: Lattice, cells, coords, cfg, vid, points, normals, axis, lower_
     V = len(points)
     verts, ci, ce, v, d = _vertices(lat, cells, coords, cfg, vid, points, normals)
     quad = _quads(V, ce, v, d, axis, lower_inside)
-    faces = [quad[:, [0, 1, 2]], quad[:, [0, 2, 3]]]
+    faces = _split(verts, quad)
 
     # the segments of doubled faces: a vertex in the middle of each
     doubled = mt.tables()[5]
