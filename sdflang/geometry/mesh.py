@@ -29,6 +29,7 @@ CONVERGED = 1e-3  # |f| below this many cells: a vertex needs no more steps
 END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
 CORNER_OFFSETS = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)  # in a brick's flat 9^3 samples
+CHUNK = 1 << 20  # points given to the field at a time, at most (its temporaries: memory)
 EDGE_OFFSETS = mt.EDGE_AXIS * N ** 3 + (mt.EDGE_OFF * (N * N, N, 1)).sum(axis=1)  # in (3, 9^3)
 
 
@@ -84,7 +85,10 @@ def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.nda
     evaluated once: a brick's own 8^3 samples, and its upper layers from the bricks above it,
     or, where such a brick was dropped, evaluated on their own (once, however many bricks
     share them). So every sample that two bricks hold has one value, and so one sign."""
-    own = brick_values(field, lat, coords, n=BRICK, clip=True)
+    own = np.empty((len(coords), BRICK, BRICK, BRICK), dtype=field.dtype)
+    for s in range(0, len(coords), CHUNK // BRICK ** 3):  # the field's temporaries bounded
+        part = coords[s:s + CHUNK // BRICK ** 3]
+        own[s:s + len(part)] = brick_values(field, lat, part, n=BRICK, clip=True)
     values = np.empty((len(coords), N, N, N), dtype=own.dtype)
     values[:, :BRICK, :BRICK, :BRICK] = own
     keys, where = [], []
@@ -279,7 +283,8 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     normals = _normals(field, lat, verts, np.concatenate(
         [near_box, np.ones(len(verts) - len(near_box), dtype=bool)]), faces)
     phase("normals")
-    colors = field.color(verts).astype(np.float32)
+    colors = np.concatenate([field.color(verts[s:s + CHUNK]).astype(np.float32)
+                             for s in range(0, len(verts), CHUNK)] or [np.zeros((0, 3))])
     phase("colors")
     stats["evaluations"] = field.evaluations - evaluations0
     stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
@@ -329,8 +334,10 @@ def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
     normals = np.zeros_like(verts)
     if cap.any():
         normals[cap] = _box_normal(lat, verts[cap])
-    if (~cap).any():
-        normals[~cap] = field.gradient(verts[~cap]).astype(np.float64)
+    rest = np.nonzero(~cap)[0]
+    for s in range(0, len(rest), CHUNK // 8):  # a gradient evaluates 6 points a vertex
+        part = rest[s:s + CHUNK // 8]
+        normals[part] = field.gradient(verts[part]).astype(np.float64)
     length = np.linalg.norm(normals, axis=1)
     bad = ~(length > 0) | ~np.isfinite(length)
     if bad.any() and faces is not None:  # a zero gradient: the faces' normals there
