@@ -420,6 +420,19 @@ def test_cli_dual_contouring(tmp_path, capsys):
     assert rc == 2 and "--method" in err
 
 
+@pytest.mark.parametrize("target", ["scene", "lib"])
+def test_cli_never_writes_over_an_input(tmp_path, capsys, target):
+    (tmp_path / "lib.sdf").write_text("let r = 0.8;\n")
+    scene = tmp_path / "scene.sdf"
+    scene.write_text('import "lib.sdf";\nsphere(r);\n')
+    out = tmp_path / "out.stl"
+    out.symlink_to(tmp_path / f"{target}.sdf")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    rc, _, err = cli(capsys, "mesh", scene, "-o", out, "--backend", "python")
+    assert rc == 2 and "an input" in err, err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
 def test_cli_a_2d_scene(tmp_path, capsys):
     scene = tmp_path / "s.sdf"
     scene.write_text("circle(1);\n")
