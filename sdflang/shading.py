@@ -102,7 +102,11 @@ def flat_view(scene):
     half-extent; along an axis where the box is infinite the centre is 0 and the extent is
     left to the image's aspect (bw or bh 0); with no box, or one infinite both ways,
     FLAT_DEFAULT. Each back end fits it to the image: half-height max(bh, bw/aspect). None for
-    a 3D scene or one with a camera."""
+    a 3D scene or one with a camera. A scene without shapes of its own (a bake) may bring its
+    window as `flat_window`."""
+    window = getattr(scene, "flat_window", None)
+    if window is not None:
+        return window
     if scene.dim != 2 or "camera" in scene.settings.given or scene.root is None:
         return None
     try:

@@ -132,7 +132,12 @@ def tape_program(dim: int) -> tuple[str, str]:
 
 
 def source_of(scene, engine: str) -> tuple[str, str]:
-    """The program text (and its sha256) that runs `scene` on `engine`."""
+    """The program text (and its sha256) that runs `scene` on `engine` (`grid`: a bake's,
+    opencl/grid.py)."""
+    if engine == "grid":
+        from .grid import grid_program
+
+        return grid_program(scene.dim)
     return tape_program(scene.dim) if engine == "tape" else compiled_source(scene)
 
 

@@ -251,6 +251,8 @@ _RUNTIMES: dict = {}
 BUILD_NOTES = {
     "tape": "building the OpenCL interpreter for this machine (once per machine, a few seconds)",
     "compiled": "compiling the scene for this machine (once per scene, a few seconds)",
+    "grid": "building the OpenCL grid sampler for this machine (once per machine, a few "
+            "seconds)",
 }
 
 

@@ -156,12 +156,14 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None,
     return vis
 
 
-def render(scene, width: int, height: int, params: dict, render):
+def render(scene, width: int, height: int, params: dict, render, field=None):
     """(rgba (H, W, 4), aov (H, W, 5)) in float64, one sample per pixel centre; `render` the
-    RenderSettings, resolved for `params`."""
+    RenderSettings, resolved for `params`. `field`: what gives distances and materials (its
+    `distance(root, p)` and `material(root, p, inherited)`), by default the interpreter's
+    tracing field of the scene (a bake brings its own: geometry/bakeview.py)."""
     if scene.dim == 2:
-        return render_2d(scene, width, height, params)
-    field = Field(params, tracing=True)
+        return render_2d(scene, width, height, params, field)
+    field = field or Field(params, tracing=True)
     root = scene.root
     st = scene.settings
     eps, tmax = render.epsilon, render.max_distance
@@ -234,12 +236,12 @@ def flat_points(view, width: int, height: int):
     return np.stack([cx + uu * (hh * aspect), cy + vv * hh], axis=1), vv
 
 
-def render_2d(scene, width: int, height: int, params: dict):
+def render_2d(scene, width: int, height: int, params: dict, field=None):
     """A 2D scene through its camera: rays meet the plane z = 0; inside a shape the pixel shows
     its material colour (unlit), elsewhere the background. Without a camera the scene is shown
     flat (shading.flat_view): the same, at the points of the window, on flat_background (a
     gradient from the bottom row to the top); depth 1 and normal (0, 0, 1) where a shape is."""
-    field = Field(params, tracing=True)
+    field = field or Field(params, tracing=True)
     view = shading.flat_view(scene)
     if view is not None:
         p, v = flat_points(view, width, height)

@@ -1,0 +1,163 @@
+// sdflang grid field: a bake's narrow-band sparse grid (sdflang/geometry/sparse.py) as the scene
+// of a program, so that the field's kernels (field.cl) and the tracer (trace.cl) run on it
+// unchanged. Concatenated after prelude.cl, sdf.cl and ops.cl, where the generated scene (or
+// tape.cl) would be; it defines the same interface:
+//     VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS)            (2D: (VT x, VT y, ...))
+//     VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh)
+// The grid is read from the buffer T (laid out by sdflang/opencl/grid.py, grid_buffer):
+//   T[0:3]   origin (where sample 0 is)        T[3]      h, the distance between samples
+//   T[4:7]   samples along each axis           T[7:10]   bricks along each axis
+//   T[10]    the background, band * h          T[11]     lipschitz (of the interpolant)
+//   T[12]    1 if the bake has colours         T[13]     where the values start (floats)
+//   T[14]    the kept bricks, M (the colours start at 2 * (T[13] + M * BRICK^DIM) halves)
+//   then, from GRID_HEADER, one float a brick (the last axis fastest): the brick's row among
+//   the kept bricks, -1 for a dropped brick outside, -2 for one inside; then one float a
+//   brick: a lower bound of the distance from any point of the brick to the surface (0 for a
+//   kept brick); then the kept bricks' values, BRICK^DIM floats each (the last axis fastest),
+//   then their colours, 3 halves a sample.
+// The field (sdflang/geometry/sampler.py, the same numbers in float32): at a sample, its
+// brick's value (side * band * h in a dropped brick); between samples, the trilinear
+// (bilinear) interpolation; beyond the samples, the background plus the distance to them.
+// With U_CONTRACT 1 (the field's kernels) scene_dist is that value. With U_CONTRACT 0 (the
+// tracer) it is a lower bound of the distance to the interpolant's zero set, with its sign:
+// |value| / lipschitz, or the brick's bound where that is larger; beyond the samples,
+// sqrt(outside^2 + the bound at the nearest sample point^2) (the hull is convex).
+
+#define GRID_HEADER 16
+#define GRID_BRICK 8
+#ifdef SCENE_3D
+#define GRID_DIM 3
+#else
+#define GRID_DIM 2
+#endif
+
+// the value of sample s (sample indices) of the grid: its brick's stored value, or the side's
+// background in a dropped brick
+FN float grid_sample(global const float *restrict T, const int *s) {
+    int b = 0, l = 0;
+    for (int a = 0; a < GRID_DIM; a++) {
+        b = b * (int)T[7 + a] + (s[a] >> 3);
+        l = l * GRID_BRICK + (s[a] & 7);
+    }
+    const float row = T[GRID_HEADER + b];
+    if (row < 0.0f)
+        return row < -1.5f ? -T[10] : T[10];
+    const int per = GRID_DIM == 3 ? 512 : 64;
+    return T[(int)T[13] + (int)row * per + l];
+}
+
+// the colour of sample s: interpolated by the caller; grey 0.8 in a dropped brick
+FN void grid_sample_rgb(global const float *restrict T, const int *s, float *rgb) {
+    int b = 0, l = 0;
+    for (int a = 0; a < GRID_DIM; a++) {
+        b = b * (int)T[7 + a] + (s[a] >> 3);
+        l = l * GRID_BRICK + (s[a] & 7);
+    }
+    const float row = T[GRID_HEADER + b];
+    if (row < 0.0f) {
+        rgb[0] = rgb[1] = rgb[2] = 0.8f;
+        return;
+    }
+    const int per = GRID_DIM == 3 ? 512 : 64;
+    global const half *C = (global const half *)T;
+    const int at = 2 * ((int)T[13] + (int)T[14] * per) + 3 * ((int)row * per + l);
+    rgb[0] = vload_half(at, C);
+    rgb[1] = vload_half(at + 1, C);
+    rgb[2] = vload_half(at + 2, C);
+}
+
+// the grid's field at one point p (GRID_DIM coordinates): the value (tracing 0) or the
+// tracer's signed bound (tracing 1); with rgb, the interpolated colour there too
+static __attribute__((noinline)) SDF_TARGET
+float grid_at(global const float *restrict T, const float *p, int tracing, float *rgb) {
+    const float h = T[3], inv = 1.0f / h;
+    int i0[GRID_DIM];
+    float t[GRID_DIM];
+    float out2 = 0.0f;
+    int bb = 0;
+    for (int a = 0; a < GRID_DIM; a++) {
+        const float u = (p[a] - T[a]) * inv;
+        const float top = T[4 + a] - 1.0f;
+        const float c = fmin(fmax(u, 0.0f), top);
+        const float o = (u - c) * h;
+        out2 += o * o;
+        const int i = min((int)floor(c), (int)top - 1);
+        i0[a] = i;
+        t[a] = c - (float)i;
+        bb = bb * (int)T[7 + a] + min((int)floor(c * 0.125f), (int)T[7 + a] - 1);
+    }
+    float v = 0.0f;
+    float acc[3] = {0.8f, 0.8f, 0.8f};  // grey where the bake has no colours
+    const int colours = rgb != 0 && T[12] != 0.0f;
+    if (colours)
+        acc[0] = acc[1] = acc[2] = 0.0f;
+    for (int corner = 0; corner < (1 << GRID_DIM); corner++) {
+        int s[GRID_DIM];
+        float w = 1.0f;
+        for (int a = 0; a < GRID_DIM; a++) {
+            const int bit = (corner >> (GRID_DIM - 1 - a)) & 1;
+            s[a] = i0[a] + bit;
+            w *= bit ? t[a] : 1.0f - t[a];
+        }
+        v += w * grid_sample(T, s);
+        if (colours) {
+            float c[3];
+            grid_sample_rgb(T, s, c);
+            acc[0] += w * c[0]; acc[1] += w * c[1]; acc[2] += w * c[2];
+        }
+    }
+    if (rgb) {
+        rgb[0] = acc[0]; rgb[1] = acc[1]; rgb[2] = acc[2];
+    }
+    const int nb = GRID_DIM == 3 ? (int)(T[7] * T[8] * T[9]) : (int)(T[7] * T[8]);
+    if (!tracing)
+        return out2 > 0.0f ? T[10] + sqrt(out2) : v;
+    float d = fmax(fabs(v) / T[11], T[GRID_HEADER + nb + bb]);
+    if (out2 > 0.0f) {
+        const float q = v > 0.0f ? d : 0.0f;
+        return sqrt(out2 + q * q);
+    }
+    return v < 0.0f ? -d : d;
+}
+
+// the grid at LANES points, one lane at a time (each lane's cell is elsewhere in T)
+static __attribute__((noinline)) SDF_TARGET
+VT grid_lanes(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b) {
+    const int tracing = U[U_CONTRACT] == 0.0f;
+#if LANES == 1
+    float p[3] = {x, y, z}, c[3];
+    float d = grid_at(T, p, tracing, r ? c : 0);
+    if (r) { *r = c[0]; *g = c[1]; *b = c[2]; }
+    return d;
+#else
+    float fx[LANES], fy[LANES], fz[LANES], fd[LANES], fr[LANES], fg[LANES], fb[LANES];
+    VSTOREN(x, fx); VSTOREN(y, fy); VSTOREN(z, fz);
+    for (int l = 0; l < LANES; l++) {
+        float p[3] = {fx[l], fy[l], fz[l]}, c[3];
+        fd[l] = grid_at(T, p, tracing, r ? c : 0);
+        if (r) { fr[l] = c[0]; fg[l] = c[1]; fb[l] = c[2]; }
+    }
+    if (r) { *r = VLOADN(fr); *g = VLOADN(fg); *b = VLOADN(fb); }
+    return VLOADN(fd);
+#endif
+}
+
+#ifdef SCENE_3D
+FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
+    return grid_lanes(x, y, z, SCENE_ARGS, 0, 0, 0);
+}
+FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
+    *sp = (VT)(0.2f);  // the default material's (sdflang/oracle/field.py, DEFAULT_MATERIAL)
+    *sh = (VT)(32.0f);
+    return grid_lanes(x, y, z, SCENE_ARGS, r, g, b);
+}
+#else
+FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
+    return grid_lanes(x, y, (VT)(0.0f), SCENE_ARGS, 0, 0, 0);
+}
+FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
+    *sp = (VT)(0.2f);
+    *sh = (VT)(32.0f);
+    return grid_lanes(x, y, (VT)(0.0f), SCENE_ARGS, r, g, b);
+}
+#endif

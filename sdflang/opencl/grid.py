@@ -1,0 +1,143 @@
+"""A bake's field on OpenCL: the third kind of program beside a scene's compiled code and the
+tape. Its scene is kernels/grid.cl, which samples a baked grid (geometry/sparse.py) from the
+buffer T, so that the field's kernels (field.cl) and the tracer (trace.cl) run on it unchanged;
+one program per dimension serves every bake (built once per machine, like the tape).
+
+`grid_buffer` lays the grid out in T (the layout: kernels/grid.cl's header); `GridProgram` is
+the scene program (scene_program.SceneProgram) of a bake; `GridField` its `Field`.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+
+from ..field import Field
+from ..geometry.lattice import BRICK
+from ..resources import read_text
+from .scene_program import SceneProgram
+
+HEADER = 16  # floats before the brick table (kernels/grid.cl, GRID_HEADER)
+GAP_CAP = 1e30  # a brick with no kept brick anywhere: a step past any scene, never inf
+_SOURCES: dict = {}  # dim -> (text, sha256)
+
+
+def grid_program(dim: int) -> tuple[str, str]:
+    """The grid program's text for bakes of dimension `dim` and its sha256: the library, the
+    grid's scene functions, the field's kernels and the tracer."""
+    cached = _SOURCES.get(dim)
+    if cached is None:
+        from .program import _kernels, _library
+
+        parts = _library("")
+        parts.append(f"// ---- a baked grid as the scene\n#define SCENE_{dim}D 1\n"
+                     "// ---- kernels/grid.cl\n" + read_text("kernels", "grid.cl"))
+        text = "\n".join(parts + _kernels())
+        cached = _SOURCES[dim] = (text, hashlib.sha256(text.encode()).hexdigest())
+    return cached
+
+
+def brick_bounds(sampler) -> np.ndarray:
+    """Per brick, a lower bound of the distance from any of its points to the zero set of the
+    grid's interpolant: the gap to the nearest kept brick (Sampler.gap) less sqrt(dim) * h,
+    since a cell with a kept corner reaches at most one cell below its kept brick along each
+    axis; 0 for kept bricks and their neighbours."""
+    slack = math.sqrt(sampler.dim) * sampler.h
+    return np.minimum(np.maximum(sampler.gap - slack, 0.0), GAP_CAP)
+
+
+def grid_buffer(grid, sampler) -> np.ndarray:
+    """T for the grid program (float32): kernels/grid.cl's layout."""
+    lat, dim = grid.lattice, grid.dim
+    nb = int(np.prod(lat.bricks))
+    m = len(grid.coords)
+    values_at = HEADER + 2 * nb
+    head = np.zeros(HEADER, dtype=np.float64)
+    head[0:dim] = lat.origin
+    head[3] = lat.h
+    head[4:4 + dim] = lat.samples
+    head[7:7 + dim] = lat.bricks
+    head[10] = np.float32(grid.band * lat.h)
+    head[11] = grid.lipschitz
+    head[12] = 1.0 if grid.colors is not None else 0.0
+    head[13] = values_at
+    head[14] = m
+    if values_at >= 2 ** 24 or m >= 2 ** 24:
+        raise ValueError("the grid is too big for the grid program's float offsets")
+    rows = np.where(grid.sides < 0, -2.0, -1.0).astype(np.float32)
+    if m:
+        rows[tuple(grid.coords.T.astype(np.int64))] = np.arange(m, dtype=np.float32)
+    parts = [head.astype(np.float32), rows.ravel(), brick_bounds(sampler).astype(np.float32).ravel(),
+             grid.values.astype(np.float32).ravel()]
+    if grid.colors is not None:
+        halves = np.ascontiguousarray(grid.colors, dtype=np.float16).ravel()
+        if len(halves) % 2:
+            halves = np.concatenate([halves, np.zeros(1, np.float16)])
+        parts.append(halves.view(np.float32))
+    return np.concatenate(parts)
+
+
+class GridProgram(SceneProgram):
+    """The scene program of a bake (`scene`: a geometry.bakeview.BakeScene): the grid program
+    for its dimension, T the grid's buffer, U the bake's settings."""
+
+    def __init__(self, scene, device: str | None = None, lanes: int | None = None):
+        from . import runtime
+
+        self.scene = scene
+        self.values = {}
+        self.rt = runtime.get_runtime(device)
+        self.engine = "grid"
+        self.lanes = lanes or self.rt.lanes
+        self._kernels = None
+        self._field_u = None
+        self._tape = None
+
+    @property
+    def tape(self):
+        """T: the grid (grid_buffer), made once."""
+        if self._tape is None:
+            self._tape = self._const(grid_buffer(self.scene.grid, self.scene.sampler))
+        return self._tape
+
+
+class GridField(Field):
+    """A bake's field on OpenCL (float32): the grid's values, colours and gradients at points
+    (the field's kernels over kernels/grid.cl) and frames traced over it."""
+
+    backend = "opencl"
+    dtype = np.float32
+    engine = "grid"
+
+    def __init__(self, scene, device: str | None = None):
+        super().__init__(scene, {})
+        self.device = device
+        self.program = GridProgram(scene, device=device)
+        self.box = scene.box
+        self.lipschitz = scene.grid.lipschitz
+
+    def _distance(self, p):
+        return self.program.at_points("distance", p)
+
+    def _color(self, p):
+        return self.program.at_points("color", p)
+
+    def gradient(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += 2 * self.dim * len(p)
+        if not len(p):
+            return np.zeros((0, self.dim), dtype=self.dtype)
+        return self.program.at_points("gradient", p)
+
+    def lattice(self, origins, h: float, n: int) -> np.ndarray:
+        o = np.asarray(origins, dtype=np.float64).reshape(-1, self.dim)
+        self.evaluations += len(o) * n ** self.dim
+        return self.program.lattice(o, h, n)
+
+    def trace(self, width, height, settings, progress=None, aov=True):
+        frame = self.program.render(width, height, settings, progress, aov)
+        return frame.rgba, frame.aov
+
+    def describe(self) -> str:
+        return self.program.rt.describe()
