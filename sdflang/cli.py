@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, cachedir, diagnostics as dg, files
+from . import __version__, atomic, cachedir, cli_bake, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -239,7 +239,8 @@ def check(scenes, quiet):
               "interpreter, or by the scene's size")
 @import_path_option
 def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
-    """Evaluate SCENE's distance (or colour) at the points of a .npy file."""
+    """Evaluate SCENE's distance (or colour) at the points of a .npy file. SCENE may be a
+    bake (BAKE.npz, from `sdflang bake`): its grid's field is evaluated."""
     _need_scene(scene)
     params = parse_set(sets)
     _a_file_name(output)
@@ -261,7 +262,7 @@ def eval_cmd(scene, points_path, output, backend, sets, color, device, engine):
         raise click.UsageError(f"cannot read the points file {points_path}: {e.strerror or e}") from None
     except ValueError:
         raise click.UsageError(f"{points_path} is not a .npy file of numbers") from None
-    s = _load(scene)
+    s = cli_bake.load(scene, params, engine) if cli_bake.is_bake(scene) else _load(scene)
     if out is not None:
         _not_an_input(out, _imports(s))
     if pts.ndim == 0 or pts.shape[-1] != s.dim or not np.issubdtype(pts.dtype, np.number):
@@ -328,7 +329,8 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
            quiet):
-    """Render SCENE to an image."""
+    """Render SCENE to an image. SCENE may be a bake (BAKE.npz, from `sdflang bake`): its
+    grid is rendered with the settings it was baked with."""
     from . import image
     from .render import render as do_render
 
@@ -345,6 +347,9 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         image.check_target(out, aovs)
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
+    if cli_bake.is_bake(scene):  # a bake: its own settings, no params (cli_bake.py)
+        return cli_bake.render(scene, out, params, aovs, quiet, width=width, height=height,
+                               aa=aa, backend=backend, device=device, view=view, engine=engine)
     s = _load(scene)
     _not_an_input(out, _imports(s))
     if s.root is None:
