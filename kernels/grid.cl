@@ -91,19 +91,53 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
     const int colours = rgb != 0 && T[12] != 0.0f;
     if (colours)
         acc[0] = acc[1] = acc[2] = 0.0f;
-    for (int corner = 0; corner < (1 << GRID_DIM); corner++) {
-        int s[GRID_DIM];
-        float w = 1.0f;
-        for (int a = 0; a < GRID_DIM; a++) {
-            const int bit = (corner >> (GRID_DIM - 1 - a)) & 1;
-            s[a] = i0[a] + bit;
-            w *= bit ? t[a] : 1.0f - t[a];
+    // the cell's corners in one brick (7 cells in 8 along each axis): one look-up of the brick
+    int one = 1, b = 0, l = 0;
+    for (int a = 0; a < GRID_DIM; a++) {
+        one &= (i0[a] & 7) < 7;
+        b = b * (int)T[7 + a] + (i0[a] >> 3);
+        l = l * GRID_BRICK + (i0[a] & 7);
+    }
+    const float row = one ? T[GRID_HEADER + b] : 0.0f;
+    if (one && row < 0.0f) {  // a dropped brick: its side's background, grey
+        v = row < -1.5f ? -T[10] : T[10];
+        if (colours)
+            acc[0] = acc[1] = acc[2] = 0.8f;
+    } else if (one) {
+        const int per = GRID_DIM == 3 ? 512 : 64;
+        const int at = (int)row * per + l;
+        global const float *restrict V = T + (int)T[13] + at;
+        global const half *C = (global const half *)T + 2 * ((int)T[13] + (int)T[14] * per) + 3 * at;
+        for (int corner = 0; corner < (1 << GRID_DIM); corner++) {
+            float w = 1.0f;
+            int off = 0;
+            for (int a = 0; a < GRID_DIM; a++) {
+                const int bit = (corner >> (GRID_DIM - 1 - a)) & 1;
+                off = off * GRID_BRICK + bit;
+                w *= bit ? t[a] : 1.0f - t[a];
+            }
+            v += w * V[off];
+            if (colours) {
+                acc[0] += w * vload_half(3 * off, C);
+                acc[1] += w * vload_half(3 * off + 1, C);
+                acc[2] += w * vload_half(3 * off + 2, C);
+            }
         }
-        v += w * grid_sample(T, s);
-        if (colours) {
-            float c[3];
-            grid_sample_rgb(T, s, c);
-            acc[0] += w * c[0]; acc[1] += w * c[1]; acc[2] += w * c[2];
+    } else {  // corners in several bricks: each corner's own
+        for (int corner = 0; corner < (1 << GRID_DIM); corner++) {
+            int s[GRID_DIM];
+            float w = 1.0f;
+            for (int a = 0; a < GRID_DIM; a++) {
+                const int bit = (corner >> (GRID_DIM - 1 - a)) & 1;
+                s[a] = i0[a] + bit;
+                w *= bit ? t[a] : 1.0f - t[a];
+            }
+            v += w * grid_sample(T, s);
+            if (colours) {
+                float c[3];
+                grid_sample_rgb(T, s, c);
+                acc[0] += w * c[0]; acc[1] += w * c[1]; acc[2] += w * c[2];
+            }
         }
     }
     if (rgb) {

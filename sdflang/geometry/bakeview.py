@@ -78,7 +78,6 @@ class BakeScene:
     root = None  # no shapes of its own
     files = ()
     params: dict = {}
-    _escape = None  # shading.shadow_escape: no early exit for shadow rays (no shapes to bound)
 
     def __init__(self, grid, name: str = "the bake"):
         self.grid = grid
@@ -90,6 +89,7 @@ class BakeScene:
         self.settings = settings_from_meta(meta, self.dim, name)
         lat = grid.lattice
         self.box = (tuple(lat.lo), tuple(lat.hi))
+        self._escape = hull_escape(grid) if self.dim == 3 else None
         self.flat_window = None
         if self.dim == 2 and "camera" not in self.settings.given:
             from ..shading import FLAT_MARGIN
@@ -166,6 +166,21 @@ class BakeScene:
         """The picture (H, W, 4) of the bake, as Scene.render."""
         return self.rendered(width, height, aa, backend, device=device, params=params,
                              engine=engine, **settings).rgba
+
+
+def hull_escape(grid):
+    """The rays' exits of a bake (shading.shadow_escape, what the tracers read): the box of its
+    samples, grown by half a cell, holds all there is, and the field (step_bound) is never
+    below the distance to it — so primary rays march only inside it and shadow rays stop once
+    they leave it (shading.Escape with no planes, `above`)."""
+    from ..shading import Escape
+
+    lat = grid.lattice
+    o = np.asarray(lat.origin, dtype=np.float64)
+    top = o + (np.asarray(lat.samples) - 1) * lat.h
+    lo = np.nextafter(np.float32(o - lat.h / 2), np.float32(-np.inf))
+    hi = np.nextafter(np.float32(top + lat.h / 2), np.float32(np.inf))
+    return Escape(tuple(float(x) for x in lo), tuple(float(x) for x in hi), [], True)
 
 
 def _check_engine(engine) -> None:
