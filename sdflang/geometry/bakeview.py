@@ -94,10 +94,11 @@ class BakeScene:
         if self.dim == 2 and "camera" not in self.settings.given:
             from ..shading import FLAT_MARGIN
 
-            half = [(b - a) / 2 for a, b in zip(lat.lo, lat.hi)]
+            lo, hi = solid_box(grid)
+            half = [(b - a) / 2 for a, b in zip(lo, hi)]
             m = FLAT_MARGIN * max(half)
-            self.flat_window = ((lat.lo[0] + lat.hi[0]) / 2, (lat.lo[1] + lat.hi[1]) / 2,
-                                half[0] + m, half[1] + m)
+            self.flat_window = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, half[0] + m,
+                                half[1] + m)
 
     # ------------------------------------------------------------------ params
     def param_values(self, overrides: dict | None = None) -> dict:
@@ -166,6 +167,29 @@ class BakeScene:
         """The picture (H, W, 4) of the bake, as Scene.render."""
         return self.rendered(width, height, aa, backend, device=device, params=params,
                              engine=engine, **settings).rgba
+
+
+def solid_box(grid) -> tuple:
+    """The box of the grid's inside, for framing a flat 2D view as the scene's own would be
+    (shading.flat_view: the shapes' box): the samples at or below 0 (kept or in bricks dropped
+    inside), grown by half a cell; the box baked when there are none."""
+    lat = grid.lattice
+    o, h = np.asarray(lat.origin), lat.h
+    firsts, lasts = [], []
+    if len(grid.coords):
+        rows, *local = np.nonzero(grid.values <= 0)
+        if len(rows):
+            s = grid.coords[rows].astype(np.int64) * BRICK + np.stack(local, axis=1)
+            firsts.append(s.min(axis=0))
+            lasts.append(s.max(axis=0))
+    inner = np.argwhere(grid.sides < 0)
+    if len(inner):
+        firsts.append(inner.min(axis=0) * BRICK)
+        lasts.append(np.minimum(inner.max(axis=0) * BRICK + BRICK - 1, np.asarray(lat.samples) - 1))
+    if not firsts:
+        return tuple(lat.lo), tuple(lat.hi)
+    first, last = np.min(firsts, axis=0), np.max(lasts, axis=0)
+    return tuple(o + first * h - h / 2), tuple(o + last * h + h / 2)
 
 
 def hull_escape(grid):
