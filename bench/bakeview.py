@@ -4,8 +4,8 @@ evaluating a bake"). A script, not a test:
 
     python bench/bakeview.py [SCENE] [--resolution 256] [--width 640 --height 360] [--reps 3]
 
-bakes SCENE (default ../shared/bench/scenes/a_mesh.sdf beside the checkout) as `sdflang bake
-SCENE -o BAKE.npz --resolution N --colors` does, renders the bake and the scene with the
+bakes SCENE (default: a_mesh.sdf of the shared bench directory beside the checkout) as
+`sdflang bake SCENE -o BAKE.npz --resolution N --colors` does, renders the bake and the scene with the
 scene's camera on OpenCL (one warm-up each, then the median of --reps), and prints the depth
 difference at the pixels where both hit, in units of the voxel h, and both render times.
 """
