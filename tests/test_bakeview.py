@@ -238,3 +238,27 @@ def test_cli_refuses_what_a_bake_cannot_do(bake3, tmp_path, capsys):
     assert rc == 2 and "does not read them back" in err and ".npz" in err
     rc, _, err = cli(capsys, "eval", nvdb, "--points", tmp_path / "p.npy")
     assert rc == 2 and "does not read them back" in err
+
+
+def test_one_grid_program_per_dimension_serves_every_bake(bake3, bake2, tmp_path, device):
+    from sdflang.opencl.grid import GridProgram, grid_program
+    from sdflang.opencl.program import source_of
+
+    _, b3, _ = bake3
+    _, b2, _ = bake2
+    other = BakeScene(sdflang.load("sphere(0.5);").bake(resolution=16, backend="python"))
+    assert source_of(b3, "grid") == source_of(other, "grid") == grid_program(3)
+    assert grid_program(2) != grid_program(3)
+    assert "#define SCENE_2D 1" in grid_program(2)[0]
+    for bake in (b3, b2):  # the background build's warm-up: every kernel launched once
+        GridProgram(bake).warm()
+    # the field's brick kernel on the grid gives the kept bricks' samples back (but on and
+    # past the last sample along an axis, where the field is the background plus the
+    # distance beyond, and the hull's side is a matter of rounding)
+    g = b3.grid
+    got = b3.field("opencl").lattice(g.lattice.brick_origins(g.coords), g.lattice.h, 8)
+    index = g.coords[:, None, None, None, :] * 8 + np.stack(
+        np.meshgrid(*[np.arange(8)] * 3, indexing="ij"), -1)[None]
+    inner = np.all(index < np.array(g.lattice.samples) - 1, axis=-1)
+    assert inner.mean() > 0.75
+    assert np.abs(got - g.values)[inner].max() <= 1e-5
