@@ -63,8 +63,12 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     head[12] = 1.0 if grid.colors is not None else 0.0
     head[13] = values_at
     head[14] = m
-    if values_at >= 2 ** 24 or m >= 2 ** 24:
-        raise ValueError("the grid is too big for the grid program's float offsets")
+    if values_at >= 2 ** 24 or 3 * (values_at + m * BRICK ** dim) >= 2 ** 31:
+        from .. import diagnostics as dg
+
+        raise dg.SdfError([dg.LimitError(None, f"the bake's {m} bricks ({nb} in all) are more "
+                                         f"than the OpenCL grid program addresses",
+                                         help="use --backend python, or bake coarser")])
     rows = np.where(grid.sides < 0, -2.0, -1.0).astype(np.float32)
     if m:
         rows[tuple(grid.coords.T.astype(np.int64))] = np.arange(m, dtype=np.float32)
