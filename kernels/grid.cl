@@ -176,9 +176,86 @@ VT grid_lanes(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b) {
 #endif
 }
 
+#if LANES > 1
+// the grid's distance at LANES points (grid_at's numbers without the colours): the cells found
+// and the weights made in vectors, only the samples read lane by lane
+static __attribute__((noinline)) SDF_TARGET
+VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
+    const int tracing = U[U_CONTRACT] == 0.0f;
+    const float h = T[3], inv = 1.0f / h;
+    VT p[3] = {x, y, z}, t[GRID_DIM];
+    VT out2 = (VT)(0.0f), bb = (VT)(0.0f), cell = (VT)(0.0f), fi[GRID_DIM];
+    for (int a = 0; a < GRID_DIM; a++) {
+        const VT u = (p[a] - T[a]) * inv;
+        const float top = T[4 + a] - 1.0f;
+        const VT c = vclamp(u, 0.0f, top);
+        const VT o = (u - c) * h;
+        out2 += o * o;
+        const VT i = vmin(floor(c), (VT)(top - 1.0f));
+        fi[a] = i;
+        t[a] = c - i;
+        bb = bb * T[7 + a] + vmin(floor(c * 0.125f), (VT)(T[7 + a] - 1.0f));
+    }
+    float lb[LANES], gap[LANES], cv[1 << GRID_DIM][LANES];
+    int li[GRID_DIM][LANES];
+    for (int a = 0; a < GRID_DIM; a++)
+        VSTOREN(VCONVI(fi[a]), li[a]);
+    VSTOREN(bb, lb);
+    const int nb = GRID_DIM == 3 ? (int)(T[7] * T[8] * T[9]) : (int)(T[7] * T[8]);
+    const int per = GRID_DIM == 3 ? 512 : 64;
+    for (int l = 0; l < LANES; l++) {
+        int i0[GRID_DIM], one = 1, b = 0, off = 0;
+        for (int a = 0; a < GRID_DIM; a++) {
+            i0[a] = li[a][l];
+            one &= (i0[a] & 7) < 7;
+            b = b * (int)T[7 + a] + (i0[a] >> 3);
+            off = off * GRID_BRICK + (i0[a] & 7);
+        }
+        gap[l] = T[GRID_HEADER + nb + (int)lb[l]];
+        const float row = one ? T[GRID_HEADER + b] : 0.0f;
+        if (one && row < 0.0f) {
+            const float v = row < -1.5f ? -T[10] : T[10];
+            for (int k = 0; k < (1 << GRID_DIM); k++)
+                cv[k][l] = v;
+        } else if (one) {
+            global const float *restrict V = T + (int)T[13] + (int)row * per + off;
+            for (int k = 0; k < (1 << GRID_DIM); k++) {
+                int o = 0;
+                for (int a = 0; a < GRID_DIM; a++)
+                    o = o * GRID_BRICK + ((k >> (GRID_DIM - 1 - a)) & 1);
+                cv[k][l] = V[o];
+            }
+        } else {
+            for (int k = 0; k < (1 << GRID_DIM); k++) {
+                int s[GRID_DIM];
+                for (int a = 0; a < GRID_DIM; a++)
+                    s[a] = i0[a] + ((k >> (GRID_DIM - 1 - a)) & 1);
+                cv[k][l] = grid_sample(T, s);
+            }
+        }
+    }
+    VT v = (VT)(0.0f);
+    for (int k = 0; k < (1 << GRID_DIM); k++) {
+        VT w = (VT)(1.0f);
+        for (int a = 0; a < GRID_DIM; a++)
+            w *= ((k >> (GRID_DIM - 1 - a)) & 1) ? t[a] : 1.0f - t[a];
+        v += w * VLOADN(cv[k]);
+    }
+    const VI beyond = VM(out2 > 0.0f);
+    if (!tracing)
+        return VSEL(v, T[10] + sqrt(out2), beyond);
+    VT d = vmax(fabs(v) / T[11], VLOADN(gap));
+    const VT q = VSEL((VT)(0.0f), d, VM(v > 0.0f));
+    return VSEL(VSEL(d, -d, VM(v < 0.0f)), sqrt(out2 + q * q), beyond);
+}
+#define GRID_DIST(x, y, z) grid_dist(x, y, z, SCENE_ARGS)
+#else
+#define GRID_DIST(x, y, z) grid_lanes(x, y, z, SCENE_ARGS, 0, 0, 0)
+#endif
+
 #ifdef SCENE_3D
 FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
-    return grid_lanes(x, y, z, SCENE_ARGS, 0, 0, 0);
+    return GRID_DIST(x, y, z);
 }
 FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     *sp = (VT)(0.2f);  // the default material's (sdflang/oracle/field.py, DEFAULT_MATERIAL)
@@ -187,7 +264,7 @@ FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT 
 }
 #else
 FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
-    return grid_lanes(x, y, (VT)(0.0f), SCENE_ARGS, 0, 0, 0);
+    return GRID_DIST(x, y, (VT)(0.0f));
 }
 FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     *sp = (VT)(0.2f);
