@@ -30,7 +30,32 @@ END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
 CORNER_OFFSETS = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)  # in a brick's flat 9^3 samples
 CHUNK = 1 << 20  # points given to the field at a time, at most (its temporaries: memory)
-EDGE_OFFSETS = mt.EDGE_AXIS * N ** 3 + (mt.EDGE_OFF * (N * N, N, 1)).sum(axis=1)  # in (3, 9^3)
+AXIS_STRIDE = np.array([N * N, N, 1], dtype=np.int32)  # along x, y, z in a brick's 9^3
+CROSSED_AXES = np.ascontiguousarray(mt.CROSSED[:, mt.AXIS_EDGES])  # (256, 3): edges 0, 4, 8
+
+
+def _index(top: int):
+    """The smallest integer type that numbers 0..top."""
+    return np.int32 if top < 2 ** 31 - 1 else np.int64
+
+
+def _cell_tables():
+    """By a cell's number q in its brick (x << 6 | y << 3 | z): its corner 0 among the
+    brick's 9^3 samples (512,), and for each of its 12 edges the neighbour d (0..7: 0 the brick
+    itself) whose own cells hold the edge's lower end, and the edge's slot in that brick's grid
+    of edge -> vertex, axis * 512 + the end's number there (512, 12)."""
+    q = np.arange(BRICK ** 3)
+    at = np.stack([q >> 6, q >> 3 & 7, q & 7], axis=1)  # (512, 3)
+    base = (at * (N * N, N, 1)).sum(axis=1)
+    end = at[:, None, :] + mt.EDGE_OFF[None]  # (512, 12, 3), 0..8
+    over = end >= BRICK
+    brick = (over * (4, 2, 1)).sum(axis=2)
+    local = ((end - BRICK * over) * (BRICK * BRICK, BRICK, 1)).sum(axis=2)
+    slot = mt.EDGE_AXIS[None] * BRICK ** 3 + local
+    return base.astype(np.int32), brick.astype(np.int32), slot.astype(np.int32)
+
+
+CELL_BASE, EDGE_BRICK, EDGE_SLOT = _cell_tables()
 
 
 def _neighbours(coords: np.ndarray, nb: tuple) -> np.ndarray:
@@ -48,70 +73,76 @@ def _neighbours(coords: np.ndarray, nb: tuple) -> np.ndarray:
     return np.where(keys[at] == want, at, -1)
 
 
-def _shared(grid: np.ndarray, nbr: np.ndarray) -> None:
-    """Copy, in place, into each brick's upper layer (index BRICK of its last three axes) the
-    lower layer of the brick above it, axis after axis (so the rows and corners shared by
-    more bricks come from the brick that owns them). For the samples, every sample that two
-    bricks hold then has one value: the same point computed from two bricks' origins may
-    differ in its last bit, and so in its sign."""
-    for a, d in ((0, 4), (1, 2), (2, 1)):
-        has = np.nonzero(nbr[:, d] >= 0)[0]
-        dst = [slice(None)] * (grid.ndim - 1)
-        src = list(dst)
-        dst[grid.ndim - 4 + a], src[grid.ndim - 4 + a] = BRICK, 0
-        grid[(has, *dst)] = grid[(nbr[has, d], *src)]
-
-
 def _regions():
-    """For each neighbour d (1..7) above a brick: the part of the brick's 9^3 corners that
-    lies in it (slices), the same part in the neighbour's own 8^3 samples, and its points as
-    (K, 3) offsets from the brick's first sample."""
-    out = []
-    for d in range(1, 8):
-        off = NEIGHBOURS[d]
-        here = tuple(slice(BRICK, N) if o else slice(0, BRICK) for o in off)
-        there = tuple(slice(0, 1) if o else slice(0, BRICK) for o in off)
-        grid = np.stack(np.meshgrid(*[np.arange(s.start, s.stop) for s in here],
-                                    indexing="ij"), -1).reshape(-1, 3)
-        out.append((d, here, there, grid))
-    return out
+    """For each neighbour d (1..7) above a brick: the part of the neighbour's own 8^3 samples
+    that the brick holds among its 9^3 corners (slices)."""
+    return [(d, tuple(slice(0, 1) if o else slice(0, BRICK) for o in NEIGHBOURS[d]))
+            for d in range(1, 8)]
 
 
 REGIONS = _regions()
 
 
+def _sample_tables():
+    """For each of a brick's 9^3 corner samples: the neighbour d (0..7, 0 the brick itself)
+    that holds it among its own 8^3, and its number there."""
+    at = np.stack(np.meshgrid(*[np.arange(N)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    over = at >= BRICK
+    return ((over * (4, 2, 1)).sum(axis=1).astype(np.int32),
+            (((at - BRICK * over) * (BRICK * BRICK, BRICK, 1)).sum(axis=1)).astype(np.int32))
+
+
+SAMPLE_IN, SAMPLE_AT = _sample_tables()
+
+
+def _dropped(lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
+    """The bricks above the bricks `coords` that the descent dropped, each once: (their
+    coordinates (U, 3), `nbr` with each dropped neighbour's -1 replaced by M + its number)."""
+    m, d = np.nonzero(nbr[:, 1:] < 0)
+    d += 1
+    want = coords[m].astype(np.int64) + NEIGHBOURS[d]
+    nb = np.asarray(lat.bricks, dtype=np.int64) + 1
+    keys = (want[:, 0] * nb[1] + want[:, 1]) * nb[2] + want[:, 2]
+    unique, inverse = np.unique(keys, return_inverse=True)
+    dropped = np.stack([unique // (nb[1] * nb[2]), unique // nb[2] % nb[1], unique % nb[2]],
+                       axis=1)
+    ext = nbr.copy()
+    ext[m, d] = len(coords) + inverse.reshape(-1)
+    return dropped, ext
+
+
 def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.ndarray:
     """The bricks' 9^3 corner values (M, 9, 9, 9) of the field cut by the box, each sample
     evaluated once: a brick's own 8^3 samples, and its upper layers from the bricks above it,
-    or, where such a brick was dropped, evaluated on their own (once, however many bricks
-    share them). So every sample that two bricks hold has one value, and so one sign."""
-    own = np.empty((len(coords), BRICK, BRICK, BRICK), dtype=field.dtype)
-    for s in range(0, len(coords), CHUNK // BRICK ** 3):  # the field's temporaries bounded
-        part = coords[s:s + CHUNK // BRICK ** 3]
+    or, where such a brick was dropped, from the dropped brick's samples that the bricks
+    below it hold, evaluated on their own (once, however many bricks share them). So every
+    sample that two bricks hold has one value, and so one sign. A brick's own samples are
+    cut by the box where the brick reaches the box's faces."""
+    M = len(coords)
+    dropped, ext = _dropped(lat, coords, nbr)
+    own = np.empty((M + len(dropped), BRICK, BRICK, BRICK), dtype=field.dtype)
+    step = CHUNK // BRICK ** 3 if field.dtype == np.float64 else len(coords)  # the oracle's
+    for s in range(0, M, max(1, step)):  # temporaries bounded; OpenCL's made on the device
+        part = coords[s:s + step]
         own[s:s + len(part)] = brick_values(field, lat, part, n=BRICK, clip=True)
-    values = np.empty((len(coords), N, N, N), dtype=own.dtype)
-    values[:, :BRICK, :BRICK, :BRICK] = own
-    keys, where = [], []
-    dims = np.asarray(lat.samples, dtype=np.int64) + BRICK  # room for the last brick's layer
-    for d, here, there, grid in REGIONS:
-        has = nbr[:, d] >= 0
-        values[(np.nonzero(has)[0],) + here] = own[(nbr[has, d],) + there]
-        miss = np.nonzero(~has)[0]
-        g = coords[miss].astype(np.int64)[:, None, :] * BRICK + grid[None]  # (K, P, 3)
-        keys.append(((g[..., 0] * dims[1] + g[..., 1]) * dims[2] + g[..., 2]).reshape(-1))
-        where.append((miss, here))
-    keys_all = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
-    unique, inverse = np.unique(keys_all, return_inverse=True)
-    g = np.stack([unique // (dims[1] * dims[2]), unique // dims[2] % dims[1],
-                  unique % dims[2]], axis=1)
-    p = np.asarray(lat.origin) + lat.h * g
-    f = np.maximum(field.distance(p), lat.box_distance(p).astype(own.dtype)) if len(p) else \
-        np.zeros(0, dtype=own.dtype)
-    at = 0
-    for (miss, here), k in zip(where, keys):
-        shape = (len(miss),) + tuple(s.stop - s.start for s in here)
-        values[(miss,) + here] = f[inverse[at:at + len(k)]].reshape(shape)
-        at += len(k)
+    if len(dropped):  # the samples of the dropped bricks that bricks below them hold
+        held = np.zeros((len(dropped), BRICK, BRICK, BRICK), dtype=bool)
+        for d, there in REGIONS:
+            held[(ext[:, d][ext[:, d] >= M] - M,) + there] = True
+        flat = np.flatnonzero(held)
+        b = flat >> 9
+        g = np.stack([flat >> 6 & 7, flat >> 3 & 7, flat & 7], axis=1) + dropped[b] * BRICK
+        p = np.asarray(lat.origin) + lat.h * g
+        f = field.distance(p)
+        cut = ~lat.inside(dropped, BRICK)[b]
+        if cut.any():
+            f[cut] = np.maximum(f[cut], lat.box_distance(p[cut]).astype(f.dtype))
+        own[M:].reshape(-1)[flat] = f
+    # one gather: sample s of a brick's 9^3 is sample SAMPLE_AT[s] of its neighbour SAMPLE_IN[s]
+    at = ext.astype(_index(len(own) * BRICK ** 3))[:, SAMPLE_IN]
+    at *= BRICK ** 3
+    at += SAMPLE_AT
+    values = own.reshape(-1)[at].reshape(M, N, N, N)
     return values
 
 
@@ -183,50 +214,41 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
     code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
     code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
-    flat = np.flatnonzero(code - np.uint8(1) < 254)  # neither 0 nor 255 (uint8 wraps)
-    code = code.reshape(-1)[flat].astype(np.int64)
+    flat = np.flatnonzero(code - np.uint8(1) < 254).astype(_index(len(coords) * N ** 3))
+    code = code.reshape(-1)[flat].astype(np.int32)  # neither 0 nor 255 (uint8 wraps) above
     C = len(code)
-    cells = (flat >> 9, (flat >> 6) & 7, (flat >> 3) & 7, flat & 7)  # brick, x, y, z (BRICK 8)
-    m = cells[0]
-    base = ((m * N + cells[1]) * N + cells[2]) * N + cells[3]  # the cell's corner 0
-    corner = values.reshape(-1)[base[:, None] + CORNER_OFFSETS].astype(np.float64)  # (C, 8)
+    m, q = flat >> 9, flat & 511  # the cell's brick and its number there: x << 6 | y << 3 | z
+    cells = (m, q >> 6, (q >> 3) & 7, q & 7)  # brick, x, y, z (BRICK 8)
+    base = m * N ** 3 + CELL_BASE[q]  # the cell's corner 0 among the bricks' 9^3 samples
     phase("cells")
 
     # the configurations: the corner code and the decisions of the ambiguous faces
     cfg = code * 64
     some = np.nonzero(mt.AMBIGUOUS_FACES[code])[0]  # the cells with an ambiguous face
+    corner = values.reshape(-1)[base[some][:, None] + CORNER_OFFSETS].astype(np.float64)
     for f in range(6):
-        amb = some[(mt.AMBIGUOUS_FACES[code[some]] >> f) & 1 == 1]
+        amb = np.nonzero((mt.AMBIGUOUS_FACES[code[some]] >> f) & 1 == 1)[0]
         if len(amb):
             fv = corner[amb][:, mt.FACE_CORNERS[f]]
             p02, p13 = fv[:, 0] * fv[:, 2], fv[:, 1] * fv[:, 3]
             # the inside corners are joined when their diagonal's product is the larger
             # (the bilinear saddle is inside): the same four values decide for both cells
             joined = np.where(fv[:, 0] < 0, p02 > p13, p13 > p02)
-            cfg[amb] |= joined.astype(np.int64) << f
+            cfg[some[amb]] |= joined.astype(np.int32) << f
 
-    # the vertices: one per crossed lattice edge, numbered by the cell whose corner 0 is the
-    # edge's lower end (its edge 0, 4 or 8); a brick's grid of edge -> vertex (M, 3, 9, 9, 9)
-    # gets its upper layers from its neighbours, so that a cell finds its 12 edges' vertices
-    # in its own brick's grid
-    vc, va = np.nonzero(mt.CROSSED[code][:, mt.AXIS_EDGES])
+    # the vertices: one per crossed lattice edge, owned by the cell at its lower end
+    vc, va = np.nonzero(CROSSED_AXES[code])
     V = len(vc)
-    vm = m[vc]
-    vi, vj, vk = cells[1][vc], cells[2][vc], cells[3][vc]
-    ids = np.full((len(coords), 3, N, N, N), -1, dtype=np.int32)
-    ids[vm, va, vi, vj, vk] = np.arange(V, dtype=np.int32)
-    _shared(ids, nbr)
-    vid = np.full((C, 14), -1, dtype=np.int32)
-    local = base - m * N ** 3  # the cell's corner 0 among its brick's 9^3 samples
-    vid[:, :12] = ids.reshape(-1)[(m * 3 * N ** 3 + local)[:, None] + EDGE_OFFSETS]
+    vm, vq = m[vc], q[vc]
+    edges = _EdgeVertices(nbr, vm, vq, va)
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
-    start = np.stack([vi, vj, vk], axis=1) + coords[vm].astype(np.int64) * BRICK
+    start = coords[vm] * BRICK + np.stack([vq >> 6, vq >> 3 & 7, vq & 7], axis=1)
     p0 = np.asarray(lat.origin) + h * start
-    flat = ((vm * N + vi) * N + vj) * N + vk
+    flat = base[vc]
     fa = values.reshape(-1)[flat].astype(np.float64)
-    fb = values.reshape(-1)[flat + np.array([N * N, N, 1])[va]].astype(np.float64)
+    fb = values.reshape(-1)[flat + AXIS_STRIDE[va]].astype(np.float64)
     near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
     t = np.clip(fa / (fa - fb), END, 1 - END)
     e0 = field.evaluations
@@ -267,11 +289,13 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
 
         lower_inside = values.reshape(-1)[flat] < 0  # each crossed edge's lower end
         crossing_normals = _normals(field, lat, verts, near_box, None)
+        vid = np.full((C, 14), -1, dtype=np.int32)
+        vid[:, :12] = edges.of(m[:, None], q[:, None], np.arange(12))
         verts, faces = contour(lat, cells, coords, cfg, vid, verts, crossing_normals, va,
                                lower_inside)
         near_box = np.ones(len(verts), dtype=bool)
     else:
-        verts, faces = _triangulate(field, lat, cfg, vid, verts)
+        verts, faces = _triangulate(field, lat, cfg, m, q, edges, verts)
     stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
                  triangles=len(faces))
     phase("triangles")
@@ -293,9 +317,32 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
                 stats=stats)
 
 
-def _triangulate(field, lat: Lattice, cfg, vid, verts):
-    """Marching cubes' triangles of the cells (configurations `cfg`, vertex slots `vid` (C,
-    14)), and the vertices with the loops' centres added."""
+class _EdgeVertices:
+    """The vertex of each crossed lattice edge, one per edge: numbered by the cell whose corner
+    0 is the edge's lower end (its edge 0, 4 or 8), in a grid over the bricks' own cells of
+    edge -> vertex (M + 1, 3, 8^3; the last brick all -1, the one a dropped neighbour names:
+    no edge there is crossed). A cell finds each of its 12 edges in its own brick or in the
+    neighbour above that owns it (EDGE_BRICK, EDGE_SLOT)."""
+
+    def __init__(self, nbr: np.ndarray, vm, vq, va):
+        M = len(nbr)
+        self.ids = np.full((M + 1) * 3 * BRICK ** 3, -1, dtype=np.int32)
+        self.ids[(vm * 3 + va) * BRICK ** 3 + vq] = np.arange(len(vm), dtype=np.int32)
+        self.nbr = nbr.astype(_index(len(self.ids))).reshape(-1)
+
+    def of(self, m, q, edge) -> np.ndarray:
+        """The vertices (-1: none) of edges `edge` (0..11) of the cells numbered q in bricks
+        m (arrays that broadcast together)."""
+        k = q * 12 + edge
+        owner = self.nbr[m * 8 + EDGE_BRICK.reshape(-1)[k]]
+        owner *= 3 * BRICK ** 3
+        owner += EDGE_SLOT.reshape(-1)[k]
+        return self.ids[owner]
+
+
+def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts):
+    """Marching cubes' triangles of the cells (configurations `cfg`, cell q of brick m,
+    their edges' vertices `edges`), and the vertices with the loops' centres added."""
     h, V, C = lat.h, len(verts), len(cfg)
     # the loops around an extra centre vertex (rare: a loop holding both segments of a face)
     tris_t, ntris_t, centres_t = mt.tables()[:3]
@@ -305,7 +352,8 @@ def _triangulate(field, lat: Lattice, cfg, vid, verts):
     if len(cc):
         members = cen[cc, cs]  # (K, 12)
         cc = with_centre[cc]
-        pos = verts[np.where(members, vid[cc, :12], 0)]
+        vid = edges.of(m[cc][:, None], q[cc][:, None], np.arange(12))
+        pos = verts[np.where(members, vid, 0)]
         centre = (pos * members[..., None]).sum(axis=1) / members.sum(axis=1)[:, None]
         g = field.gradient(centre).astype(np.float64)
         fc = _cut(field, lat, centre)
@@ -313,14 +361,19 @@ def _triangulate(field, lat: Lattice, cfg, vid, verts):
         moved = centre - (fc / g2)[:, None] * g
         ok = np.linalg.norm(moved - centre, axis=1) <= 0.5 * h
         centre[ok] = moved[ok]
-        vid[cc, 12 + cs] = V + np.arange(len(cc))
         verts = np.concatenate([verts, centre])
 
-    nt = ntris_t[cfg].astype(np.int64)
-    tc = np.repeat(np.arange(C), nt)  # each triangle's cell, and its number in the cell
-    tk = np.arange(len(tc)) - np.repeat(np.cumsum(nt) - nt, nt)
-    faces = vid.reshape(-1)[tris_t.reshape(-1, 3)[cfg[tc] * mt.MAX_TRIANGLES + tk]
-                            + 14 * tc[:, None]]
+    nt = ntris_t[cfg]
+    tc = np.repeat(np.arange(C, dtype=m.dtype), nt)  # each triangle's cell
+    first = np.cumsum(nt, dtype=np.int64) - nt  # the cell's first triangle
+    row = np.repeat(cfg.astype(np.int64) * mt.MAX_TRIANGLES - first, nt)
+    row += np.arange(len(tc))  # the triangle's row in the table: its number in its cell
+    slots = tris_t.reshape(-1, 3)[row]  # (T, 3): edges 0..11, 12 and 13 the loops' centres
+    faces = edges.of(m[tc][:, None], q[tc][:, None], np.minimum(slots, 11))
+    if len(cc):
+        at = np.nonzero(slots >= 12)
+        key = tc[at[0]].astype(np.int64) * 2 + slots[at] - 12
+        faces[at] = V + np.searchsorted(cc.astype(np.int64) * 2 + cs, key)
     return verts, faces
 
 
