@@ -57,9 +57,11 @@ kernel void eval_color(global const float *restrict px, global const float *rest
     VSTORE(b, out + 2 * n, i);
 }
 
-// the gradient at n points by central differences with normal_step (2D: its step at z = 0),
-// as planes gx[0:n], gy[n:2n] (, gz[2n:3n]) of out; one scene evaluation in the loop, so that
-// the compiled engine's code is there once
+// the gradient at n points with the step h = normal_step, as planes gx[0:n], gy[n:2n]
+// (, gz[2n:3n]) of out: in 3D by the tracer's tetrahedral stencil (sum over the corners k =
+// (1,-1,-1), (-1,-1,1), (-1,1,-1), (1,1,1) of k f(p + h k), over 4h: sdflang/field.py,
+// TETRAHEDRON), in 2D by central differences (2D: the step at z = 0); one scene evaluation in
+// the loop, so that the compiled engine's code is there once
 SDF_KERNEL
 kernel void eval_gradient(global const float *restrict px, global const float *restrict py,
                           global const float *restrict pz, global float *restrict out,
@@ -72,20 +74,30 @@ kernel void eval_gradient(global const float *restrict px, global const float *r
 #endif
     VT h = normal_step(x0, y0, z0);
     VT gx = (VT)(0.0f), gy = (VT)(0.0f), gz = (VT)(0.0f);
+#ifdef SCENE_3D
 #pragma unroll 1
-    for (int s = 0; s < 2 * FIELD_DIM; s++) {
-        const int axis = s >> 1;
+    for (int s = 0; s < 4; s++) {
+        const float kx = (s == 0 || s == 3) ? 1.0f : -1.0f;
+        const float ky = s >= 2 ? 1.0f : -1.0f;
+        const float kz = (s & 1) ? 1.0f : -1.0f;
+        VT d = scene_dist(x0 + kx * h, y0 + ky * h, z0 + kz * h, SCENE_ARGS);
+        gx += kx * d;
+        gy += ky * d;
+        gz += kz * d;
+    }
+    VT inv = 0.25f / h;
+#else
+#pragma unroll 1
+    for (int s = 0; s < 4; s++) {
         const float sign = (s & 1) ? -1.0f : 1.0f;
-        VT x = axis == 0 ? x0 + sign * h : x0;
-        VT y = axis == 1 ? y0 + sign * h : y0;
-        VT z = axis == 2 ? z0 + sign * h : z0;
-        (void)z;
-        VT d = sign * scene_dist(AT_POINT, SCENE_ARGS);
-        if (axis == 0) gx += d;
-        else if (axis == 1) gy += d;
-        else gz += d;
+        VT x = s < 2 ? x0 + sign * h : x0;
+        VT y = s < 2 ? y0 : y0 + sign * h;
+        VT d = sign * scene_dist(x, y, SCENE_ARGS);
+        if (s < 2) gx += d;
+        else gy += d;
     }
     VT inv = 0.5f / h;
+#endif
     VSTORE(gx * inv, out, i);
     VSTORE(gy * inv, out + n, i);
 #ifdef SCENE_3D

@@ -17,6 +17,11 @@ import numpy as np
 from . import bounds
 
 
+# the tetrahedral stencil's corners (the tracer's normals, kernels/trace.cl): sum k k^T = 4 I
+TETRAHEDRON = np.array([[1, -1, -1], [-1, -1, 1], [-1, 1, -1], [1, 1, 1]], dtype=np.float64)
+GRADIENT_POINTS = 4  # the points a gradient evaluates, in 2D and 3D
+
+
 def normal_step(p: np.ndarray) -> np.ndarray:
     """The central-difference step at points (N, dim): float32 needs it to grow with the
     distance from the origin (the same rule as the tracer's normals, docs/rendering.md)."""
@@ -103,15 +108,17 @@ class Field:
         return self._color(p)
 
     def gradient(self, points) -> np.ndarray:
-        """The gradient (N, dim) by central differences with the step `normal_step`."""
+        """The gradient (N, dim) with the step h = `normal_step`: in 3D by the tracer's
+        tetrahedral stencil (4 points: sum over the corners k of TETRAHEDRON of k f(p + h k),
+        over 4h), in 2D by central differences (4 points)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
         if not len(p):
             return np.zeros((0, self.dim), dtype=self.dtype)
         h = normal_step(p)[:, None]
-        eye = np.eye(self.dim)
-        stencil = np.concatenate([p + h * e for e in eye] + [p - h * e for e in eye])
-        d = self.distance(stencil).astype(np.float64).reshape(2, self.dim, len(p))
-        return ((d[0] - d[1]).T / (2 * h)).astype(self.dtype)
+        ks = TETRAHEDRON if self.dim == 3 else np.concatenate([np.eye(2), -np.eye(2)])
+        d = self.distance(np.concatenate([p + h * k for k in ks])).astype(np.float64)
+        g = sum(k * d[i * len(p):(i + 1) * len(p), None] for i, k in enumerate(ks))
+        return (g / ((ks[:, 0] ** 2).sum() * h)).astype(self.dtype)  # sum k k^T = 4I or 2I
 
     def lattice(self, origins, h: float, n: int) -> np.ndarray:
         """The distances on M bricks of n^dim lattice points: out[m, i, j(, k)] at

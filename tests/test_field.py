@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sdflang
-from sdflang.field import PythonField, field_of, lattice_points, normal_step
+from sdflang.field import GRADIENT_POINTS, PythonField, field_of, lattice_points, normal_step
 from sdflang.opencl import layout, program
 from sdflang.opencl.codegen import SCENE_BASE
 
@@ -51,7 +51,7 @@ def test_distances_colours_and_gradients_match_the_oracle(scene, engine, device)
     # float32's rounding of the distances, over the step 2h
     tol = 2e-6 * _scale(p) / normal_step(p) + 1e-4
     assert np.all(np.abs(g - py.gradient(p)) <= tol[:, None])
-    assert cl.evaluations == 2 * len(p) + 2 * scene.dim * len(p)
+    assert cl.evaluations == 2 * len(p) + GRADIENT_POINTS * len(p)
 
 
 @pytest.mark.parametrize("engine", ENGINES)

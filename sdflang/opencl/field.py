@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..field import Field
+from ..field import GRADIENT_POINTS, Field
 
 
 class OpenCLField(Field):
@@ -31,7 +31,7 @@ class OpenCLField(Field):
 
     def gradient(self, points) -> np.ndarray:
         p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        self.evaluations += 2 * self.dim * len(p)
+        self.evaluations += GRADIENT_POINTS * len(p)
         if not len(p):
             return np.zeros((0, self.dim), dtype=self.dtype)
         return self.program.at_points("gradient", p)

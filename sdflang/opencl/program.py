@@ -302,7 +302,8 @@ def standalone_source(scene) -> str:
 //          (n a multiple of LANES; points as planes, z unused in 2D)
 //   eval_color(float *x, float *y, float *z, float *rgb_planes, constant float *U, float *T, int n)
 //   eval_gradient(float *x, float *y, float *z, float *xyz_planes, constant float *U, float *T,
-//          int n): central differences, step max(5e-4, 2e-5*|p|)
+//          int n): the tetrahedral stencil (2D: central differences), step
+//          max(5e-4, 2e-5*|p|)
 //   eval_lattice(float *ox, float *oy, float *oz, float *out, constant float *U, float *T,
 //          float h, int n, int m): distances at origin[b] + h*(i, j, k) for m bricks of n^3
 //          (n^2 in 2D) points, out[b][i][j][k], the last axis fastest
