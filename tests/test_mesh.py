@@ -11,8 +11,8 @@ import pytest
 
 import sdflang
 from sdflang import diagnostics as dg
-from sdflang.field import Field, PythonField
-from sdflang.geometry import mctables as mt
+from sdflang.field import GRADIENT_POINTS, Field, PythonField, field_of
+from sdflang.geometry import mctables as mt, mesh as mesh_mod
 from sdflang.geometry.job import job_lattice
 from sdflang.geometry.lattice import lattice_for
 from sdflang.geometry.mesh import mesh
@@ -129,6 +129,29 @@ def test_colours_from_the_materials():
     m = oracle_mesh("color(1, 0, 0) sphere(1); translate(3, 0, 0) color(0, 0, 1) sphere(1);", 40)
     left = m.vertices[:, 0] < 1.5
     assert np.allclose(m.colors[left], (1, 0, 0)) and np.allclose(m.colors[~left], (0, 0, 1))
+
+
+@pytest.mark.parametrize("src, constant", [
+    ("sphere(1);", True),
+    ("color(1, 0, 0) { sphere(1); translate(2, 0, 0) box(0.5); }", True),
+    ("let c = material(color = (0.2, 0.3, 0.4)); c sphere(1); translate(2, 0, 0) c box(0.5);",
+     True),
+    ("color(1, 0, 0) sphere(1); translate(2, 0, 0) box(0.5);", False),
+    ("color(1, 0, 0) sphere(1); translate(2, 0, 0) color(0, 0, 1) box(0.5);", False),
+    ("color(1, 0, 0) { sphere(1); translate(2, 0, 0) color(0, 0, 1) box(0.5); }", False),
+    ("material(color = checker(0.5, (1, 0, 0), (0, 0, 1))) sphere(1);", False),
+])
+def test_one_colour_is_evaluated_once(src, constant):
+    """A scene of one plain colour has it at every vertex, from one evaluation; else each
+    vertex's own (the oracle's colour at the vertices either way)."""
+    scene = sdflang.load(src)
+    assert mesh_mod.constant_color(scene.root) is constant
+    m = oracle_mesh(src, 24)
+    field = field_of(scene, backend="python")
+    assert np.allclose(m.colors, field.color(m.vertices.astype(np.float64)), atol=1e-6)
+    colours = m.stats["evaluations"] - m.stats["evaluations_lattice"] - \
+        m.stats["evaluations_refine"] - GRADIENT_POINTS * len(m.vertices)
+    assert (colours == 1) if constant else (colours >= len(m.vertices))
 
 
 # --------------------------------------------------------------------------- ambiguous cases

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from .. import diagnostics as dg
+from ..bvh import GROUPS
 from . import mctables as mt, thin
 from .lattice import BRICK, Lattice, brick_values, descend
 from .types import Mesh
@@ -307,8 +308,11 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     normals = _normals(field, lat, verts, np.concatenate(
         [near_box, np.ones(len(verts) - len(near_box), dtype=bool)]), faces)
     phase("normals")
-    colors = np.concatenate([field.color(verts[s:s + CHUNK]).astype(np.float32)
-                             for s in range(0, len(verts), CHUNK)] or [np.zeros((0, 3))])
+    if constant_color(getattr(scene, "root", None)):  # one colour: evaluated once
+        colors = np.repeat(field.color(verts[:1]).astype(np.float32), len(verts), axis=0)
+    else:
+        colors = np.concatenate([field.color(verts[s:s + CHUNK]).astype(np.float32)
+                                 for s in range(0, len(verts), CHUNK)])
     phase("colors")
     stats["evaluations"] = field.evaluations - evaluations0
     stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
@@ -402,6 +406,35 @@ def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
         normals[bad] = acc[bad]
         length = np.linalg.norm(normals, axis=1)
     return normals / np.where(length > 0, length, 1)[:, None]
+
+
+def constant_color(root) -> bool:
+    """Whether the scene's colour is provably one colour everywhere: every shape's material
+    (the innermost around it, or the default) is the same plain colour, so that any blend of
+    them is that colour too. False for a texture, or shapes of two materials."""
+    if root is None:
+        return False
+    from ..oracle.field import DISTANCE, POINT_OPS
+
+    seen, stack, colors = set(), [(root, None)], set()
+    while stack:
+        node, color = stack.pop()
+        if (id(node), color) in seen:
+            continue
+        seen.add((id(node), color))
+        if node.op in DISTANCE:
+            colors.add(color)
+            if len(colors) > 1:
+                return False
+            continue
+        if node.op == "material":
+            if node.args[0].op != "rgb":
+                return False
+            color = node.args[0].args
+        children = node.children[:1] if node.op in POINT_OPS or node.op in GROUPS else \
+            node.children
+        stack.extend((child, color) for child in children)
+    return True
 
 
 def empty(lat: Lattice, warnings) -> dg.Diagnostic:
