@@ -84,16 +84,17 @@ def _regions():
 REGIONS = _regions()
 
 
-def _sample_tables():
-    """For each of a brick's 9^3 corner samples: the neighbour d (0..7, 0 the brick itself)
-    that holds it among its own 8^3, and its number there."""
+def _shell_tables():
+    """The samples of a brick's 9^3 corners in its upper layers (SHELL, their numbers there),
+    the neighbour d (1..7) that holds each among its own 8^3 samples, and its number there."""
     at = np.stack(np.meshgrid(*[np.arange(N)] * 3, indexing="ij"), -1).reshape(-1, 3)
     over = at >= BRICK
-    return ((over * (4, 2, 1)).sum(axis=1).astype(np.int32),
-            (((at - BRICK * over) * (BRICK * BRICK, BRICK, 1)).sum(axis=1)).astype(np.int32))
+    shell = np.nonzero(over.any(axis=1))[0]
+    return (shell, (over * (4, 2, 1)).sum(axis=1)[shell].astype(np.int32),
+            (((at - BRICK * over) * (BRICK * BRICK, BRICK, 1)).sum(axis=1))[shell].astype(np.int32))
 
 
-SAMPLE_IN, SAMPLE_AT = _sample_tables()
+SHELL, SHELL_IN, SHELL_AT = _shell_tables()
 
 
 def _dropped(lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
@@ -139,11 +140,14 @@ def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.nda
         if cut.any():
             f[cut] = np.maximum(f[cut], lat.box_distance(p[cut]).astype(f.dtype))
         own[M:].reshape(-1)[flat] = f
-    # one gather: sample s of a brick's 9^3 is sample SAMPLE_AT[s] of its neighbour SAMPLE_IN[s]
-    at = ext.astype(_index(len(own) * BRICK ** 3))[:, SAMPLE_IN]
+    # a brick's own samples, then its upper layers: sample s of SHELL is sample SHELL_AT of its
+    # neighbour SHELL_IN
+    values = np.empty((M, N, N, N), dtype=own.dtype)
+    values[:, :BRICK, :BRICK, :BRICK] = own[:M]
+    at = ext.astype(_index(len(own) * BRICK ** 3))[:, SHELL_IN]
     at *= BRICK ** 3
-    at += SAMPLE_AT
-    values = own.reshape(-1)[at].reshape(M, N, N, N)
+    at += SHELL_AT
+    values.reshape(M, N ** 3)[:, SHELL] = own.reshape(-1)[at]
     return values
 
 
