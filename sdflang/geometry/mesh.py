@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import diagnostics as dg
 from ..bvh import GROUPS
+from ..field import GRADIENT_POINTS
 from . import mctables as mt, thin
 from .lattice import BRICK, Lattice, brick_values, descend
 from .types import Mesh
@@ -256,6 +257,7 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     fb = values.reshape(-1)[flat + AXIS_STRIDE[va]].astype(np.float64)
     near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
     t = np.clip(fa / (fa - fb), END, 1 - END)
+    along = np.arange(V) * 3 + va  # each vertex's coordinate along its edge, in (V, 3)
     e0 = field.evaluations
     todo = np.arange(V)  # the vertices not yet within CONVERGED of the surface, and their
     ta, tb = np.zeros(V), np.ones(V)  # brackets (ta, fa), (tb, fb): the field's signs differ
@@ -263,9 +265,10 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     for _ in range(REFINE_STEPS):
         if not len(todo):
             break
-        ts = t[todo]
-        p = p0[todo]
-        p[np.arange(len(todo)), va[todo]] += ts * h
+        whole = len(todo) == V  # the first step: every vertex
+        ts = t if whole else t[todo]
+        p = p0.copy() if whole else p0[todo]
+        p.reshape(-1)[along if whole else np.arange(len(todo)) * 3 + va[todo]] += ts * h
         ft = field.distance(p).astype(np.float64)
         cut = near_box[todo]
         ft[cut] = np.maximum(ft[cut], _box_max(lat, p[cut]))
@@ -286,7 +289,7 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
         t[todo] = np.clip(a_ - fa[todo] * (b_ - a_) / (fb[todo] - fa[todo]), END, 1 - END)
     stats["evaluations_refine"] = field.evaluations - e0
     verts = p0
-    verts[np.arange(V), va] += t * h
+    verts.reshape(-1)[along] += t * h
     phase("refine")
 
     if method == "dual":
@@ -396,10 +399,11 @@ def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
     if cap.any():
         normals[cap] = _box_normal(lat, verts[cap])
     rest = np.nonzero(~cap)[0]
-    for s in range(0, len(rest), CHUNK // 8):  # a gradient evaluates 6 points a vertex
-        part = rest[s:s + CHUNK // 8]
+    step = CHUNK // GRADIENT_POINTS  # the points a gradient evaluates, at most CHUNK at once
+    for s in range(0, len(rest), step):
+        part = rest[s:s + step]
         normals[part] = field.gradient(verts[part]).astype(np.float64)
-    length = np.linalg.norm(normals, axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
     bad = ~(length > 0) | ~np.isfinite(length)
     if bad.any() and faces is not None:  # a zero gradient: the faces' normals there
         tri = verts[faces]
