@@ -264,6 +264,24 @@ def test_random_sign_grids_are_closed(method):
     assert len(seen) > 200
 
 
+@pytest.mark.parametrize("method", ["mc", "dual"])
+def test_slices_of_bricks_make_the_same_mesh(monkeypatch, method):
+    """The cells are found, and their triangles made, a slice of bricks at a time (the grids'
+    memory bounded): slices of two bricks (edges owned by a brick in the next slice, loops'
+    centres in many slices) give the very mesh one slice does."""
+    rng = np.random.default_rng(3)
+    table = rng.uniform(-1, 1, (22, 22, 22))  # 20^3 cells: 27 bricks
+    table[[0, -1], :, :] = table[:, [0, -1], :] = table[:, :, [0, -1]] = 1.0
+    whole, _ = grid_mesh(table, method)
+    monkeypatch.setattr(mesh_mod, "BRICKS_AT_ONCE", 2)
+    sliced, _ = grid_mesh(table, method)
+    closed_manifold(sliced.faces)
+    assert whole.stats["bricks"] > 8 and len(sliced.faces) > 1000
+    assert np.array_equal(whole.vertices, sliced.vertices)
+    assert np.array_equal(whole.faces, sliced.faces)
+    assert np.array_equal(whole.normals, sliced.normals)
+
+
 # --------------------------------------------------------------------------- degenerate, cut
 def test_samples_exactly_zero_make_no_degenerate_triangle():
     """A box and a sphere whose surfaces pass exactly through samples (the lattice's samples

@@ -32,6 +32,7 @@ END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
 CORNER_OFFSETS = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)  # in a brick's flat 9^3 samples
 CHUNK = 1 << 20  # points given to the field at a time, at most (its temporaries: memory)
+BRICKS_AT_ONCE = 4096  # bricks whose cells are found at a time (their grids: ~30 KB a brick)
 AXIS_STRIDE = np.array([N * N, N, 1], dtype=np.int32)  # along x, y, z in a brick's 9^3
 CROSSED_AXES = np.ascontiguousarray(mt.CROSSED[:, mt.AXIS_EDGES])  # (256, 3): edges 0, 4, 8
 
@@ -114,13 +115,15 @@ def _dropped(lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
     return dropped, ext
 
 
-def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.ndarray:
-    """The bricks' 9^3 corner values (M, 9, 9, 9) of the field cut by the box, each sample
-    evaluated once: a brick's own 8^3 samples, and its upper layers from the bricks above it,
-    or, where such a brick was dropped, from the dropped brick's samples that the bricks
-    below it hold, evaluated on their own (once, however many bricks share them). So every
-    sample that two bricks hold has one value, and so one sign. A brick's own samples are
-    cut by the box where the brick reaches the box's faces."""
+def _samples(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
+    """The samples the bricks' cells need, each evaluated once, of the field cut by the box:
+    (own (M + U, 8, 8, 8): the bricks' own samples, then those of the U bricks above them that
+    the descent dropped which the bricks below hold (evaluated on their own, once however many
+    bricks share them; the rest of those U bricks unset), `nbr` with each dropped neighbour's
+    -1 replaced by M + its number). So every sample that two bricks hold has one value, and so
+    one sign. A brick's own samples are cut by the box where the brick reaches the box's
+    faces. Samples exactly zero are nudged below the smallest float above zero, so that no
+    vertex lies on a sample."""
     M = len(coords)
     dropped, ext = _dropped(lat, coords, nbr)
     own = np.empty((M + len(dropped), BRICK, BRICK, BRICK), dtype=field.dtype)
@@ -140,16 +143,57 @@ def _corners(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray) -> np.nda
         cut = ~lat.inside(dropped, BRICK)[b]
         if cut.any():
             f[cut] = np.maximum(f[cut], lat.box_distance(p[cut]).astype(f.dtype))
+        f[f == 0] = np.finfo(f.dtype).tiny
         own[M:].reshape(-1)[flat] = f
-    # a brick's own samples, then its upper layers: sample s of SHELL is sample SHELL_AT of its
-    # neighbour SHELL_IN
-    values = np.empty((M, N, N, N), dtype=own.dtype)
-    values[:, :BRICK, :BRICK, :BRICK] = own[:M]
+    mine = own[:M]
+    mine[mine == 0] = np.finfo(own.dtype).tiny
+    return own, ext
+
+
+def _corner_values(own: np.ndarray, ext: np.ndarray, a: int, b: int) -> np.ndarray:
+    """The 9^3 corner values (b - a, 9, 9, 9) of bricks a..b-1: a brick's own samples, then its
+    upper layers (sample SHELL[s] is sample SHELL_AT[s] of its neighbour SHELL_IN[s])."""
+    K, ext = b - a, ext[a:b]
+    values = np.empty((K, N, N, N), dtype=own.dtype)
+    values[:, :BRICK, :BRICK, :BRICK] = own[a:b]
     at = ext.astype(_index(len(own) * BRICK ** 3))[:, SHELL_IN]
     at *= BRICK ** 3
     at += SHELL_AT
-    values.reshape(M, N ** 3)[:, SHELL] = own.reshape(-1)[at]
+    values.reshape(K, N ** 3)[:, SHELL] = own.reshape(-1)[at]
     return values
+
+
+def _cells(values: np.ndarray):
+    """The cells with a sign change among bricks' corner values (K, 9, 9, 9): (their brick
+    among the K, their number q there (x << 6 | y << 3 | z), their configuration: the corner
+    code (bit 4x + 2y + z: that corner inside) * 64 + the decisions of its ambiguous faces),
+    and the crossed edges they own (the edges 0, 4, 8 from their corner 0): (the cell among
+    those, the axis, the values at its two ends)."""
+    inside = (values < 0).view(np.uint8)
+    code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
+    code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
+    code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
+    flat = np.flatnonzero(code - np.uint8(1) < 254).astype(_index(len(values) * N ** 3))
+    code = code.reshape(-1)[flat].astype(np.int32)  # neither 0 nor 255 (uint8 wraps) above
+    m, q = flat >> 9, flat & 511
+    base = m * N ** 3 + CELL_BASE[q]  # the cell's corner 0 among the bricks' 9^3 samples
+    cfg = code * 64
+    some = np.nonzero(mt.AMBIGUOUS_FACES[code])[0]  # the cells with an ambiguous face
+    corner = values.reshape(-1)[base[some][:, None] + CORNER_OFFSETS].astype(np.float64)
+    for f in range(6):
+        amb = np.nonzero((mt.AMBIGUOUS_FACES[code[some]] >> f) & 1 == 1)[0]
+        if len(amb):
+            fv = corner[amb][:, mt.FACE_CORNERS[f]]
+            p02, p13 = fv[:, 0] * fv[:, 2], fv[:, 1] * fv[:, 3]
+            # the inside corners are joined when their diagonal's product is the larger
+            # (the bilinear saddle is inside): the same four values decide for both cells
+            joined = np.where(fv[:, 0] < 0, p02 > p13, p13 > p02)
+            cfg[some[amb]] |= joined.astype(np.int32) << f
+    vc, va = np.nonzero(CROSSED_AXES[code])
+    lower = base[vc]
+    fa = values.reshape(-1)[lower]
+    fb = values.reshape(-1)[lower + AXIS_STRIDE[va]]
+    return m, q, cfg, vc, va, fa, fb
 
 
 def _box_max(lat: Lattice, p: np.ndarray) -> np.ndarray:
@@ -210,51 +254,34 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
         lambda level, levels: progress(PROGRESS["descend"] * level // levels, 100)))
     phase("descend")
     nbr = _neighbours(coords, lat.bricks) if len(coords) else np.zeros((0, 8), dtype=np.int64)
-    values = _corners(field, lat, coords, nbr)
+    own, ext = _samples(field, lat, coords, nbr)
     stats["evaluations_lattice"] = field.evaluations - evaluations0
     phase("bricks")
-    values[values == 0] = np.finfo(values.dtype).tiny  # no vertex exactly at a sample
-    inside = (values < 0).view(np.uint8)
 
-    # the cells with a sign change and their corner codes (bit 4x + 2y + z: that corner inside)
-    code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
-    code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
-    code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
-    flat = np.flatnonzero(code - np.uint8(1) < 254).astype(_index(len(coords) * N ** 3))
-    code = code.reshape(-1)[flat].astype(np.int32)  # neither 0 nor 255 (uint8 wraps) above
-    C = len(code)
-    m, q = flat >> 9, flat & 511  # the cell's brick and its number there: x << 6 | y << 3 | z
+    # the cells with a sign change, their configurations and the crossed edges (one vertex
+    # each, owned by the cell at the edge's lower end), a slice of bricks at a time (the 9^3
+    # grids' memory bounded)
+    parts, cells_before = [], 0
+    for a in range(0, len(coords), BRICKS_AT_ONCE):
+        b = min(len(coords), a + BRICKS_AT_ONCE)
+        cm, cq, ccfg, vc, va, fa, fb = _cells(_corner_values(own, ext, a, b))
+        parts.append((cm + a, cq, ccfg, vc + cells_before, va, fa, fb))
+        cells_before += len(cm)
+    del own, ext
+    m, q, cfg, vc, va, fa, fb = (np.concatenate(p) for p in zip(*parts)) if parts else \
+        (np.zeros(0, dtype=np.int32),) * 5 + (np.zeros(0),) * 2
+    del parts
+    C, V = len(cfg), len(vc)
     cells = (m, q >> 6, (q >> 3) & 7, q & 7)  # brick, x, y, z (BRICK 8)
-    base = m * N ** 3 + CELL_BASE[q]  # the cell's corner 0 among the bricks' 9^3 samples
-    phase("cells")
-
-    # the configurations: the corner code and the decisions of the ambiguous faces
-    cfg = code * 64
-    some = np.nonzero(mt.AMBIGUOUS_FACES[code])[0]  # the cells with an ambiguous face
-    corner = values.reshape(-1)[base[some][:, None] + CORNER_OFFSETS].astype(np.float64)
-    for f in range(6):
-        amb = np.nonzero((mt.AMBIGUOUS_FACES[code[some]] >> f) & 1 == 1)[0]
-        if len(amb):
-            fv = corner[amb][:, mt.FACE_CORNERS[f]]
-            p02, p13 = fv[:, 0] * fv[:, 2], fv[:, 1] * fv[:, 3]
-            # the inside corners are joined when their diagonal's product is the larger
-            # (the bilinear saddle is inside): the same four values decide for both cells
-            joined = np.where(fv[:, 0] < 0, p02 > p13, p13 > p02)
-            cfg[some[amb]] |= joined.astype(np.int32) << f
-
-    # the vertices: one per crossed lattice edge, owned by the cell at its lower end
-    vc, va = np.nonzero(CROSSED_AXES[code])
-    V = len(vc)
     vm, vq = m[vc], q[vc]
-    edges = _EdgeVertices(nbr, vm, vq, va)
+    phase("cells")
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
     start = coords[vm] * BRICK + np.stack([vq >> 6, vq >> 3 & 7, vq & 7], axis=1)
     p0 = np.asarray(lat.origin) + h * start
-    flat = base[vc]
-    fa = values.reshape(-1)[flat].astype(np.float64)
-    fb = values.reshape(-1)[flat + AXIS_STRIDE[va]].astype(np.float64)
+    fa, fb = fa.astype(np.float64), fb.astype(np.float64)
+    lower_inside = fa < 0  # each crossed edge's lower end
     near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
     t = np.clip(fa / (fa - fb), END, 1 - END)
     along = np.arange(V) * 3 + va  # each vertex's coordinate along its edge, in (V, 3)
@@ -295,16 +322,24 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     if method == "dual":
         from .dual import contour
 
-        lower_inside = values.reshape(-1)[flat] < 0  # each crossed edge's lower end
         crossing_normals = _normals(field, lat, verts, near_box, None)
         vid = np.full((C, 14), -1, dtype=np.int32)
-        vid[:, :12] = edges.of(m[:, None], q[:, None], np.arange(12))
+        for (ca, cb), edges in _windows(nbr, m, vm, vq, va):
+            vid[ca:cb, :12] = edges.of(m[ca:cb, None] - edges.first_brick, q[ca:cb, None],
+                                       np.arange(12))
         verts, faces = contour(lat, cells, coords, cfg, vid, verts, crossing_normals, va,
                                lower_inside)
         near_box = np.ones(len(verts), dtype=bool)
     else:
-        verts, faces = _triangulate(field, lat, cfg, m, q, edges, verts)
-    stats.update(bricks=len(coords), cells=len(code), vertices=len(verts),
+        faces, centres = [], []
+        for (ca, cb), edges in _windows(nbr, m, vm, vq, va):
+            f, c = _triangulate(field, lat, cfg[ca:cb], m[ca:cb] - edges.first_brick,
+                                q[ca:cb], edges, verts, V + sum(map(len, centres)))
+            faces.append(f)
+            centres.append(c)
+        faces = np.concatenate(faces) if faces else np.zeros((0, 3), dtype=np.int32)
+        verts = np.concatenate([verts] + centres)
+    stats.update(bricks=len(coords), cells=C, vertices=len(verts),
                  triangles=len(faces))
     phase("triangles")
     scene = getattr(field, "scene", None)
@@ -329,21 +364,23 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
 
 
 class _EdgeVertices:
-    """The vertex of each crossed lattice edge, one per edge: numbered by the cell whose corner
-    0 is the edge's lower end (its edge 0, 4 or 8), in a grid over the bricks' own cells of
-    edge -> vertex (M + 1, 3, 8^3; the last brick all -1, the one a dropped neighbour names:
-    no edge there is crossed). A cell finds each of its 12 edges in its own brick or in the
-    neighbour above that owns it (EDGE_BRICK, EDGE_SLOT)."""
+    """The vertex of each crossed lattice edge of bricks first..last-1 (one per edge, owned by
+    the cell whose corner 0 is the edge's lower end: its edge 0, 4 or 8), in a grid over those
+    bricks' own cells of edge -> vertex (last - first + 1, 3, 8^3; the last brick all -1, the
+    one a dropped neighbour names: no edge there is crossed). A cell finds each of its 12 edges
+    in its own brick or in the neighbour above that owns it (EDGE_BRICK, EDGE_SLOT). `nbr`: the
+    neighbours of the bricks whose cells will ask (from `first` on)."""
 
-    def __init__(self, nbr: np.ndarray, vm, vq, va):
-        M = len(nbr)
-        self.ids = np.full((M + 1) * 3 * BRICK ** 3, -1, dtype=np.int32)
-        self.ids[(vm * 3 + va) * BRICK ** 3 + vq] = np.arange(len(vm), dtype=np.int32)
-        self.nbr = nbr.astype(_index(len(self.ids))).reshape(-1)
+    def __init__(self, nbr: np.ndarray, first: int, last: int, vm, vq, va, first_id: int):
+        self.first_brick = first
+        self.ids = np.full((last - first + 1) * 3 * BRICK ** 3, -1, dtype=np.int32)
+        self.ids[((vm - first) * 3 + va) * BRICK ** 3 + vq] = np.arange(
+            first_id, first_id + len(vm), dtype=np.int32)
+        self.nbr = np.where(nbr >= 0, nbr - first, -1).astype(_index(len(self.ids))).reshape(-1)
 
     def of(self, m, q, edge) -> np.ndarray:
         """The vertices (-1: none) of edges `edge` (0..11) of the cells numbered q in bricks
-        m (arrays that broadcast together)."""
+        first + m (arrays that broadcast together)."""
         k = q * 12 + edge
         owner = self.nbr[m * 8 + EDGE_BRICK.reshape(-1)[k]]
         owner *= 3 * BRICK ** 3
@@ -351,15 +388,31 @@ class _EdgeVertices:
         return self.ids[owner]
 
 
-def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts):
-    """Marching cubes' triangles of the cells (configurations `cfg`, cell q of brick m,
-    their edges' vertices `edges`), and the vertices with the loops' centres added."""
-    h, V, C = lat.h, len(verts), len(cfg)
+def _windows(nbr: np.ndarray, m, vm, vq, va):
+    """The cells (sorted by brick: their bricks m) a slice of bricks at a time, and the vertices
+    of their edges: ((the slice's first cell, past its last), _EdgeVertices) — over the slice's
+    bricks and the bricks above them that own some of their edges (the vertices, sorted by
+    their bricks vm, number in that order)."""
+    for a in range(0, len(nbr), BRICKS_AT_ONCE):
+        b = min(len(nbr), a + BRICKS_AT_ONCE)
+        last = max(b, int(nbr[a:b].max()) + 1)  # bricks above come later in the order
+        ca, cb = np.searchsorted(m, [a, b])
+        v0, v1 = np.searchsorted(vm, [a, last])
+        yield (int(ca), int(cb)), _EdgeVertices(nbr[a:b], a, last, vm[v0:v1], vq[v0:v1],
+                                                va[v0:v1], int(v0))
+
+
+def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts, next_id: int):
+    """Marching cubes' triangles (T, 3) of the cells (configurations `cfg`, cell q of brick m
+    of `edges`, their edges' vertices `edges`, at `verts`), and the loops' centres they add
+    (K, 3), numbered from next_id."""
+    h = lat.h
     # the loops around an extra centre vertex (rare: a loop holding both segments of a face)
     tris_t, ntris_t, centres_t = mt.tables()[:3]
     with_centre = np.nonzero(centres_t.any(axis=(1, 2))[cfg])[0]
     cen = centres_t[cfg[with_centre]]  # (K', 2, 12)
     cc, cs = np.nonzero(cen.any(axis=2))
+    centre = np.zeros((0, 3))
     if len(cc):
         members = cen[cc, cs]  # (K, 12)
         cc = with_centre[cc]
@@ -372,10 +425,9 @@ def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts):
         moved = centre - (fc / g2)[:, None] * g
         ok = np.linalg.norm(moved - centre, axis=1) <= 0.5 * h
         centre[ok] = moved[ok]
-        verts = np.concatenate([verts, centre])
 
     nt = ntris_t[cfg]
-    tc = np.repeat(np.arange(C, dtype=m.dtype), nt)  # each triangle's cell
+    tc = np.repeat(np.arange(len(cfg), dtype=m.dtype), nt)  # each triangle's cell
     first = np.cumsum(nt, dtype=np.int64) - nt  # the cell's first triangle
     row = np.repeat(cfg.astype(np.int64) * mt.MAX_TRIANGLES - first, nt)
     row += np.arange(len(tc))  # the triangle's row in the table: its number in its cell
@@ -384,8 +436,8 @@ def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts):
     if len(cc):
         at = np.nonzero(slots >= 12)
         key = tc[at[0]].astype(np.int64) * 2 + slots[at] - 12
-        faces[at] = V + np.searchsorted(cc.astype(np.int64) * 2 + cs, key)
-    return verts, faces
+        faces[at] = next_id + np.searchsorted(cc.astype(np.int64) * 2 + cs, key)
+    return faces, centre
 
 
 def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
