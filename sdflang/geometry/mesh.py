@@ -196,6 +196,50 @@ def _cells(values: np.ndarray):
     return m, q, cfg, vc, va, fa, fb
 
 
+def _refine(field, lat: Lattice, start, va, fa, fb, near_box) -> np.ndarray:
+    """The vertices (V, 3) float64 on the crossed edges from lattice samples `start` (V, 3)
+    along axes `va`, whose ends have the values fa, fb: where the linear interpolation
+    vanishes, then moved by regula falsi (Illinois) on the exact field, cut by the box where
+    it may cut them (`near_box`), until within CONVERGED cells of the surface or
+    REFINE_STEPS evaluations."""
+    h, V = lat.h, len(start)
+    p0 = np.asarray(lat.origin) + h * start
+    fa, fb = fa.astype(np.float64), fb.astype(np.float64)
+    t = np.clip(fa / (fa - fb), END, 1 - END)
+    along = np.arange(V) * 3 + va  # each vertex's coordinate along its edge, in (V, 3)
+    todo = np.arange(V)  # the vertices not yet within CONVERGED of the surface, and their
+    ta, tb = np.zeros(V), np.ones(V)  # brackets (ta, fa), (tb, fb): the field's signs differ
+    kept = np.zeros(V, dtype=np.int8)  # the end the last step moved: 1 a, 2 b
+    for _ in range(REFINE_STEPS):
+        if not len(todo):
+            break
+        whole = len(todo) == V  # the first step: every vertex
+        ts = t if whole else t[todo]
+        p = p0.copy() if whole else p0[todo]
+        p.reshape(-1)[along if whole else np.arange(len(todo)) * 3 + va[todo]] += ts * h
+        ft = field.distance(p).astype(np.float64)
+        cut = near_box[todo]
+        ft[cut] = np.maximum(ft[cut], _box_max(lat, p[cut]))
+        left = np.abs(ft) > CONVERGED * h
+        todo, ts, ft = todo[left], ts[left], ft[left]
+        same = (ft < 0) == (fa < 0)[todo]
+        ta[todo] = np.where(same, ts, ta[todo])
+        fa[todo] = np.where(same, ft, fa[todo])
+        tb[todo] = np.where(same, tb[todo], ts)
+        fb[todo] = np.where(same, fb[todo], ft)
+        # Illinois: an end that stays twice has its value halved, so that a field flat on one
+        # side (near an edge of a box) does not hold the steps there
+        moved = np.where(same, 1, 2).astype(np.int8)
+        fb[todo] *= np.where(same & (kept[todo] == 1), 0.5, 1)
+        fa[todo] *= np.where(~same & (kept[todo] == 2), 0.5, 1)
+        kept[todo] = moved
+        a_, b_ = ta[todo], tb[todo]
+        t[todo] = np.clip(a_ - fa[todo] * (b_ - a_) / (fb[todo] - fa[todo]), END, 1 - END)
+    verts = p0
+    verts.reshape(-1)[along] += t * h
+    return verts
+
+
 def _box_max(lat: Lattice, p: np.ndarray) -> np.ndarray:
     """A bound of the box's distance with the same sign and zero set, max over the axes of the
     distance to the faces (cheaper than the exact distance, and the same roots)."""
@@ -278,51 +322,19 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
-    start = coords[vm] * BRICK + np.stack([vq >> 6, vq >> 3 & 7, vq & 7], axis=1)
-    p0 = np.asarray(lat.origin) + h * start
-    fa, fb = fa.astype(np.float64), fb.astype(np.float64)
-    lower_inside = fa < 0  # each crossed edge's lower end
-    near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
-    t = np.clip(fa / (fa - fb), END, 1 - END)
-    along = np.arange(V) * 3 + va  # each vertex's coordinate along its edge, in (V, 3)
     e0 = field.evaluations
-    todo = np.arange(V)  # the vertices not yet within CONVERGED of the surface, and their
-    ta, tb = np.zeros(V), np.ones(V)  # brackets (ta, fa), (tb, fb): the field's signs differ
-    kept = np.zeros(V, dtype=np.int8)  # the end the last step moved: 1 a, 2 b
-    for _ in range(REFINE_STEPS):
-        if not len(todo):
-            break
-        whole = len(todo) == V  # the first step: every vertex
-        ts = t if whole else t[todo]
-        p = p0.copy() if whole else p0[todo]
-        p.reshape(-1)[along if whole else np.arange(len(todo)) * 3 + va[todo]] += ts * h
-        ft = field.distance(p).astype(np.float64)
-        cut = near_box[todo]
-        ft[cut] = np.maximum(ft[cut], _box_max(lat, p[cut]))
-        left = np.abs(ft) > CONVERGED * h
-        todo, ts, ft = todo[left], ts[left], ft[left]
-        same = (ft < 0) == (fa < 0)[todo]
-        ta[todo] = np.where(same, ts, ta[todo])
-        fa[todo] = np.where(same, ft, fa[todo])
-        tb[todo] = np.where(same, tb[todo], ts)
-        fb[todo] = np.where(same, fb[todo], ft)
-        # Illinois: an end that stays twice has its value halved, so that a field flat on one
-        # side (near an edge of a box) does not hold the steps there
-        moved = np.where(same, 1, 2).astype(np.int8)
-        fb[todo] *= np.where(same & (kept[todo] == 1), 0.5, 1)
-        fa[todo] *= np.where(~same & (kept[todo] == 2), 0.5, 1)
-        kept[todo] = moved
-        a_, b_ = ta[todo], tb[todo]
-        t[todo] = np.clip(a_ - fa[todo] * (b_ - a_) / (fb[todo] - fa[todo]), END, 1 - END)
+    near_box = ~lat.inside(coords, N)[vm]  # the vertices the box's faces may cut
+    lower_inside = fa < 0  # each crossed edge's lower end
+    verts = _refine(field, lat, coords[vm] * BRICK + np.stack([vq >> 6, vq >> 3 & 7, vq & 7],
+                                                               axis=1), va, fa, fb, near_box)
+    del fa, fb
     stats["evaluations_refine"] = field.evaluations - e0
-    verts = p0
-    verts.reshape(-1)[along] += t * h
     phase("refine")
 
     if method == "dual":
         from .dual import contour
 
-        crossing_normals = _normals(field, lat, verts, near_box, None)
+        crossing_normals = _normals(field, lat, verts, near_box, None, np.float64)
         vid = np.full((C, 14), -1, dtype=np.int32)
         for (ca, cb), edges in _windows(nbr, m, vm, vq, va):
             vid[ca:cb, :12] = edges.of(m[ca:cb, None] - edges.first_brick, q[ca:cb, None],
@@ -339,6 +351,7 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
             centres.append(c)
         faces = np.concatenate(faces) if faces else np.zeros((0, 3), dtype=np.int32)
         verts = np.concatenate([verts] + centres)
+    del m, q, cfg, cells, vc, va, vm, vq, lower_inside
     stats.update(bricks=len(coords), cells=C, vertices=len(verts),
                  triangles=len(faces))
     phase("triangles")
@@ -359,7 +372,7 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     stats["evaluations"] = field.evaluations - evaluations0
     stats["seconds"] = sum(v for k, v in stats.items() if k.startswith("seconds_"))
     return Mesh(vertices=verts.astype(np.float32), faces=faces.astype(np.int32),
-                normals=normals.astype(np.float32), colors=colors, warnings=tuple(warnings),
+                normals=normals, colors=colors, warnings=tuple(warnings),
                 stats=stats)
 
 
@@ -440,32 +453,34 @@ def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts, ne
     return faces, centre
 
 
-def _normals(field, lat: Lattice, verts, near_box, faces) -> np.ndarray:
-    """Unit normals at `verts`: the field's gradient, the box's face on the caps it cuts
+def _normals(field, lat: Lattice, verts, near_box, faces, dtype=np.float32) -> np.ndarray:
+    """Unit normals (V, 3) at `verts`: the field's gradient, the box's face on the caps it cuts
     (`near_box`: the vertices it may cut), the faces' where the gradient vanishes."""
     h = lat.h
     cap = np.zeros(len(verts), dtype=bool)
     near = np.nonzero(near_box)[0]
     cap[near] = _box_max(lat, verts[near]) >= -END * h
-    normals = np.zeros_like(verts)
+    normals = np.zeros(verts.shape, dtype=dtype)
     if cap.any():
         normals[cap] = _box_normal(lat, verts[cap])
     rest = np.nonzero(~cap)[0]
+    bad = np.zeros(len(verts), dtype=bool)
     step = CHUNK // GRADIENT_POINTS  # the points a gradient evaluates, at most CHUNK at once
     for s in range(0, len(rest), step):
         part = rest[s:s + step]
-        normals[part] = field.gradient(verts[part]).astype(np.float64)
-    length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
-    bad = ~(length > 0) | ~np.isfinite(length)
+        g = field.gradient(verts[part]).astype(np.float64)
+        length = np.sqrt(np.einsum("ij,ij->i", g, g))
+        bad[part] = ~(length > 0) | ~np.isfinite(length)
+        normals[part] = g / np.where(length > 0, length, 1)[:, None]
     if bad.any() and faces is not None:  # a zero gradient: the faces' normals there
         tri = verts[faces]
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         acc = np.zeros_like(verts)
         for i in range(3):
             np.add.at(acc, faces[:, i], fn)
-        normals[bad] = acc[bad]
-        length = np.linalg.norm(normals, axis=1)
-    return normals / np.where(length > 0, length, 1)[:, None]
+        length = np.linalg.norm(acc[bad], axis=1)
+        normals[bad] = acc[bad] / np.where(length > 0, length, 1)[:, None]
+    return normals
 
 
 def constant_color(root) -> bool:
