@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Where a mesh job's time goes: each phase of geometry/mesh.py (mesh.stats), and how much of
-the whole is the field's own evaluation (the back end's distance and colour calls) rather than
-the extraction around it, warm (the program built, a first job run before).
+the whole is the field's own evaluation (the back end's distance, colour, lattice and gradient
+calls) rather than the extraction around it, warm (the program built, a first job run before).
 
     python bench/mesh_phases.py                        # the benchmark scene at 256 and 512
     python bench/mesh_phases.py --resolution 512 --reps 9 --engine compiled
@@ -37,15 +37,18 @@ def run(path: Path, resolution: int, reps: int, backend: str, engine: str | None
     spent = [0.0]
 
     def timed(fn):
-        def call(p):
+        def call(*args):
             t = time.perf_counter()
             try:
-                return fn(p)
+                return fn(*args)
             finally:
                 spent[0] += time.perf_counter() - t
         return call
 
     field._distance, field._color = timed(field._distance), timed(field._color)
+    for name in ("lattice", "gradient"):  # OpenCL's own (the oracle's call _distance)
+        if name in type(field).__dict__:
+            setattr(field, name, timed(getattr(field, name)))
     mesh(field, lat)  # warm
     runs = []
     for _ in range(reps):

@@ -9,7 +9,8 @@ linear interpolation of the edge's samples vanishes and is moved onto the surfac
 regula-falsi steps on the exact field cut by the box. Normals are the field's gradient (the
 box's face normal on the caps where the box cuts a shape), colours the materials'. With
 `method="dual"` the same cells and crossings make the dual mesh instead (geometry/dual.py:
-dual contouring, which keeps sharp edges).
+dual contouring, which keeps sharp edges). The cells and triangles are made a slice of bricks
+at a time (BRICKS_AT_ONCE), so the grids over bricks stay small whatever the resolution.
 """
 from __future__ import annotations
 
@@ -271,7 +272,7 @@ def expected_evaluations(lat: Lattice) -> float:
 
 
 # the share of a typical job done (in %) at the end of each phase, for the progress line
-PROGRESS = {"descend": 5, "bricks": 55, "cells": 60, "topology": 65, "refine": 75,
+PROGRESS = {"descend": 5, "bricks": 55, "cells": 65, "refine": 75,
             "triangles": 78, "normals": 97, "colors": 100}
 
 
@@ -319,7 +320,6 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     cells = (m, q >> 6, (q >> 3) & 7, q & 7)  # brick, x, y, z (BRICK 8)
     vm, vq = m[vc], q[vc]
     phase("cells")
-    phase("topology")
 
     # vertex positions: linear interpolation, then regula falsi on the exact cut field
     e0 = field.evaluations
