@@ -78,26 +78,18 @@ def _neighbours(coords: np.ndarray, nb: tuple) -> np.ndarray:
 
 
 def _regions():
-    """For each neighbour d (1..7) above a brick: the part of the neighbour's own 8^3 samples
-    that the brick holds among its 9^3 corners (slices)."""
-    return [(d, tuple(slice(0, 1) if o else slice(0, BRICK) for o in NEIGHBOURS[d]))
-            for d in range(1, 8)]
+    """For each neighbour d (1..7) above a brick: the part of the brick's 9^3 corners that
+    lies in it, and the same part among the neighbour's own 8^3 samples (slices)."""
+    out = []
+    for d in range(1, 8):
+        off = NEIGHBOURS[d]
+        here = tuple(slice(BRICK, N) if o else slice(0, BRICK) for o in off)
+        there = tuple(slice(0, 1) if o else slice(0, BRICK) for o in off)
+        out.append((d, here, there))
+    return out
 
 
 REGIONS = _regions()
-
-
-def _shell_tables():
-    """The samples of a brick's 9^3 corners in its upper layers (SHELL, their numbers there),
-    the neighbour d (1..7) that holds each among its own 8^3 samples, and its number there."""
-    at = np.stack(np.meshgrid(*[np.arange(N)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    over = at >= BRICK
-    shell = np.nonzero(over.any(axis=1))[0]
-    return (shell, (over * (4, 2, 1)).sum(axis=1)[shell].astype(np.int32),
-            (((at - BRICK * over) * (BRICK * BRICK, BRICK, 1)).sum(axis=1))[shell].astype(np.int32))
-
-
-SHELL, SHELL_IN, SHELL_AT = _shell_tables()
 
 
 def _dropped(lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
@@ -134,7 +126,7 @@ def _samples(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
         own[s:s + len(part)] = brick_values(field, lat, part, n=BRICK, clip=True)
     if len(dropped):  # the samples of the dropped bricks that bricks below them hold
         held = np.zeros((len(dropped), BRICK, BRICK, BRICK), dtype=bool)
-        for d, there in REGIONS:
+        for d, _, there in REGIONS:
             held[(ext[:, d][ext[:, d] >= M] - M,) + there] = True
         flat = np.flatnonzero(held)
         b = flat >> 9
@@ -153,14 +145,11 @@ def _samples(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
 
 def _corner_values(own: np.ndarray, ext: np.ndarray, a: int, b: int) -> np.ndarray:
     """The 9^3 corner values (b - a, 9, 9, 9) of bricks a..b-1: a brick's own samples, then its
-    upper layers (sample SHELL[s] is sample SHELL_AT[s] of its neighbour SHELL_IN[s])."""
-    K, ext = b - a, ext[a:b]
-    values = np.empty((K, N, N, N), dtype=own.dtype)
+    upper layers, each from the neighbour above that holds it (REGIONS)."""
+    values = np.empty((b - a, N, N, N), dtype=own.dtype)
     values[:, :BRICK, :BRICK, :BRICK] = own[a:b]
-    at = ext.astype(_index(len(own) * BRICK ** 3))[:, SHELL_IN]
-    at *= BRICK ** 3
-    at += SHELL_AT
-    values.reshape(K, N ** 3)[:, SHELL] = own.reshape(-1)[at]
+    for d, here, there in REGIONS:
+        values[(slice(None),) + here] = own[(ext[a:b, d],) + there]
     return values
 
 
@@ -170,10 +159,14 @@ def _cells(values: np.ndarray):
     code (bit 4x + 2y + z: that corner inside) * 64 + the decisions of its ambiguous faces),
     and the crossed edges they own (the edges 0, 4, 8 from their corner 0): (the cell among
     those, the axis, the values at its two ends)."""
-    inside = (values < 0).view(np.uint8)
-    code = inside[:, :, :, :-1] | (inside[:, :, :, 1:] << np.uint8(1))
-    code = code[:, :, :-1] | (code[:, :, 1:] << np.uint8(2))
-    code = code[:, :-1] | (code[:, 1:] << np.uint8(4))
+    # the codes over the flat samples (each the code of the cell whose corner 0 it is; past a
+    # brick's 8^3 cells they mean nothing and are not read)
+    code = np.zeros(values.size, dtype=np.uint8)
+    inside = (values.reshape(-1) < 0).view(np.uint8)
+    code[:-1] = inside[:-1] | (inside[1:] << np.uint8(1))
+    code[:-N] |= code[N:] << np.uint8(2)
+    code[:-N * N] |= code[N * N:] << np.uint8(4)
+    code = np.ascontiguousarray(code.reshape(values.shape)[:, :BRICK, :BRICK, :BRICK])
     flat = np.flatnonzero(code - np.uint8(1) < 254).astype(_index(len(values) * N ** 3))
     code = code.reshape(-1)[flat].astype(np.int32)  # neither 0 nor 255 (uint8 wraps) above
     m, q = flat >> 9, flat & 511
@@ -190,7 +183,9 @@ def _cells(values: np.ndarray):
             # (the bilinear saddle is inside): the same four values decide for both cells
             joined = np.where(fv[:, 0] < 0, p02 > p13, p13 > p02)
             cfg[some[amb]] |= joined.astype(np.int32) << f
-    vc, va = np.nonzero(CROSSED_AXES[code])
+    crossed = np.flatnonzero(CROSSED_AXES[code]).astype(flat.dtype)
+    vc = crossed // 3
+    va = crossed - 3 * vc
     lower = base[vc]
     fa = values.reshape(-1)[lower]
     fb = values.reshape(-1)[lower + AXIS_STRIDE[va]]
