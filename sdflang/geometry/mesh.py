@@ -120,8 +120,9 @@ def _samples(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
     M = len(coords)
     dropped, ext = _dropped(lat, coords, nbr)
     own = np.empty((M + len(dropped), BRICK, BRICK, BRICK), dtype=field.dtype)
-    step = CHUNK // BRICK ** 3 if field.dtype == np.float64 else len(coords)  # the oracle's
-    for s in range(0, M, max(1, step)):  # temporaries bounded; OpenCL's made on the device
+    # the oracle's temporaries bounded (OpenCL makes the points on the device: only its output)
+    step = (1 if field.dtype == np.float64 else 8) * CHUNK // BRICK ** 3
+    for s in range(0, M, step):
         part = coords[s:s + step]
         own[s:s + len(part)] = brick_values(field, lat, part, n=BRICK, clip=True)
     if len(dropped):  # the samples of the dropped bricks that bricks below them hold
@@ -384,16 +385,17 @@ class _EdgeVertices:
         self.ids = np.full((last - first + 1) * 3 * BRICK ** 3, -1, dtype=np.int32)
         self.ids[((vm - first) * 3 + va) * BRICK ** 3 + vq] = np.arange(
             first_id, first_id + len(vm), dtype=np.int32)
-        self.nbr = np.where(nbr >= 0, nbr - first, -1).astype(_index(len(self.ids))).reshape(-1)
+        # each neighbour's first slot (-1: a dropped brick's, the last brick's)
+        self.nbr = (np.where(nbr >= 0, nbr - first, -1).astype(_index(len(self.ids)))
+                    * (3 * BRICK ** 3)).reshape(-1)
 
     def of(self, m, q, edge) -> np.ndarray:
         """The vertices (-1: none) of edges `edge` (0..11) of the cells numbered q in bricks
         first + m (arrays that broadcast together)."""
         k = q * 12 + edge
-        owner = self.nbr[m * 8 + EDGE_BRICK.reshape(-1)[k]]
-        owner *= 3 * BRICK ** 3
-        owner += EDGE_SLOT.reshape(-1)[k]
-        return self.ids[owner]
+        at = self.nbr[m * 8 + EDGE_BRICK.reshape(-1)[k]]
+        at += EDGE_SLOT.reshape(-1)[k]
+        return self.ids[at]
 
 
 def _windows(nbr: np.ndarray, m, vm, vq, va):
@@ -437,8 +439,9 @@ def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts, ne
     nt = ntris_t[cfg]
     tc = np.repeat(np.arange(len(cfg), dtype=m.dtype), nt)  # each triangle's cell
     first = np.cumsum(nt, dtype=np.int64) - nt  # the cell's first triangle
-    row = np.repeat(cfg.astype(np.int64) * mt.MAX_TRIANGLES - first, nt)
-    row += np.arange(len(tc))  # the triangle's row in the table: its number in its cell
+    kind = _index(len(tris_t) * mt.MAX_TRIANGLES + len(tc))
+    row = np.repeat((cfg * mt.MAX_TRIANGLES - first).astype(kind), nt)
+    row += np.arange(len(tc), dtype=kind)  # the triangle's row in the table: its number in its cell
     slots = tris_t.reshape(-1, 3)[row]  # (T, 3): edges 0..11, 12 and 13 the loops' centres
     faces = edges.of(m[tc][:, None], q[tc][:, None], np.minimum(slots, 11))
     if len(cc):
