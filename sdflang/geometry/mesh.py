@@ -144,10 +144,12 @@ def _samples(field, lat: Lattice, coords: np.ndarray, nbr: np.ndarray):
     return own, ext
 
 
-def _corner_values(own: np.ndarray, ext: np.ndarray, a: int, b: int) -> np.ndarray:
-    """The 9^3 corner values (b - a, 9, 9, 9) of bricks a..b-1: a brick's own samples, then its
-    upper layers, each from the neighbour above that holds it (REGIONS)."""
-    values = np.empty((b - a, N, N, N), dtype=own.dtype)
+def _corner_values(own: np.ndarray, ext: np.ndarray, a: int, b: int,
+                   room: np.ndarray) -> np.ndarray:
+    """The 9^3 corner values (b - a, 9, 9, 9) of bricks a..b-1, in `room` (at least that
+    long): a brick's own samples, then its upper layers, each from the neighbour above that
+    holds it (REGIONS)."""
+    values = room[:b - a]
     values[:, :BRICK, :BRICK, :BRICK] = own[a:b]
     for d, here, there in REGIONS:
         values[(slice(None),) + here] = own[(ext[a:b, d],) + there]
@@ -303,12 +305,13 @@ def mesh(field, lat: Lattice, progress=None, method: str = "mc") -> Mesh:
     # each, owned by the cell at the edge's lower end), a slice of bricks at a time (the 9^3
     # grids' memory bounded)
     parts, cells_before = [], 0
+    room = np.empty((min(len(coords), BRICKS_AT_ONCE), N, N, N), dtype=own.dtype)
     for a in range(0, len(coords), BRICKS_AT_ONCE):
         b = min(len(coords), a + BRICKS_AT_ONCE)
-        cm, cq, ccfg, vc, va, fa, fb = _cells(_corner_values(own, ext, a, b))
+        cm, cq, ccfg, vc, va, fa, fb = _cells(_corner_values(own, ext, a, b, room))
         parts.append((cm + a, cq, ccfg, vc + cells_before, va, fa, fb))
         cells_before += len(cm)
-    del own, ext
+    del own, ext, room
     m, q, cfg, vc, va, fa, fb = (np.concatenate(p) for p in zip(*parts)) if parts else \
         (np.zeros(0, dtype=np.int32),) * 5 + (np.zeros(0),) * 2
     del parts
@@ -378,11 +381,15 @@ class _EdgeVertices:
     bricks' own cells of edge -> vertex (last - first + 1, 3, 8^3; the last brick all -1, the
     one a dropped neighbour names: no edge there is crossed). A cell finds each of its 12 edges
     in its own brick or in the neighbour above that owns it (EDGE_BRICK, EDGE_SLOT). `nbr`: the
-    neighbours of the bricks whose cells will ask (from `first` on)."""
+    neighbours of the bricks whose cells will ask (from `first` on); `room`: an int32 array to
+    hold the grid, if large enough (reused from slice to slice)."""
 
-    def __init__(self, nbr: np.ndarray, first: int, last: int, vm, vq, va, first_id: int):
+    def __init__(self, nbr: np.ndarray, first: int, last: int, vm, vq, va, first_id: int,
+                 room: np.ndarray | None = None):
         self.first_brick = first
-        self.ids = np.full((last - first + 1) * 3 * BRICK ** 3, -1, dtype=np.int32)
+        size = (last - first + 1) * 3 * BRICK ** 3
+        self.ids = np.empty(size, dtype=np.int32) if room is None else room[:size]
+        self.ids.fill(-1)
         self.ids[((vm - first) * 3 + va) * BRICK ** 3 + vq] = np.arange(
             first_id, first_id + len(vm), dtype=np.int32)
         # each neighbour's first slot (-1: a dropped brick's, the last brick's)
@@ -403,13 +410,17 @@ def _windows(nbr: np.ndarray, m, vm, vq, va):
     of their edges: ((the slice's first cell, past its last), _EdgeVertices) — over the slice's
     bricks and the bricks above them that own some of their edges (the vertices, sorted by
     their bricks vm, number in that order)."""
+    slices = []
     for a in range(0, len(nbr), BRICKS_AT_ONCE):
         b = min(len(nbr), a + BRICKS_AT_ONCE)
-        last = max(b, int(nbr[a:b].max()) + 1)  # bricks above come later in the order
+        slices.append((a, b, max(b, int(nbr[a:b].max()) + 1)))  # bricks above come later
+    room = np.empty(max([last - a + 1 for a, _, last in slices] or [0]) * 3 * BRICK ** 3,
+                    dtype=np.int32)  # one grid's memory for every slice
+    for a, b, last in slices:
         ca, cb = np.searchsorted(m, [a, b])
         v0, v1 = np.searchsorted(vm, [a, last])
         yield (int(ca), int(cb)), _EdgeVertices(nbr[a:b], a, last, vm[v0:v1], vq[v0:v1],
-                                                va[v0:v1], int(v0))
+                                                va[v0:v1], int(v0), room)
 
 
 def _triangulate(field, lat: Lattice, cfg, m, q, edges: _EdgeVertices, verts, next_id: int):
