@@ -33,7 +33,7 @@ END = 1e-3  # a vertex stays this share of its edge away from the edge's ends
 NEIGHBOURS = mt.CORNERS  # (8, 3): the brick offsets 0/1 along each axis
 CORNER_OFFSETS = (mt.CORNERS * (N * N, N, 1)).sum(axis=1)  # in a brick's flat 9^3 samples
 CHUNK = 1 << 20  # points given to the field at a time, at most (its temporaries: memory)
-BRICKS_AT_ONCE = 4096  # bricks whose cells are found at a time (their grids: ~30 KB a brick)
+BRICKS_AT_ONCE = 4096  # bricks whose cells are found at a time (their grids: ~10 KB a brick)
 AXIS_STRIDE = np.array([N * N, N, 1], dtype=np.int32)  # along x, y, z in a brick's 9^3
 CROSSED_AXES = np.ascontiguousarray(mt.CROSSED[:, mt.AXIS_EDGES])  # (256, 3): edges 0, 4, 8
 
@@ -263,10 +263,10 @@ def _box_normal(lat: Lattice, p: np.ndarray) -> np.ndarray:
 
 def expected_evaluations(lat: Lattice) -> float:
     """About how many points a mesh job evaluates: the bricks near a surface of a few times
-    the box's largest face, their corners, the vertices' refinement, normals and colours (30
+    the box's largest face, their corners, the vertices' refinement, normals and colours (22
     per cell of the largest face on the benchmark scene)."""
     a, b = sorted(lat.cells)[-2:]
-    return 30.0 * a * b
+    return 22.0 * a * b
 
 
 # the share of a typical job done (in %) at the end of each phase, for the progress line
