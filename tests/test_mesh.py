@@ -11,8 +11,8 @@ import pytest
 
 import sdflang
 from sdflang import diagnostics as dg
-from sdflang.field import Field, PythonField
-from sdflang.geometry import mctables as mt
+from sdflang.field import GRADIENT_POINTS, Field, PythonField, field_of
+from sdflang.geometry import mctables as mt, mesh as mesh_mod
 from sdflang.geometry.job import job_lattice
 from sdflang.geometry.lattice import lattice_for
 from sdflang.geometry.mesh import mesh
@@ -131,6 +131,29 @@ def test_colours_from_the_materials():
     assert np.allclose(m.colors[left], (1, 0, 0)) and np.allclose(m.colors[~left], (0, 0, 1))
 
 
+@pytest.mark.parametrize("src, constant", [
+    ("sphere(1);", True),
+    ("color(1, 0, 0) { sphere(1); translate(2, 0, 0) box(0.5); }", True),
+    ("let c = material(color = (0.2, 0.3, 0.4)); c sphere(1); translate(2, 0, 0) c box(0.5);",
+     True),
+    ("color(1, 0, 0) sphere(1); translate(2, 0, 0) box(0.5);", False),
+    ("color(1, 0, 0) sphere(1); translate(2, 0, 0) color(0, 0, 1) box(0.5);", False),
+    ("color(1, 0, 0) { sphere(1); translate(2, 0, 0) color(0, 0, 1) box(0.5); }", False),
+    ("material(color = checker(0.5, (1, 0, 0), (0, 0, 1))) sphere(1);", False),
+])
+def test_one_colour_is_evaluated_once(src, constant):
+    """A scene of one plain colour has it at every vertex, from one evaluation; else each
+    vertex's own (the oracle's colour at the vertices either way)."""
+    scene = sdflang.load(src)
+    assert mesh_mod.constant_color(scene.root) is constant
+    m = oracle_mesh(src, 24)
+    field = field_of(scene, backend="python")
+    assert np.allclose(m.colors, field.color(m.vertices.astype(np.float64)), atol=1e-6)
+    colours = m.stats["evaluations"] - m.stats["evaluations_lattice"] - \
+        m.stats["evaluations_refine"] - GRADIENT_POINTS * len(m.vertices)
+    assert (colours == 1) if constant else (colours >= len(m.vertices))
+
+
 # --------------------------------------------------------------------------- ambiguous cases
 class GridField(Field):
     """A purpose-built field: the trilinear interpolation of `table`, given at the lattice
@@ -239,6 +262,24 @@ def test_random_sign_grids_are_closed(method):
                    for x, y, z in itertools.product((0, 1), repeat=3))
         seen.update(code.reshape(-1).tolist())
     assert len(seen) > 200
+
+
+@pytest.mark.parametrize("method", ["mc", "dual"])
+def test_slices_of_bricks_make_the_same_mesh(monkeypatch, method):
+    """The cells are found, and their triangles made, a slice of bricks at a time (the grids'
+    memory bounded): slices of two bricks (edges owned by a brick in the next slice, loops'
+    centres in many slices) give the very mesh one slice does."""
+    rng = np.random.default_rng(3)
+    table = rng.uniform(-1, 1, (22, 22, 22))  # 20^3 cells: 27 bricks
+    table[[0, -1], :, :] = table[:, [0, -1], :] = table[:, :, [0, -1]] = 1.0
+    whole, _ = grid_mesh(table, method)
+    monkeypatch.setattr(mesh_mod, "BRICKS_AT_ONCE", 2)
+    sliced, _ = grid_mesh(table, method)
+    closed_manifold(sliced.faces)
+    assert whole.stats["bricks"] > 8 and len(sliced.faces) > 1000
+    assert np.array_equal(whole.vertices, sliced.vertices)
+    assert np.array_equal(whole.faces, sliced.faces)
+    assert np.array_equal(whole.normals, sliced.normals)
 
 
 # --------------------------------------------------------------------------- degenerate, cut
