@@ -89,12 +89,10 @@ def _load(path: str):
 def _prepare(scene, engine: str, device: str | None, points: int) -> None:
     """Build the program `eval` will run on, saying so first when this machine has not built
     it before (as `render` does: opencl/runtime.BUILD_NOTES)."""
-    from .opencl import runtime
-    from .opencl.program import engine_for
+    from .opencl.scene_program import SceneProgram
 
-    chosen = engine_for(scene, engine, work=points)
-    runtime.get_runtime(device).program(scene, engine=chosen,
-                                        announce=lambda text: Console().note(f"sdflang: {text}…"))
+    SceneProgram(scene, scene.param_values(), device, engine, work=points, frames=False).build(
+        announce=lambda text: Console().note(f"sdflang: {text}…"), frames=False)
 
 
 def _is_stdout(output) -> bool:

@@ -164,10 +164,12 @@ class PythonField(Field):
 
 def field_of(scene, params: dict | None = None, backend: str = "opencl",
              device: str | None = None, engine: str | None = None,
-             work: float | None = None) -> Field:
+             work: float | None = None, frames: bool = False) -> Field:
     """The scene's field with `params` (names to values; the rest keep their defaults; SdfError
     for a bad one) on `backend` (opencl or python). `work`: the points the job expects to
-    evaluate, which lets OpenCL's `auto` engine choose (opencl/program.engine_for)."""
+    evaluate, which lets OpenCL's `auto` engine choose (opencl/program.engine_for); `frames`:
+    whether the job traces frames (render) or only evaluates the field, which OpenCL's `auto`
+    weighs too (a field job builds no tracer)."""
     scene._need_root()
     values = scene.param_values(params)
     if backend == "python":
@@ -175,7 +177,8 @@ def field_of(scene, params: dict | None = None, backend: str = "opencl",
     if backend == "opencl":
         from .opencl.field import OpenCLField
 
-        return OpenCLField(scene, values, device=device, engine=engine, work=work)
+        return OpenCLField(scene, values, device=device, engine=engine, work=work,
+                           frames=frames)
     from .scene import _unavailable
 
     _unavailable(backend)

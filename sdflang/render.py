@@ -153,7 +153,7 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
     st = merged_settings(scene, values, width=width, height=height,
                          aa=aa if view == "beauty" else 1, **settings)
     work = frame_work(scene, st.width * st.aa, st.height * st.aa, values, st)
-    field = field_of(scene, values, backend, device, engine, work=work)
+    field = field_of(scene, values, backend, device, engine, work=work, frames=True)
     return render_field(field, st, aov=aov, progress=progress, view=view)
 
 

@@ -15,12 +15,14 @@ class OpenCLField(Field):
     dtype = np.float32
 
     def __init__(self, scene, values: dict, device: str | None = None,
-                 engine: str | None = None, work: float | None = None):
+                 engine: str | None = None, work: float | None = None,
+                 frames: bool = False):
         super().__init__(scene, values)
         from .scene_program import SceneProgram
 
         self.device = device
-        self.program = SceneProgram(scene, values, device=device, engine=engine, work=work)
+        self.program = SceneProgram(scene, values, device=device, engine=engine, work=work,
+                                    frames=frames)
         self.engine = self.program.engine
 
     def _distance(self, p):

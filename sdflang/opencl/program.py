@@ -71,15 +71,22 @@ def small_enough(scene) -> bool:
     return ir_size(scene) < TAPE_FROM_NODES
 
 
-def engine_for(scene, requested: str | None = None, work: float | None = None) -> str:
+def engine_for(scene, requested: str | None = None, work: float | None = None,
+               frames: bool = True) -> str:
     """`compiled` or `tape`: the request, else (auto) by the scene's size, whether its compiled
-    program is built already and the `work` of the job at hand (see COMPILE_FROM_WORK)."""
+    program is built already and the `work` of the job at hand (see COMPILE_FROM_WORK). A job
+    without `frames` (eval, mesh, contour, bake: the field's kernels only) also takes the
+    compiled engine for a small scene while the interpreter is not built: the scene's field
+    program (field_source) builds in less time than the interpreter and its kernels' first
+    launches cost a fraction of the interpreter's (docs/rendering.md, "Engines")."""
     requested = requested or "auto"
     if requested not in ENGINES:
         raise EngineError(f"unknown engine `{requested}` (one of: {', '.join(ENGINES)})")
     if requested == "auto":
-        if small_enough(scene) and (compiled_is_built(scene) or (
-                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK)):
+        built = compiled_is_built(scene) or (not frames and field_is_built(scene))
+        if small_enough(scene) and (built or (
+                work is not None and work * ir_size(scene) >= COMPILE_FROM_WORK) or (
+                not frames and not tape_is_built(scene.dim))):
             return "compiled"
         try:
             scene_tape(scene)
@@ -119,6 +126,17 @@ def compiled_source(scene) -> tuple[str, str]:
     return cached
 
 
+def field_source(scene) -> tuple[str, str]:
+    """The compiled engine's field program of a scene (library, scene and field kernels, no
+    tracer: what a job without frames builds when the whole program is not built already,
+    SceneProgram.build) and its sha256."""
+    cached = getattr(scene, "_cl_field_source", None)
+    if cached is None:
+        text = field_only_source(scene)
+        cached = scene._cl_field_source = (text, hashlib.sha256(text.encode()).hexdigest())
+    return cached
+
+
 _TAPE_SOURCES: dict = {}  # dim -> (text, sha256)
 
 
@@ -131,9 +149,12 @@ def tape_program(dim: int) -> tuple[str, str]:
     return cached
 
 
-def source_of(scene, engine: str) -> tuple[str, str]:
-    """The program text (and its sha256) that runs `scene` on `engine`."""
-    return tape_program(scene.dim) if engine == "tape" else compiled_source(scene)
+def source_of(scene, engine: str, frames: bool = True) -> tuple[str, str]:
+    """The program text (and its sha256) that runs `scene` on `engine`: without `frames`, the
+    compiled engine's field program (field_source; the tape has one program for all)."""
+    if engine == "tape":
+        return tape_program(scene.dim)
+    return compiled_source(scene) if frames else field_source(scene)
 
 
 def _marker(digest: str) -> Path:
@@ -161,6 +182,11 @@ def mark_built(digest: str) -> None:
 def compiled_is_built(scene) -> bool:
     """Whether this machine built the scene's compiled program before."""
     return is_built(compiled_source(scene)[1])
+
+
+def field_is_built(scene) -> bool:
+    """Whether this machine built the scene's compiled field program before."""
+    return is_built(field_source(scene)[1])
 
 
 def tape_is_built(dim: int) -> bool:
@@ -199,8 +225,16 @@ def full_source(scene, header: str = "") -> str:
     return "\n".join(parts + _kernels())
 
 
-def _kernels() -> list[str]:
-    return [f"// ---- kernels/{name}\n" + read_text("kernels", name) for name in (FIELD, TRACER)]
+def field_only_source(scene) -> str:
+    """full_source without the tracer: library, scene and field kernels."""
+    parts = _library("")
+    parts.append("// ---- the scene\n" + scene_code(scene).source)
+    return "\n".join(parts + _kernels(frames=False))
+
+
+def _kernels(frames: bool = True) -> list[str]:
+    return [f"// ---- kernels/{name}\n" + read_text("kernels", name)
+            for name in ((FIELD, TRACER) if frames else (FIELD,))]
 
 
 def tape_source(dim: int) -> str:

@@ -179,14 +179,15 @@ class Runtime:
         return opts
 
     def program(self, scene, lanes: int | None = None, engine: str = "compiled",
-                keep: bool = False, announce=None):
+                keep: bool = False, announce=None, frames: bool = True):
         """The built program of a scene (one per distinct source and lane count): its own
-        straight-line code, or the tape interpreter shared by every scene of its dimension.
+        straight-line code, or the tape interpreter shared by every scene of its dimension;
+        without `frames`, the compiled engine's field program (no tracer: program.source_of).
         With `keep`, a program built from its source is also kept as a binary (see _build).
         `lanes`: 1, or by default the device's packet width (Runtime.lanes). `announce(text)`
         is told before a build this machine has not made before (BUILD_NOTES)."""
         lanes = lanes or self.lanes
-        source, digest = source_of(scene, engine)
+        source, digest = source_of(scene, engine, frames)
         key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
@@ -273,7 +274,8 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
     from .scene_program import SceneProgram
 
-    prog = SceneProgram(scene, params, device, engine, work=len(points), lanes=lanes)
+    prog = SceneProgram(scene, params, device, engine, work=len(points), lanes=lanes,
+                        frames=False)
     return prog.at_points("color" if color else "distance", points)
 
 

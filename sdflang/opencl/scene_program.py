@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..render import frame_work
-from .program import PACKET_SHAPES, engine_for, field_uniforms, source_of, tape_values, uniforms
+from .program import (PACKET_SHAPES, engine_for, field_uniforms, is_built, source_of,
+                      tape_values, uniforms)
 from . import runtime
 
 # the field's kernels' outputs, per point: (kernel, floats)
@@ -43,30 +44,45 @@ class SceneProgram:
 
     def __init__(self, scene, values: dict, device: str | None = None,
                  engine: str | None = None, work: float | None = None,
-                 lanes: int | None = None):
+                 lanes: int | None = None, frames: bool = True):
         self.scene = scene
         self.values = values
         self.rt = runtime.get_runtime(device)
-        self.engine = engine_for(scene, engine, work=work)
+        self.engine = engine_for(scene, engine, work=work, frames=frames)
         self.lanes = lanes or self.rt.lanes
-        self._kernels = None
+        self._kernels = {}  # frames (True: the whole program; False: the field's) -> kernels
         self._field_u = None
         self._tape = None
 
     # ------------------------------------------------------------------ source, build, buffers
     @property
     def source(self) -> tuple[str, str]:
-        """The program text and its sha256."""
+        """The whole program's text and its sha256."""
         return source_of(self.scene, self.engine)
 
-    def build(self, announce=None, keep: bool = False) -> dict:
-        """The built program's kernels by name. `announce(text)` is told before a build this
-        machine has not made before (runtime.BUILD_NOTES); with `keep` a fresh build is kept
-        as a binary too (Runtime._build)."""
-        if self._kernels is None or keep:
-            _, self._kernels = self.rt.program(self.scene, self.lanes, self.engine, keep=keep,
-                                               announce=announce)
-        return self._kernels
+    def _whole_for_field(self) -> bool:
+        """Whether the field's kernels run in the whole program (tracer included) rather than
+        the compiled engine's field program: on the tape (one program for every scene), and
+        where the whole program is built already (in this process, or on this machine before:
+        PoCL's cache has it, and the background build launched its field kernels)."""
+        if self.engine == "tape" or self._kernels.get(True) is not None:
+            return True
+        text, digest = source_of(self.scene, self.engine)
+        return (digest, self.lanes) in self.rt.programs or is_built(digest)
+
+    def build(self, announce=None, keep: bool = False, frames: bool = True) -> dict:
+        """The built program's kernels by name: the whole program, or without `frames` the one
+        the field's kernels run in (_whole_for_field). `announce(text)` is told before a build
+        this machine has not made before (runtime.BUILD_NOTES); with `keep` a fresh build is
+        kept as a binary too (Runtime._build)."""
+        whole = frames or self._whole_for_field()
+        if self._kernels.get(whole) is None or keep:
+            _, self._kernels[whole] = self.rt.program(self.scene, self.lanes, self.engine,
+                                                      keep=keep, announce=announce,
+                                                      frames=whole)
+        if not frames:
+            return self._kernels[whole]
+        return self._kernels[True]
 
     def _const(self, data: np.ndarray):
         cl = runtime._cl()
@@ -93,7 +109,7 @@ class SceneProgram:
         """Enqueue kernel `name` over `gsize` work-items with `args` (the local size fixed:
         runtime.LOCAL_SIZE); the event."""
         cl = runtime._cl()
-        k = self.build()[name]
+        k = self.build(frames=name == "render")[name]
         k.set_args(*args)
         return cl.enqueue_nd_range_kernel(self.rt.queue, k, gsize,
                                           runtime.LOCAL_SIZE[:len(gsize)])
