@@ -51,13 +51,29 @@ def _lark(start: str = "start") -> lark.Lark:
     if os.path.lexists(path):
         cachedir.remove(path)
         cachedir.damaged("the parser's tables")
-    parser = lark.Lark(text, parser="lalr", start=start, maybe_placeholders=True, lexer="basic")
+    parser = _build(text, start)
     if cachedir.persistent():
         try:
             cachedir.write_sealed(path, tables.dumps(parser))
         except (TypeError, ValueError, RecursionError):
             pass
     return parser
+
+
+def _build(text: str, start: str) -> lark.Lark:
+    """lark's parser of the grammar, without the check that no two terminals' patterns match
+    the same text, which lark runs wherever the package interegular is installed: it is the
+    grammar's author's check (tests/test_packaging.py runs it, strict), not each machine's
+    first start's, where it would take two thirds of the tables' time (some 0.25 s)."""
+    from lark import lexer
+
+    was = lexer.has_interegular
+    lexer.has_interegular = False
+    try:
+        return lark.Lark(text, parser="lalr", start=start, maybe_placeholders=True,
+                         lexer="basic")
+    finally:
+        lexer.has_interegular = was
 
 
 def grammar_text() -> str:
