@@ -131,6 +131,10 @@ class Runtime:
     # (poclcache): cache key -> the snapshot of PoCL's directories before (the build, then
     # the last record)
     watched: dict = field(default_factory=dict)
+    # the kernels launched in this process (each makes its machine code, and PoCL's files for
+    # it, at its first launch only) and whether one has been since the last record
+    launched: set = field(default_factory=set)
+    unrecorded: bool = False
 
     def buffer(self, role: str, nbytes: int):
         """A device buffer kept for the next frame of the same size (a fresh one each frame
@@ -219,6 +223,7 @@ class Runtime:
         # PoCL reads its own entries unchecked: they are checked here, before it can
         poclcache.verify(key, "PoCL's build of a program")
         self.watched.setdefault(key, poclcache.snapshot())
+        self.unrecorded = True
         if binary:
             try:
                 return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
@@ -235,10 +240,23 @@ class Runtime:
                 pass  # the cache is an optimisation
         return prog
 
+    def first_launch(self, kernel, dims: int) -> None:
+        """Note a launch of `kernel` over `dims` axes: its first makes PoCL write its machine
+        code, which the next `record` records (later ones write nothing: the local size is
+        fixed and the global offset zero)."""
+        shape = (id(kernel), dims)
+        if shape not in self.launched:
+            self.launched.add(shape)
+            self.unrecorded = True
+
     def record(self) -> None:
         """After launches: record the files PoCL wrote for the programs built in this process
-        (poclcache.record: a launch of a kernel in a new shape adds one), so that the next
-        process checks them before PoCL reads them."""
+        (poclcache.record: a kernel's first launch adds some), so that the next process checks
+        them before PoCL reads them. Nothing to do after launches of kernels launched before
+        (first_launch): the walk of PoCL's directories would cost a few ms each time."""
+        if not self.unrecorded:
+            return
+        self.unrecorded = False
         for key, before in list(self.watched.items()):
             try:
                 self.watched[key] = poclcache.record(key, before)

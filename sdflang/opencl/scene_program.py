@@ -111,6 +111,7 @@ class SceneProgram:
         cl = runtime._cl()
         k = self.build(frames=name == "render")[name]
         k.set_args(*args)
+        self.rt.first_launch(k, len(gsize))
         return cl.enqueue_nd_range_kernel(self.rt.queue, k, gsize,
                                           runtime.LOCAL_SIZE[:len(gsize)])
 
