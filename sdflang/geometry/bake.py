@@ -24,6 +24,7 @@
 """
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -74,58 +75,108 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
     return grid
 
 
-# along an axis, for a neighbour at offset -1, 0, +1: where its samples go in a kept brick's
-# shell block (BRICK + 2 samples, from the brick's sample -1) and which of its own they are
-_DST = {-1: slice(0, 1), 0: slice(1, BRICK + 1), 1: slice(BRICK + 1, BRICK + 2)}
-_SRC = {-1: slice(BRICK - 1, BRICK), 0: slice(0, BRICK), 1: slice(0, 1)}
-
-
 def shells(grid: SparseGrid, rows: np.ndarray, index: np.ndarray) -> np.ndarray:
     """The samples around the kept bricks `rows` (indices into grid.coords): (K, 10, ..., 10)
     float64, sample -1 to 8 of each brick along each axis: the brick's own values, then its
     neighbours' stored samples (a kept neighbour's values, side*band*h for a dropped one),
     NaN past the grid's first or last brick. `index`: the row of each kept brick, -1
-    elsewhere, over lattice.bricks."""
+    elsewhere, over lattice.bricks. One gather from the stored values (_shell_source) by
+    the index of every shell sample (_shell_index)."""
+    source = _shell_source(grid)
+    return source[_shell_index(grid, rows, index)].astype(np.float64)
+
+
+def _shell_source(grid: SparseGrid) -> np.ndarray:
+    """Every stored sample, flat (float32), then the three values a shell sample may take
+    besides: +band*h, -band*h (a dropped brick's, by its side) and NaN (past the grid)."""
+    limit = np.float32(grid.band * grid.lattice.h)
+    return np.concatenate([grid.values.reshape(-1),
+                           np.array([limit, -limit, np.nan], dtype=np.float32)])
+
+
+@functools.cache
+def _shell_layout(dim: int):
+    """For each of a shell's (BRICK + 2)^dim samples, in order: which of the 3^dim neighbours
+    (offsets -1, 0, +1 along each axis, in itertools.product order) holds it, and its index
+    among that brick's own BRICK^dim samples."""
+    s = np.arange(-1, BRICK + 1)
+    grids = np.meshgrid(*([s] * dim), indexing="ij")
+    which = np.zeros(grids[0].shape, dtype=np.int64)
+    local = np.zeros(grids[0].shape, dtype=np.int64)
+    for g in grids:
+        off = np.where(g < 0, 0, np.where(g >= BRICK, 2, 1))  # offset + 1
+        which = which * 3 + off
+        local = local * BRICK + (g - (off - 1) * BRICK)
+    return which.reshape(-1), local.reshape(-1)
+
+
+def _shell_index(grid: SparseGrid, rows: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """The index into _shell_source of every shell sample of the kept bricks `rows`:
+    (K, 10, ..., 10) int64."""
     lat, dim = grid.lattice, grid.dim
     nb = np.array(lat.bricks)
+    total = grid.values.size
+    which, local = _shell_layout(dim)
     base = grid.coords[rows].astype(np.int64)
-    out = np.full((len(rows),) + (BRICK + 2,) * dim, np.nan)
-    limit = np.float64(np.float32(grid.band * lat.h))
-    for offset in itertools.product((-1, 0, 1), repeat=dim):
-        dst = (slice(None),) + tuple(_DST[o] for o in offset)
-        src = tuple(_SRC[o] for o in offset)
-        n = base + np.array(offset)
-        inside = np.nonzero(np.all((n >= 0) & (n < nb), axis=1))[0]
-        at = index[tuple(n[inside].T)]
-        kept = at >= 0
-        block = out[dst]  # a view of out
-        block[inside[kept]] = grid.values[(at[kept],) + src]
-        side = grid.sides[tuple(n[inside[~kept]].T)] * limit
-        block[inside[~kept]] = side[(...,) + (None,) * dim]
-    return out
+    offsets = np.array(list(itertools.product((-1, 0, 1), repeat=dim)))
+    n = base[:, None, :] + offsets[None, :, :]  # (K, 3^dim, dim) neighbour bricks
+    inside = np.all((n >= 0) & (n < nb), axis=2)
+    at = np.full(inside.shape, -1, dtype=np.int64)
+    at[inside] = index[tuple(n[inside].T)]
+    start = np.full(inside.shape, total + 2, dtype=np.int64)  # NaN: past the grid
+    kept = at >= 0
+    start[kept] = at[kept] * BRICK ** dim
+    dropped = inside & ~kept
+    side = grid.sides[tuple(n[dropped].T)]
+    start[dropped] = np.where(side > 0, total, total + 1)
+    small = np.int32 if total + 3 < 2 ** 31 else np.int64  # (half the bytes to gather by)
+    out = start.astype(small)[:, which]
+    out += (kept[:, which] * local.astype(small)[None, :])
+    return out.reshape((len(rows),) + (BRICK + 2,) * dim)
 
 
 def interpolant_lipschitz(grid: SparseGrid) -> float:
     """The bound of the module's docstring (1e-30 for a grid without a non-constant cell: the
     file format wants a positive number). Every cell that is not constant has a corner in a
-    kept brick, so it is among the cells of some kept brick's shell (`shells`)."""
+    kept brick, so it is among the cells of some kept brick's shell (`shells`). The arithmetic
+    is float64 throughout (a difference of float32 values is exact there), in place, over
+    chunks of bricks small enough to stay in the processor's cache."""
     dim, h = grid.dim, grid.lattice.h
     index = np.full(grid.lattice.bricks, -1, dtype=np.int64)
     index[tuple(grid.coords.T.astype(np.int64))] = np.arange(len(grid.coords))
+    source = _shell_source(grid)
     best = 1e-30
-    every = slice(None)
-    for start in range(0, len(grid.coords), CHUNK):
-        c = shells(grid, np.arange(start, min(start + CHUNK, len(grid.coords))), index)
-        total = np.zeros((len(c),) + (BRICK + 1,) * dim)
+    for start in range(0, len(grid.coords), LIPSCHITZ_CHUNK):
+        rows = np.arange(start, min(start + LIPSCHITZ_CHUNK, len(grid.coords)))
+        c = source[_shell_index(grid, rows, index)].astype(np.float64)
+        total = None
         for a in range(dim):
-            d = np.abs(np.diff(c, axis=a + 1))  # edges along axis a
-            # the largest of each cell's 2^(dim-1) edges along a (NaN, past the grid, stays)
-            for b in range(dim):
-                if b != a:
-                    d = np.maximum(d[(every,) * (b + 1) + (slice(0, -1),)],
-                                   d[(every,) * (b + 1) + (slice(1, None),)])
-            total += (d / h) ** 2
-        finite = total[np.isfinite(total)]
-        if finite.size:
-            best = max(best, float(np.sqrt(finite.max())))
+            d = _edge_max(c, a, dim)
+            np.divide(d, h, out=d)
+            np.multiply(d, d, out=d)
+            if total is None:
+                total = d
+            else:
+                total += d
+        # a cell with a corner past the grid (NaN) is not counted: fmax passes over NaN
+        top = float(np.fmax.reduce(total, axis=None))
+        if top == top:  # (NaN when every cell of the chunk has such a corner)
+            best = max(best, float(np.sqrt(top)))
     return best
+
+
+LIPSCHITZ_CHUNK = 256  # bricks at a time: their shells, 2 MB of float64
+
+
+def _edge_max(c: np.ndarray, a: int, dim: int) -> np.ndarray:
+    """For every cell of the shells `c` (K, 10, ..., 10), the largest |difference| of its
+    2^(dim-1) edges along axis a, (K, 9, ..., 9); NaN where one of them has a NaN end."""
+    ax = a + 1
+    lo = (slice(None),) * ax
+    d = np.subtract(c[lo + (slice(1, None),)], c[lo + (slice(0, -1),)])
+    np.abs(d, out=d)
+    for b in range(dim):
+        if b != a:
+            bx = (slice(None),) * (b + 1)
+            d = np.maximum(d[bx + (slice(0, -1),)], d[bx + (slice(1, None),)])
+    return d
