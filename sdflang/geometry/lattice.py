@@ -112,10 +112,8 @@ def descend(field, lat: Lattice, band: float, clip: bool = False, progress=None,
             g = np.maximum(g, lat.box_distance(centres))
         reach = field.lipschitz * h * size * math.sqrt(dim) / 2 + band * h
         near = np.abs(g) <= reach + _slack(field, centres)
-        if side is not None:
-            span = 1 << level
-            for node, v in zip(nodes[~near], g[~near]):
-                side[tuple(slice(a * span, (a + 1) * span) for a in node)] = 1 if v > 0 else -1
+        if side is not None and not near.all():
+            _mark_sides(side, nodes[~near], np.where(g[~near] > 0, 1, -1), 1 << level)
         nodes = nodes[near]
         if progress is not None:
             progress(levels - level + 1, levels + 1)
@@ -124,6 +122,20 @@ def descend(field, lat: Lattice, band: float, clip: bool = False, progress=None,
     order = np.lexsort(nodes.T[::-1]) if len(nodes) else np.zeros(0, dtype=np.int64)
     kept = nodes[order].astype(np.int32)
     return (kept, side) if signs else kept
+
+
+def _mark_sides(side: np.ndarray, nodes: np.ndarray, signs: np.ndarray, span: int) -> None:
+    """Set the bricks of the dropped `nodes` (span^dim bricks each, from span*node) to their
+    `signs` in `side`, in place: on a grid of nodes, blown up to bricks (the nodes dropped at
+    different levels never overlap, and every brick of theirs is 0 before)."""
+    if span == 1:
+        side[tuple(nodes.T)] = signs
+        return
+    coarse = np.zeros(tuple(-(-b // span) for b in side.shape), dtype=np.int8)
+    coarse[tuple(nodes.T)] = signs
+    for axis in range(side.ndim):
+        coarse = np.repeat(coarse, span, axis=axis)
+    side += coarse[tuple(slice(0, b) for b in side.shape)]
 
 
 def brick_values(field, lat: Lattice, coords: np.ndarray, n: int = BRICK + 1,
