@@ -7,8 +7,8 @@ Prints the median of --reps warm runs (after one that builds and warms everythin
 `contours(field, lattice)` — field evaluations and extraction together — and of each phase
 (descend: the quadtree; values: the tiles' corners; cells: the marching-squares cases and the
 saddles' centres; points: the edge points and their refinement; chain: the closed paths and
-their colours); then the same runs with the field's answers replayed from the first run, which
-is the extraction alone (the numpy work around the field; its CPU seconds too, which a busy
+their colours); then the same runs with the field's answers (points and lattices) replayed
+from the first run, which is the extraction alone (the numpy work around the field; its CPU seconds too, which a busy
 machine disturbs less than the wall clock). flat2d's box is not one the
 language can promise (a `round` of a difference), so the box is given: BOUNDS.
 """
@@ -54,11 +54,12 @@ def main() -> None:
     lat = job_lattice(scene, parse_bounds(BOUNDS, 2), resolution=a.resolution)
     field = field_of(scene, backend=a.backend, engine=a.engine)
     recorded = []
-    distance, color = field._distance, field._color
+    distance, color, lattice = field._distance, field._color, field.lattice
     field._distance = lambda p: recorded.append(distance(p)) or recorded[-1]
     field._color = lambda p: recorded.append(color(p)) or recorded[-1]
+    field.lattice = lambda *a: recorded.append(lattice(*a)) or recorded[-1].copy()
     contours(field, lat)  # builds the program, warms the caches, records the field's answers
-    field._distance, field._color = distance, color
+    field._distance, field._color, field.lattice = distance, color, lattice
     total, _, phases, out = _runs(field, lat, a.reps)
     st = out.stats
     print(f"flat2d {lat.cells[0]}x{lat.cells[1]} cells of {lat.h:.4g} ({a.backend}"
@@ -74,6 +75,7 @@ def main() -> None:
         answers = iter(recorded)
 
     field._distance = field._color = lambda p: next(answers)
+    field.lattice = lambda *a: next(answers).copy()  # (the contour writes into its values)
     total, cpu, phases, _ = _runs(field, lat, a.reps, before=rewind)
     print(f"  extraction alone (field replayed): {total:.4f} s ({cpu:.4f} CPU-s)  " +
           "  ".join(f"{k} {v:.4f}" for k, v in phases.items()))
