@@ -214,3 +214,37 @@ def test_the_parsers_tables_are_built_without_the_collision_check_and_lark_is_le
     built = parser._build(parser.grammar_text(), "start")
     assert seen == [] and lexer.has_interegular is before
     assert built.parse("sphere(1);") is not None
+
+
+def test_the_shipped_tables_are_the_grammars_and_a_first_parse_reads_them(tmp_path,
+                                                                          monkeypatch):
+    """grammar/sdf-tables.json (tables.SHIPPED) is made for this grammar and lark (else: run
+    `python -m sdflang.syntax.tables`), a machine's first parse reads it instead of building
+    the tables, and it parses every example as the built tables do."""
+    import lark
+
+    from sdflang.resources import read_text
+    from sdflang.syntax import lalr, parser, tables
+
+    from conftest import EXAMPLES
+
+    text = parser.grammar_text()
+    blob = read_text("grammar", tables.SHIPPED)
+    shipped = tables.loads_shipped(blob, parser.tables_key(text))
+    assert shipped is not None, "grammar/sdf-tables.json is stale: python -m sdflang.syntax.tables"
+    assert tables.loads_shipped(blob, "another key") is None
+    build = parser._build
+    monkeypatch.setenv("SDFLANG_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(parser, "_build", lambda *a: pytest.fail("the tables were built"))
+    parser._lark.cache_clear()
+    try:
+        assert isinstance(parser._lark(), lark.Lark)
+        assert list(tmp_path.glob("parser-*.json"))  # kept in the cache as before
+    finally:
+        parser._lark.cache_clear()
+    ours = lalr.Tables(shipped, parser._RULES)
+    built = lalr.Tables(build(text, "start"), parser._RULES)
+    for path in EXAMPLES:
+        src = path.read_text(encoding="utf-8")
+        assert repr(lalr.parse(ours, src, parser._Builders(None).table())) == \
+            repr(lalr.parse(built, src, parser._Builders(None).table())), path.name

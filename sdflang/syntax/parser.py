@@ -36,12 +36,13 @@ def _lark(start: str = "start") -> lark.Lark:
     """The LALR parser. Building its tables takes a fifth of a second, so they are kept in
     sdflang's cache directory (as JSON, sealed: tables.py, cachedir.seal), under a name that
     changes with the grammar, lark's version and the form of the file; a file that is not
-    whole or not such tables is built again."""
+    whole or not such tables is made again: from the tables shipped with the package where
+    they were made for this key (tables.SHIPPED), else built."""
     from . import tables
 
     text = read_text("grammar", "sdf.lark")
-    key = hashlib.sha256(f"{lark.__version__}\0{start}\0{tables.FORMAT}\0{text}".encode())
-    path = cachedir.root() / f"parser-{key.hexdigest()[:20]}.json"
+    key = tables_key(text, start)
+    path = cachedir.root() / f"parser-{key[:20]}.json"
     data = cachedir.read_sealed(path)
     if data is not None:
         try:
@@ -51,13 +52,32 @@ def _lark(start: str = "start") -> lark.Lark:
     if os.path.lexists(path):
         cachedir.remove(path)
         cachedir.damaged("the parser's tables")
-    parser = _build(text, start)
+    parser = (_shipped(key) if start == "start" else None) or _build(text, start)
     if cachedir.persistent():
         try:
             cachedir.write_sealed(path, tables.dumps(parser))
         except (TypeError, ValueError, RecursionError):
             pass
     return parser
+
+
+def tables_key(text: str, start: str = "start") -> str:
+    """The key of the parser's tables (sha256, hex): the grammar, lark's version, the file's
+    form."""
+    from . import tables
+
+    return hashlib.sha256(f"{lark.__version__}\0{start}\0{tables.FORMAT}\0{text}".encode()
+                          ).hexdigest()
+
+
+def _shipped(key: str) -> lark.Lark | None:
+    """The tables shipped with the package, if they were made for `key`."""
+    from . import tables
+
+    try:
+        return tables.loads_shipped(read_text("grammar", tables.SHIPPED), key)
+    except Exception:  # noqa: BLE001 - absent, or not such tables: built instead
+        return None
 
 
 def _build(text: str, start: str) -> lark.Lark:
