@@ -50,7 +50,9 @@ class SceneProgram:
         self.rt = runtime.get_runtime(device)
         self.engine = engine_for(scene, engine, work=work, frames=frames)
         self.lanes = lanes or self.rt.lanes
-        self._kernels = {}  # frames (True: the whole program; False: the field's) -> kernels
+        # the kernels of the whole program (True) and those the field's kernels run in (False:
+        # the field program's, or the whole program's)
+        self._kernels = {}
         self._field_u = None
         self._tape = None
 
@@ -67,22 +69,24 @@ class SceneProgram:
         PoCL's cache has it, and the background build launched its field kernels)."""
         if self.engine == "tape" or self._kernels.get(True) is not None:
             return True
-        text, digest = source_of(self.scene, self.engine)
+        digest = source_of(self.scene, self.engine)[1]
         return (digest, self.lanes) in self.rt.programs or is_built(digest)
 
     def build(self, announce=None, keep: bool = False, frames: bool = True) -> dict:
         """The built program's kernels by name: the whole program, or without `frames` the one
-        the field's kernels run in (_whole_for_field). `announce(text)` is told before a build
-        this machine has not made before (runtime.BUILD_NOTES); with `keep` a fresh build is
-        kept as a binary too (Runtime._build)."""
-        whole = frames or self._whole_for_field()
-        if self._kernels.get(whole) is None or keep:
-            _, self._kernels[whole] = self.rt.program(self.scene, self.lanes, self.engine,
-                                                      keep=keep, announce=announce,
-                                                      frames=whole)
-        if not frames:
-            return self._kernels[whole]
-        return self._kernels[True]
+        the field's kernels run in (_whole_for_field, decided at their first use). `announce(
+        text)` is told before a build this machine has not made before (runtime.BUILD_NOTES);
+        with `keep` a fresh build is kept as a binary too (Runtime._build)."""
+        if frames or self._kernels.get(False) is None or keep:
+            whole = frames or self._whole_for_field()
+            if self._kernels.get(whole) is None or keep:
+                _, self._kernels[whole] = self.rt.program(self.scene, self.lanes, self.engine,
+                                                          keep=keep, announce=announce,
+                                                          frames=whole)
+            if frames:
+                return self._kernels[True]
+            self._kernels[False] = self._kernels[whole]
+        return self._kernels[False]
 
     def _const(self, data: np.ndarray):
         cl = runtime._cl()
