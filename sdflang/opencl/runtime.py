@@ -131,6 +131,10 @@ class Runtime:
     # (poclcache): cache key -> the snapshot of PoCL's directories before (the build, then
     # the last record)
     watched: dict = field(default_factory=dict)
+    # the kernels launched in this process (each makes its machine code, and PoCL's files for
+    # it, at its first launch only) and whether one has been since the last record
+    launched: set = field(default_factory=set)
+    unrecorded: bool = False
 
     def buffer(self, role: str, nbytes: int):
         """A device buffer kept for the next frame of the same size (a fresh one each frame
@@ -179,14 +183,15 @@ class Runtime:
         return opts
 
     def program(self, scene, lanes: int | None = None, engine: str = "compiled",
-                keep: bool = False, announce=None):
+                keep: bool = False, announce=None, frames: bool = True):
         """The built program of a scene (one per distinct source and lane count): its own
-        straight-line code, or the tape interpreter shared by every scene of its dimension.
+        straight-line code, or the tape interpreter shared by every scene of its dimension;
+        without `frames`, the compiled engine's field program (no tracer: program.source_of).
         With `keep`, a program built from its source is also kept as a binary (see _build).
         `lanes`: 1, or by default the device's packet width (Runtime.lanes). `announce(text)`
         is told before a build this machine has not made before (BUILD_NOTES)."""
         lanes = lanes or self.lanes
-        source, digest = source_of(scene, engine)
+        source, digest = source_of(scene, engine, frames)
         key = (digest, lanes)
         prog = self.programs.get(key)
         if prog is None:
@@ -218,6 +223,7 @@ class Runtime:
         # PoCL reads its own entries unchecked: they are checked here, before it can
         poclcache.verify(key, "PoCL's build of a program")
         self.watched.setdefault(key, poclcache.snapshot())
+        self.unrecorded = True
         if binary:
             try:
                 return cl.Program(self.ctx, [self.device], [binary]).build(options=options)
@@ -234,10 +240,23 @@ class Runtime:
                 pass  # the cache is an optimisation
         return prog
 
+    def first_launch(self, kernel, dims: int) -> None:
+        """Note a launch of `kernel` over `dims` axes: its first makes PoCL write its machine
+        code, which the next `record` records (later ones write nothing: the local size is
+        fixed and the global offset zero)."""
+        shape = (id(kernel), dims)
+        if shape not in self.launched:
+            self.launched.add(shape)
+            self.unrecorded = True
+
     def record(self) -> None:
         """After launches: record the files PoCL wrote for the programs built in this process
-        (poclcache.record: a launch of a kernel in a new shape adds one), so that the next
-        process checks them before PoCL reads them."""
+        (poclcache.record: a kernel's first launch adds some), so that the next process checks
+        them before PoCL reads them. Nothing to do after launches of kernels launched before
+        (first_launch): the walk of PoCL's directories would cost a few ms each time."""
+        if not self.unrecorded:
+            return
+        self.unrecorded = False
         for key, before in list(self.watched.items()):
             try:
                 self.watched[key] = poclcache.record(key, before)
@@ -275,7 +294,8 @@ def evaluate(scene, points: np.ndarray, params: dict, color: bool = False,
     """Distances (N,) or colours (N, 3), float32, at points (N, dim)."""
     from .scene_program import SceneProgram
 
-    prog = SceneProgram(scene, params, device, engine, work=len(points), lanes=lanes)
+    prog = SceneProgram(scene, params, device, engine, work=len(points), lanes=lanes,
+                        frames=False)
     return prog.at_points("color" if color else "distance", points)
 
 
