@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..field import Field
+from ..field import GRADIENT_POINTS, Field
 from ..geometry.lattice import BRICK
 from ..resources import read_text
 from .scene_program import SceneProgram
@@ -94,7 +94,7 @@ class GridProgram(SceneProgram):
         self.rt = runtime.get_runtime(device)
         self.engine = "grid"
         self.lanes = lanes or self.rt.lanes
-        self._kernels = None
+        self._kernels = {}
         self._field_u = None
         self._tape = None
 
@@ -129,7 +129,7 @@ class GridField(Field):
 
     def gradient(self, points) -> np.ndarray:
         p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        self.evaluations += 2 * self.dim * len(p)
+        self.evaluations += GRADIENT_POINTS * len(p)
         if not len(p):
             return np.zeros((0, self.dim), dtype=self.dtype)
         return self.program.at_points("gradient", p)
