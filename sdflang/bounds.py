@@ -220,7 +220,9 @@ def info(node: Node) -> Info:
 
 # point operations whose distance is at least the distance to their box where their child's is
 _KEEP_ABOVE = ("material", "translate", "rotate", "scale", "repeat", "repeat_limited",
-               "repeat_polar", "round")
+               "repeat_polar", "round",
+               # the extrusion's distance grows with its profile's: at least the box's
+               "extrude")
 
 
 def _compute(node: Node, kids: list) -> Info:

@@ -54,11 +54,14 @@ class Job:
     output's path, and how to make its field and lattice (SdfError and the OpenCL errors
     become what every command reports)."""
 
-    def __init__(self, scene_path: str, output: str | None, sets, what: str):
+    def __init__(self, scene_path: str, output: str | None, sets, what: str, default_ext: str):
+        if Path(scene_path).suffix.lower() in (".npz", ".nvdb"):
+            raise click.UsageError(f"{scene_path} is a bake: {what} takes a scene (.sdf); "
+                                   f"a bake is rendered or evaluated (sdflang render, eval)")
         _need_scene(scene_path)
         self.params = parse_set(sets)
-        if output is None:
-            raise click.UsageError(f"{what} needs -o OUT")
+        if output is None:  # as render's: the scene's stem, in the working directory
+            output = Path(scene_path).stem + default_ext
         _a_file_name(output)
         _not_an_input(Path(output), [(scene_path, "the scene")])
         self.out = _target(output)
@@ -118,7 +121,7 @@ class BakeProgress(Progress):
 @cli.command()
 @click.argument("scene")
 @click.option("-o", "--output", metavar="OUT.npz|OUT.nvdb", help="the bake to write: .npz (sdflang's "
-              "sparse grid) or .nvdb (a NanoVDB level set)")
+              "sparse grid) or .nvdb (a NanoVDB level set)  [default: SCENE's stem + .npz]")
 @click.option("--band", type=float, default=3.0, show_default=True, metavar="CELLS",
               help="keep the samples within this many cells of the surface")
 @click.option("--colors", is_flag=True, help="also keep the material colours at the samples")
@@ -131,7 +134,7 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
     if not (math.isfinite(band) and 0 < band <= MAX_BAND):
         raise click.UsageError(f"--band takes a number of cells above 0 and at most "
                                f"{MAX_BAND}, not {band:g}")
-    job = Job(scene, output, sets, "bake")
+    job = Job(scene, output, sets, "bake", ".npz")
     if job.out.suffix.lower() not in BAKE_FORMATS:
         raise click.UsageError(f"cannot write {job.out}: a bake is written as "
                                f"{' or '.join(BAKE_FORMATS)}, by the extension of -o")
@@ -168,7 +171,8 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
         raise click.UsageError(str(e)) from None
     meta = grid.meta
     on = f"{meta['device']}, {meta['engine']} engine" if meta.get("engine") else meta["device"]
-    console.note(f"{job.out}: {len(grid.coords)} bricks, {grid.nbytes / 2**20:.1f} MiB, "
+    size = job.out.stat().st_size if nvdb else grid.nbytes  # an .npz holds the arrays as they are
+    console.note(f"{job.out}: {len(grid.coords)} bricks, {size / 2**20:.1f} MiB, "
                  f"{seconds:.2f} s on {on}")
     return 0
 
@@ -204,13 +208,15 @@ class _MeshProgress:
 @cli.command()
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help=f"the mesh file: {_mesh_formats()}, by its extension")
+              help=f"the mesh file: {_mesh_formats()}, by its extension  [default: SCENE's "
+                   f"stem + .stl]")
 @click.option("--method", type=click.Choice(["mc", "dual"]), default="mc", show_default=True,
               help="marching cubes, or dual contouring (sharp edges and corners)")
 @geometry_options
 def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, device, engine,
          quiet):
-    """Write a closed triangle mesh of the 3D SCENE's surface (marching cubes)."""
+    """Write a closed triangle mesh of the 3D SCENE's surface (marching cubes, or dual
+    contouring with --method dual)."""
     from .console import Console
     from .geometry import meshfiles
     from .geometry.mesh import expected_evaluations, mesh as make_mesh
@@ -218,7 +224,7 @@ def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, d
     if output is not None and output != "" and meshfiles.format_of(output) is None:
         raise click.UsageError(f"cannot write {output}: a mesh is written as {_mesh_formats()} "
                                f"(by the extension)")
-    job = Job(scene, output, sets, "mesh")
+    job = Job(scene, output, sets, "mesh", ".stl")
     if job.scene.dim != 3:
         raise click.UsageError(f"{scene} is a 2D scene: `mesh` takes a 3D one (`contour` "
                                f"draws a 2D scene's outlines)")
@@ -279,7 +285,7 @@ def _on(field) -> str:
 @cli.command()
 @click.argument("scene", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.svg",
-              help="the SVG file to write")
+              help="the SVG file to write  [default: SCENE's stem + .svg]")
 @geometry_options
 def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device, engine,
             quiet):
@@ -290,7 +296,7 @@ def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device
 
     if output is not None and svg.format_of(output) is None:
         raise click.UsageError(f"cannot write {output}: contour writes SVG, to a .svg file")
-    job = Job(scene, output, sets, "contour")
+    job = Job(scene, output, sets, "contour", ".svg")
     if job.scene.dim != 2:
         raise click.UsageError(f"{scene} is a 3D scene: contour takes a 2D one (a 3D scene "
                                f"makes a mesh: sdflang mesh)")

@@ -360,6 +360,17 @@ def test_cli_bake_writes_a_file_that_loads(capsys, tmp_path, scene_file):
                                                          band=2).lattice
 
 
+def test_cli_bake_without_o_writes_the_scenes_stem_here(capsys, tmp_path, scene_file,
+                                                        monkeypatch):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    rc, _, err = cli(capsys, "bake", scene_file, "--resolution", 16, "--backend", "python")
+    assert rc == 0, err
+    assert os.listdir(work) == [scene_file.stem + ".npz"]
+    assert len(sparse.load(work / (scene_file.stem + ".npz")).coords)
+
+
 def test_cli_bake_with_bounds_and_set(capsys, tmp_path):
     path = tmp_path / "p.sdf"
     path.write_text("param r = 0.5 in 0.1..2; sphere(r); plane((0, 1, 0), 1);")
@@ -405,8 +416,6 @@ def test_cli_bake_refuses_bad_outputs(capsys, tmp_path, scene_file):
     refused(scene_file / "b.npz", "is not a directory")
     refused(scene_file, "it is the scene")
     assert scene_file.read_text() == SHAPES
-    rc, _, err = cli(capsys, "bake", scene_file, "--backend", "python")
-    assert rc == 2 and "needs -o" in err
     assert sorted(os.listdir(tmp_path)) == ["plane.sdf", "s.sdf"]
 
 

@@ -150,3 +150,24 @@ def test_round_of_a_difference_has_the_first_childs_box_grown():
     p = rng.uniform(-3, 3, (20000, 2))
     inside = field_of(scene, backend="python").distance(p) < 0
     assert np.all((p[inside] >= box[0]) & (p[inside] <= box[1]))
+
+
+def test_an_extruded_bound_stays_above_its_box():
+    """extrude keeps `above` (its distance grows with its profile's, which is never nearer
+    than the profile's box): round of an extruded difference, as examples/gears.sdf writes its
+    gears, has a box, and the distance outside it is at least the distance to it."""
+    import numpy as np
+
+    from sdflang.field import field_of
+
+    scene = sdflang.load("round(0.02) extrude(0.3) difference { circle(1); circle(0.2); }\n")
+    info = bounds.info(scene.root)
+    assert info.above and finite(info.box)
+    lo, hi = (np.array(c) for c in info.box)
+    rng = np.random.default_rng(1)
+    p = rng.uniform(-3, 3, (20000, 3))
+    q = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    outside = np.linalg.norm(q, axis=1)
+    d = field_of(scene, backend="python").distance(p)
+    away = outside > 0
+    assert away.sum() > 10000 and np.all(d[away] >= outside[away] - 1e-12)

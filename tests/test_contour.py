@@ -300,6 +300,17 @@ def test_bad_sizes_are_usage_errors(tmp_path, capsys, args, message):
     assert _files(tmp_path) == ["c.sdf"]
 
 
+def test_without_o_the_scenes_stem_is_written_here(tmp_path, capsys, monkeypatch):
+    flat = tmp_path / "c.sdf"
+    flat.write_text("circle(1);\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    rc, _, err = cli(capsys, "contour", flat, "--backend", "python", "--resolution", "16")
+    assert rc == 0 and "c.svg:" in err, err
+    assert _files(work) == ["c.svg"]
+
+
 def test_bad_scenes_and_outputs(tmp_path, capsys):
     flat = tmp_path / "c.sdf"
     flat.write_text("circle(1);\n")
@@ -314,8 +325,6 @@ def test_bad_scenes_and_outputs(tmp_path, capsys):
     assert rc == 2 and "no finite box" in err and "--bounds X0,Y0,X1,Y1" in err
     rc, _, err = run(flat, "-o", tmp_path / "c.png")
     assert rc == 2 and "contour writes SVG" in err
-    rc, _, err = run(flat)
-    assert rc == 2 and "-o" in err
     rc, _, err = run(flat, "-o", tmp_path / "no" / "c.svg")
     assert rc == 2 and "directory does not exist" in err
     rc, _, err = run(flat, "-o", tmp_path / "c.svg", "--bounds", "5,5,6,6", "--resolution", "16")
@@ -361,3 +370,10 @@ def test_params_quiet_and_the_default_back_end(tmp_path, capsys, device):
     rc, _, err = cli(capsys, "contour", src, "-o", out, "--resolution", "64", "--bounds",
                      "-2,-2,2,2")
     assert rc == 0 and "engine" in err and f"{out}: 1 path, " in err
+
+
+def test_contours_save_writes_svg(tmp_path):
+    scene = sdflang.load("circle(1);\n")
+    c = scene.contours(bounds=(-1.5, -1.5, 1.5, 1.5), resolution=32, backend="python")
+    c.save(tmp_path / "c.svg")
+    assert len(ET.parse(tmp_path / "c.svg").getroot().findall(f"{SVG}path")) == 1

@@ -434,7 +434,6 @@ def test_cli_writes_an_stl(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["-o", "{d}/m.xyz"], "a mesh is written as .stl"),
     (["-o", "{d}/none/m.stl"], "its directory does not exist"),
-    ([], "needs -o OUT"),
     (["-o", "{d}/m.stl", "--resolution", "0"], "the resolution must be"),
     (["-o", "{d}/m.stl", "--bounds", "3,3,3,4,4,4"], "no surface crosses the box"),
 ])
@@ -445,6 +444,20 @@ def test_cli_bad_input(tmp_path, capsys, args, message):
                      *[a.format(d=tmp_path) for a in args])
     assert rc == 2 and "error[E030]" in err and message in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.sdf"]  # no partial file
+
+
+def test_cli_without_o_writes_the_scenes_stem_here(tmp_path, capsys, monkeypatch):
+    scene = tmp_path / "in" / "s.sdf"
+    scene.parent.mkdir()
+    scene.write_text("sphere(1);\n")
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = cli(capsys, "mesh", scene, "--backend", "python", "--resolution", "16")
+    assert rc == 0 and "s.stl:" in err, err
+    closed_manifold(read_stl(tmp_path / "s.stl")[1])
+    for bake in ("b.npz", "b.nvdb"):  # a bake given for a scene: said so, not parsed as text
+        (tmp_path / bake).write_bytes(b"PK\x03\x04")
+        rc, _, err = cli(capsys, "mesh", tmp_path / bake, "-o", tmp_path / "x.stl")
+        assert rc == 2 and "is a bake: mesh takes a scene" in err, err
 
 
 def test_cli_dual_contouring(tmp_path, capsys):
@@ -480,3 +493,18 @@ def test_cli_a_2d_scene(tmp_path, capsys):
     rc, _, err = cli(capsys, "mesh", scene, "-o", tmp_path / "m.stl", "--backend", "python")
     assert rc == 2 and "2D scene" in err
     assert not (tmp_path / "m.stl").exists()
+
+
+def test_the_api_takes_bounds_as_six_numbers_and_saves(tmp_path):
+    """As fogleman/sdf's `f.save('out.stl')`: Mesh.save writes by the extension; the bounds may
+    be --bounds' six numbers; a size of the wrong type is an SdfError, not a TypeError."""
+    scene = sdflang.load("sphere(1);\n")
+    m = scene.mesh(bounds=(-1.5, -1.5, -1.5, 1.5, 1.5, 1.5), resolution=16, backend="python")
+    same = scene.mesh(bounds=((-1.5,) * 3, (1.5,) * 3), resolution=16, backend="python")
+    assert np.array_equal(m.faces, same.faces)
+    m.save(tmp_path / "s.stl")
+    closed_manifold(read_stl(tmp_path / "s.stl")[1])
+    for bad in (dict(voxel="0.1"), dict(resolution=16.5), dict(bounds=(1, 2, 3)),
+                dict(bounds="box")):
+        with pytest.raises(sdflang.SdfError):
+            scene.mesh(backend="python", **bad)

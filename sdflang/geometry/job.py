@@ -10,6 +10,9 @@ one given), the cell size, and their checks (docs/geometry.md, "Box and cell siz
 from __future__ import annotations
 
 import math
+import numbers
+
+import numpy as np
 
 from .. import diagnostics as dg
 from .lattice import Lattice, lattice_for
@@ -37,9 +40,19 @@ def parse_bounds(text: str, dim: int) -> tuple:
 
 
 def check_box(box, dim: int) -> tuple:
-    lo, hi = (tuple(float(x) for x in c) for c in box)
-    if len(lo) != dim or len(hi) != dim:
-        raise _usage(f"the bounds of a {dim}D scene have {dim} numbers a corner")
+    """`box` as (lo, hi) tuples of floats: given as (lo, hi) or as the 2*dim numbers of
+    --bounds, (x0, y0, z0, x1, y1, z1); SdfError (usage) for anything else."""
+    form = "((x0, y0, z0), (x1, y1, z1))" if dim == 3 else "((x0, y0), (x1, y1))"
+    try:
+        flat = np.asarray(box, dtype=np.float64)
+    except (TypeError, ValueError):
+        flat = None
+    if flat is None or flat.size != 2 * dim or flat.ndim not in (1, 2) or \
+            (flat.ndim == 2 and flat.shape != (2, dim)):
+        raise _usage(f"the bounds of a {dim}D scene are {form}, or their {2 * dim} numbers "
+                     f"in that order, not {dg.printable(repr(box))}")
+    flat = flat.reshape(2, dim)
+    lo, hi = tuple(float(x) for x in flat[0]), tuple(float(x) for x in flat[1])
     if not all(math.isfinite(x) and abs(x) <= 1e30 for x in lo + hi):
         raise _usage("the bounds must be finite numbers (at most 1e30 in size)")
     if any(b <= a for a, b in zip(lo, hi)):
@@ -55,6 +68,10 @@ def job_lattice(scene, box=None, voxel: float | None = None,
     from .. import bounds
 
     dim = scene.dim
+    for name, value in (("voxel size", voxel), ("resolution", resolution)):
+        if value is not None and (isinstance(value, bool) or
+                                  not isinstance(value, numbers.Real)):
+            raise _usage(f"the {name} is a number, not {dg.printable(repr(value))}")
     if voxel is not None and resolution is not None:
         raise _usage("give the cell size either as --voxel or as --resolution, not both")
     if resolution is not None:
@@ -68,10 +85,7 @@ def job_lattice(scene, box=None, voxel: float | None = None,
     if own:
         info = bounds.info(scene.root)
         if info.box is None or not bounds.finite(info.box):
-            raise _usage("the scene has no finite box to sample (a plane, an infinite "
-                         "repetition, or a size that depends on a param)",
-                         help="give the box: --bounds X0,Y0,Z0,X1,Y1,Z1" if dim == 3 else
-                         "give the box: --bounds X0,Y0,X1,Y1")
+            raise _usage(*_no_box(scene))
         box = check_box(info.box, dim)
     else:
         box = check_box(box, dim)
@@ -96,3 +110,45 @@ def job_lattice(scene, box=None, voxel: float | None = None,
                      f"the box's longest side (at most {MAX_RESOLUTION[dim]})",
                      help=f"try --voxel {longest / MAX_RESOLUTION[dim]:.3g} or larger")
     return lattice_for(box, dim, voxel=voxel)
+
+
+def _no_box(scene) -> tuple[str, str]:
+    """The message and help of a scene without a finite box: which of its top-level shapes has
+    none (where it is written), and a box around the others to try."""
+    from .. import bounds
+
+    form = "X0,Y0,Z0,X1,Y1,Z1" if scene.dim == 3 else "X0,Y0,X1,Y1"
+    root = scene.root
+    tops = list(root.children) if root.op == "union" else [root]
+    spans = getattr(scene, "spans", None) or {}
+    unbounded, boxes = [], []
+    for node in tops:
+        box = bounds.info(node).box
+        if box is not None and bounds.finite(box):
+            boxes.append(box)
+        else:
+            unbounded.append(node)
+    named = [str(s) for s in (_first_span(n, spans) for n in unbounded) if s is not None]
+    where = f" (the shape at {', '.join(named[:3])})" if named else ""
+    message = (f"the scene has no finite box to sample{where}: a plane, an infinite "
+               f"repetition, a size that depends on a param, or a bound whose extent sdflang "
+               f"cannot promise (a rounded or smoothly blended bound)")
+    if boxes and unbounded and len(tops) > 1:
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
+        pad = 0.05 * float(np.max(hi - lo))
+        nums = ",".join(f"{x:.4g}" for x in (*(lo - pad), *(hi + pad)))
+        return message, (f"give the box: --bounds {form}; the other shapes lie within "
+                         f"--bounds {nums}")
+    return message, f"give the box: --bounds {form}"
+
+
+def _first_span(node, spans):
+    """The source span of the first node at or below `node` that has one."""
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if n in spans:
+            return spans[n]
+        stack.extend(reversed(n.children))
+    return None

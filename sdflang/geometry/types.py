@@ -22,6 +22,13 @@ class Mesh:
     warnings: tuple = ()
     stats: dict = field(default_factory=dict)
 
+    def save(self, path) -> None:
+        """Write the mesh to `path` in the format its extension names (.stl, .ply, .obj, .glb,
+        .3mf: geometry/meshfiles.py), whole or not at all."""
+        from .meshfiles import write_mesh
+
+        write_mesh(path, self)
+
 
 @dataclass
 class Contours:
@@ -36,3 +43,9 @@ class Contours:
     box: tuple
     warnings: tuple = ()
     stats: dict = field(default_factory=dict)
+
+    def save(self, path) -> None:
+        """Write the outlines to `path` as SVG (geometry/svg.py), whole or not at all."""
+        from .svg import write_svg
+
+        write_svg(path, self)
