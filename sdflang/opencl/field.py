@@ -10,20 +10,13 @@ import numpy as np
 from ..field import GRADIENT_POINTS, Field
 
 
-class OpenCLField(Field):
+class ProgramField(Field):
+    """What every OpenCL field does through its program (`self.program`: a SceneProgram or a
+    bake's GridProgram): distances, colours, gradients and lattices by the field's kernels,
+    frames by the tracer."""
+
     backend = "opencl"
     dtype = np.float32
-
-    def __init__(self, scene, values: dict, device: str | None = None,
-                 engine: str | None = None, work: float | None = None,
-                 frames: bool = False):
-        super().__init__(scene, values)
-        from .scene_program import SceneProgram
-
-        self.device = device
-        self.program = SceneProgram(scene, values, device=device, engine=engine, work=work,
-                                    frames=frames)
-        self.engine = self.program.engine
 
     def _distance(self, p):
         return self.program.at_points("distance", p)
@@ -49,3 +42,18 @@ class OpenCLField(Field):
 
     def describe(self) -> str:
         return self.program.rt.describe()
+
+
+class OpenCLField(ProgramField):
+    """A scene's field on OpenCL."""
+
+    def __init__(self, scene, values: dict, device: str | None = None,
+                 engine: str | None = None, work: float | None = None,
+                 frames: bool = False):
+        super().__init__(scene, values)
+        from .scene_program import SceneProgram
+
+        self.device = device
+        self.program = SceneProgram(scene, values, device=device, engine=engine, work=work,
+                                    frames=frames)
+        self.engine = self.program.engine

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from ..field import GRADIENT_POINTS, Field
 from ..geometry.lattice import BRICK
 from ..resources import read_text
+from .field import ProgramField
 from .scene_program import SceneProgram
 
 HEADER = 16  # floats before the brick table (kernels/grid.cl, GRID_HEADER)
@@ -106,12 +106,10 @@ class GridProgram(SceneProgram):
         return self._tape
 
 
-class GridField(Field):
+class GridField(ProgramField):
     """A bake's field on OpenCL (float32): the grid's values, colours and gradients at points
     (the field's kernels over kernels/grid.cl) and frames traced over it."""
 
-    backend = "opencl"
-    dtype = np.float32
     engine = "grid"
 
     def __init__(self, scene, device: str | None = None):
@@ -120,28 +118,3 @@ class GridField(Field):
         self.program = GridProgram(scene, device=device)
         self.box = scene.box
         self.lipschitz = scene.grid.lipschitz
-
-    def _distance(self, p):
-        return self.program.at_points("distance", p)
-
-    def _color(self, p):
-        return self.program.at_points("color", p)
-
-    def gradient(self, points) -> np.ndarray:
-        p = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        self.evaluations += GRADIENT_POINTS * len(p)
-        if not len(p):
-            return np.zeros((0, self.dim), dtype=self.dtype)
-        return self.program.at_points("gradient", p)
-
-    def lattice(self, origins, h: float, n: int) -> np.ndarray:
-        o = np.asarray(origins, dtype=np.float64).reshape(-1, self.dim)
-        self.evaluations += len(o) * n ** self.dim
-        return self.program.lattice(o, h, n)
-
-    def trace(self, width, height, settings, progress=None, aov=True):
-        frame = self.program.render(width, height, settings, progress, aov)
-        return frame.rgba, frame.aov
-
-    def describe(self) -> str:
-        return self.program.rt.describe()
