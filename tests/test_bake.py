@@ -16,7 +16,7 @@ from sdflang.geometry import sparse
 from sdflang.geometry.bake import bake
 from sdflang.geometry.job import job_lattice
 from sdflang.geometry.lattice import BRICK, descend
-from tests.cli_helpers import cli
+from cli_helpers import cli
 
 SHAPES = """
 let red = material(color = (0.9, 0.1, 0.1));
