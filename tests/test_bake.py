@@ -304,6 +304,14 @@ def write_arrays(path, arrays):
     (lambda a: a.update(format=np.array("something else")), "format"),
     (lambda a: a.update(meta=np.array("{not json")), "not JSON"),
     (lambda a: a.update(colors=a["values"][..., None]), "`colors` has the shape"),
+    (lambda a: a["values"].__setitem__((0, 1, 2, 3), np.inf), "within the band"),
+    (lambda a: a["values"].__setitem__((0, 1, 2, 3), 1e3), "within the band"),
+    (lambda a: a.update(sides=a["sides"] + 5), "`sides`"),
+    (lambda a: a.update(band=np.float64(1e300)), "not a valid number"),
+    (lambda a: a.update(origin=a["origin"] + 100), "not those of its box and voxel"),
+    (lambda a: a.update(voxel=a["voxel"] * 1e-9), "not those of its box and voxel"),
+    (lambda a: a.update(colors=np.full(a["values"].shape + (3,), np.nan, np.float16)),
+     "colour is not a finite"),
 ])
 def test_load_refuses_a_damaged_file(tmp_path, damage, why):
     grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
@@ -315,6 +323,29 @@ def test_load_refuses_a_damaged_file(tmp_path, damage, why):
         sparse.load(path)
     d = e.value.diagnostics[0]
     assert d.code == "E002" and why in d.message and "bad.npz" in d.message
+
+
+def test_load_never_trusts_a_smaller_lipschitz_than_the_values(tmp_path):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    arrays["lipschitz"] = np.float64(1e-30)  # a renderer stepping by it would skip the surface
+    write_arrays(tmp_path / "g.npz", arrays)
+    assert sparse.load(tmp_path / "g.npz").lipschitz == grid.lipschitz
+
+
+def test_load_refuses_a_zip_bomb_before_unpacking_it(tmp_path, monkeypatch):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    arrays["values"] = np.zeros((1 << 14,) + (8, 8, 8), np.float32)  # 32 MiB, packed to ~32 KiB
+    path = tmp_path / "bomb.npz"
+    np.savez_compressed(path, **arrays)
+    assert path.stat().st_size < (1 << 20)
+    monkeypatch.setattr(sparse, "MAX_UNPACKED_BYTES", 1 << 24)
+    unpacked = []
+    monkeypatch.setattr(np, "load", lambda *a, **k: unpacked.append(1))
+    with pytest.raises(dg.SdfError, match="unpacked"):
+        sparse.load(path)
+    assert not unpacked
 
 
 def test_load_refuses_a_truncated_or_foreign_file(tmp_path):

@@ -37,6 +37,8 @@ from .lattice import BRICK, Lattice
 FORMAT = "sdflang-sparse-grid"
 VERSION = 1
 MAX_FILE_BYTES = 1 << 31  # what load reads at most: a bake is tens of MiB
+MAX_UNPACKED_BYTES = MAX_FILE_BYTES  # and what its arrays may take once unpacked
+MAX_BAND = 64  # cells (scene.MAX_BAND, what a bake may have)
 
 
 @dataclass
@@ -109,6 +111,14 @@ def load(path) -> SparseGrid:
     if not data.startswith(b"PK"):
         raise _bad(name, "it is not an .npz (zip) archive")
     try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            unpacked = sum(info.file_size for info in archive.infolist())
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
+        raise _bad(name, f"not an .npz archive of arrays ({e})") from None
+    if unpacked > MAX_UNPACKED_BYTES:  # a zip bomb: its sizes are checked as it is read
+        raise _bad(name, f"its arrays take {unpacked:,} bytes unpacked, more than "
+                         f"{MAX_UNPACKED_BYTES:,}")
+    try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
             a = {k: z[k] for k in z.files}
     except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as e:
@@ -146,11 +156,15 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
     band = float(_get(a, "band", name, "f", ()))
     lip = float(_get(a, "lipschitz", name, "f", ()))
     finite = np.all(np.isfinite(np.concatenate([origin, lo, hi, [h, band, lip]])))
-    if not finite or h <= 0 or band < 0 or lip <= 0 or np.any(hi <= lo):
+    if not finite or h <= 0 or not 0 < band <= MAX_BAND or lip <= 0 or np.any(hi <= lo):
         raise _bad(name, "its voxel, band, Lipschitz factor or box is not a valid number")
     if np.any(samples < 3) or np.any(samples > 65536 + 2):
         raise _bad(name, "its sample counts are out of range")
     lat = Lattice(dim, tuple(lo), tuple(hi), h, tuple(origin), tuple(int(s) for s in samples))
+    own = _lattice_of(lo, hi, h, dim)
+    if own is None or own.samples != lat.samples or \
+            not np.allclose(own.origin, origin, rtol=0, atol=1e-6 * h):
+        raise _bad(name, "its origin and sample counts are not those of its box and voxel")
     coords = _get(a, "coords", name, "iu")
     if coords.ndim != 2 or coords.shape[1] != dim:
         raise _bad(name, f"`coords` has the shape {coords.shape}")
@@ -162,17 +176,37 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
         raise _bad(name, "a brick lies outside the lattice")
     if m and len(np.unique(coords, axis=0)) != m:
         raise _bad(name, "a brick is there twice")
-    if np.any(np.isnan(values)):
-        raise _bad(name, "a value is not a number")
+    limit = np.float32(band * h)
+    if not np.all(np.abs(values) <= limit):  # (False for a NaN)
+        raise _bad(name, f"a value is not a number within the band, ±{float(limit):g}")
+    if not np.all((sides >= -1) & (sides <= 1)):
+        raise _bad(name, "`sides` holds a value other than -1, 0 and 1")
     if m and np.any(sides[tuple(coords.T)] != 0):
         raise _bad(name, "`sides` does not mark the bricks kept")
     colors = None
     if "colors" in a:
         colors = _get(a, "colors", name, "f", values.shape + (3,)).astype(np.float16)
+        if not np.all(np.isfinite(colors)):
+            raise _bad(name, "a colour is not a finite number")
     try:
         meta = json.loads(str(a.get("meta", "{}")))
     except ValueError:
         raise _bad(name, "its `meta` is not JSON") from None
     if not isinstance(meta, dict):
         raise _bad(name, "its `meta` is not a JSON object")
-    return SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta)
+    grid = SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta)
+    # the renderer steps by it: never trust a smaller bound than the values' own (bake.py)
+    from .bake import interpolant_lipschitz
+
+    grid.lipschitz = max(lip, interpolant_lipschitz(grid))
+    return grid
+
+
+def _lattice_of(lo, hi, h: float, dim: int) -> Lattice | None:
+    """The lattice lattice_for makes of the box and voxel (None if it makes none)."""
+    from .lattice import lattice_for
+
+    try:
+        return lattice_for((tuple(lo), tuple(hi)), dim, voxel=h)
+    except (dg.SdfError, OverflowError, ValueError):
+        return None
