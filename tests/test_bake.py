@@ -265,6 +265,17 @@ def test_scene_bake_refuses_bad_input():
     assert len(grid.coords)
 
 
+@pytest.mark.parametrize("box, resolution", [
+    (((0,) * 3, (1e-300,) * 3), 8),  # its samples and vertices would all be float32 0
+    (((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01)), 128),  # cells of 2.6 float32 spacings
+])
+def test_a_cell_float32_cannot_resolve_is_refused(box, resolution):
+    with pytest.raises(dg.SdfError, match="finer than float32 resolves"):
+        job_lattice(scene(), box, resolution=resolution)
+    coarse = job_lattice(scene(), ((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01)), resolution=32)
+    assert coarse.h >= 8 * np.spacing(np.float32(1000.01))
+
+
 # ------------------------------------------------------------------ the file
 def test_the_file_round_trips(tmp_path):
     s = scene()

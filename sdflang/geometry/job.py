@@ -5,7 +5,8 @@ one given), the cell size, and their checks (docs/geometry.md, "Box and cell siz
   (so that no surface touches it); a scene without a finite box (a plane, an infinite
   repetition, a size that depends on a param) needs `bounds`.
 - The cell size is `voxel`, or the box's longest side over `resolution` cells (default
-  DEFAULT_RESOLUTION); at most MAX_RESOLUTION cells along the longest side.
+  DEFAULT_RESOLUTION); at most MAX_RESOLUTION cells along the longest side, and no finer than
+  float32 resolves at the box's coordinates (F32_CELLS, MIN_VOXEL).
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from .lattice import Lattice, lattice_for
 MARGIN = 2  # cells around the scene's own box
 DEFAULT_RESOLUTION = {3: 256, 2: 1024}
 MAX_RESOLUTION = {3: 4096, 2: 65536}
+F32_CELLS = 8  # float32 spacings a cell spans at least (so a vertex sits within 1/8 cell)
+MIN_VOXEL = 1e-12
 
 
 def _usage(message: str, help: str | None = None) -> dg.SdfError:
@@ -109,7 +112,22 @@ def job_lattice(scene, box=None, voxel: float | None = None,
         raise _usage(f"the voxel size {voxel:g} makes {math.ceil(longest / voxel)} cells along "
                      f"the box's longest side (at most {MAX_RESOLUTION[dim]})",
                      help=f"try --voxel {longest / MAX_RESOLUTION[dim]:.3g} or larger")
+    _check_float32(box, voxel)
     return lattice_for(box, dim, voxel=voxel)
+
+
+def _check_float32(box, voxel: float) -> None:
+    """A usage error for a cell that float32 cannot resolve: the OpenCL field makes its samples
+    in float32 and every mesh's vertices are float32, so a cell must be at least F32_CELLS of
+    float32's spacing at the box's farthest coordinate (and MIN_VOXEL: a smaller one squared
+    underflows float32)."""
+    far = max(abs(x) for x in box[0] + box[1])
+    finest = max(MIN_VOXEL, F32_CELLS * float(np.spacing(np.float32(far))))
+    if voxel < finest:
+        raise _usage(f"the voxel size {voxel:g} is finer than float32 resolves in this box "
+                     f"(its coordinates reach {far:g}; the samples and the mesh's vertices are "
+                     f"float32)", help=f"try --voxel {finest:.3g} or larger, or move the "
+                     f"scene nearer the origin")
 
 
 def _no_box(scene) -> tuple[str, str]:
