@@ -377,3 +377,10 @@ def test_contours_save_writes_svg(tmp_path):
     c = scene.contours(bounds=(-1.5, -1.5, 1.5, 1.5), resolution=32, backend="python")
     c.save(tmp_path / "c.svg")
     assert len(ET.parse(tmp_path / "c.svg").getroot().findall(f"{SVG}path")) == 1
+
+
+def test_contours_save_refuses_another_extension(tmp_path):
+    c = sdflang.load("circle(1);").contours(resolution=16, backend="python")
+    with pytest.raises(ValueError, match="a .svg file"):
+        c.save(tmp_path / "c.png")
+    assert list(tmp_path.iterdir()) == []

@@ -45,7 +45,10 @@ class Contours:
     stats: dict = field(default_factory=dict)
 
     def save(self, path) -> None:
-        """Write the outlines to `path` as SVG (geometry/svg.py), whole or not at all."""
-        from .svg import write_svg
+        """Write the outlines to `path` as SVG (geometry/svg.py), whole or not at all;
+        ValueError for a path that does not end in .svg (as Mesh.save for its formats)."""
+        from .svg import format_of, write_svg
 
+        if format_of(path) is None:
+            raise ValueError(f"cannot write {path}: contours are written as SVG, to a .svg file")
         write_svg(path, self)
