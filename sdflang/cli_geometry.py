@@ -70,12 +70,13 @@ class Job:
         if self.scene.root is None:
             raise _SceneFailed([dg.TypeErr(None, f"{scene_path} has no shapes to {what}")])
 
-    def lattice(self, bounds_text, voxel, resolution):
+    def lattice(self, bounds_text, voxel, resolution, float32=True):
         from .geometry.job import job_lattice, parse_bounds
 
         with reported():
             box = None if bounds_text is None else parse_bounds(bounds_text, self.scene.dim)
-            return job_lattice(self.scene, box, voxel=voxel, resolution=resolution)
+            return job_lattice(self.scene, box, voxel=voxel, resolution=resolution,
+                               float32=float32)
 
     def field(self, backend, device, engine, work=None):
         from .field import field_of
@@ -142,7 +143,7 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
     if nvdb and job.scene.dim != 3:
         raise click.UsageError(f"cannot write {job.out}: a NanoVDB grid is 3D; a 2D scene's "
                                f"bake is written as .npz")
-    lat = job.lattice(bounds_text, voxel, resolution)
+    lat = job.lattice(bounds_text, voxel, resolution, float32=backend != "python")
     console = Console(quiet)
     progress = BakeProgress(console)
     start = time.perf_counter()
@@ -300,7 +301,7 @@ def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device
     if job.scene.dim != 2:
         raise click.UsageError(f"{scene} is a 3D scene: contour takes a 2D one (a 3D scene "
                                f"makes a mesh: sdflang mesh)")
-    lat = job.lattice(bounds_text, voxel, resolution)
+    lat = job.lattice(bounds_text, voxel, resolution, float32=backend != "python")
     field = job.field(backend, device, engine, work=150.0 * max(lat.cells))
     console = Console(quiet)
     progress = _Phases(console, "contouring")

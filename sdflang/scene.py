@@ -185,7 +185,8 @@ class Scene:
             raise dg.SdfError([dg.UsageErr(None, f"the band must be a number of cells above 0 "
                                            f"and at most {MAX_BAND:g}, not {band!r}")])
         box = None if bounds is None else check_box(bounds, self.dim)
-        lat = job_lattice(self, box, voxel=voxel, resolution=resolution)
+        lat = job_lattice(self, box, voxel=voxel, resolution=resolution,
+                          float32=backend != "python")
         field = field_of(self, params, backend, device=device, engine=engine,
                          work=_bake_work(lat, band))
         start = time.perf_counter()
@@ -218,7 +219,8 @@ class Scene:
         from .geometry.contour import contours
         from .geometry.job import job_lattice
 
-        lat = job_lattice(self, bounds, voxel=voxel, resolution=resolution)
+        lat = job_lattice(self, bounds, voxel=voxel, resolution=resolution,
+                          float32=backend != "python")
         # a rough count of the points the job evaluates: tiles two deep along a few box sides
         work = 150.0 * max(lat.cells)
         field = field_of(self, params, backend, device=device, engine=engine, work=work)

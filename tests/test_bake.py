@@ -265,15 +265,29 @@ def test_scene_bake_refuses_bad_input():
     assert len(grid.coords)
 
 
-@pytest.mark.parametrize("box, resolution", [
-    (((0,) * 3, (1e-300,) * 3), 8),  # its samples and vertices would all be float32 0
-    (((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01)), 128),  # cells of 2.6 float32 spacings
-])
-def test_a_cell_float32_cannot_resolve_is_refused(box, resolution):
+FAR = ((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01))
+
+
+def test_a_cell_float32_cannot_resolve_is_refused():
+    # cells of 2.6 float32 spacings: vertices a third of a cell off the surface
     with pytest.raises(dg.SdfError, match="finer than float32 resolves"):
-        job_lattice(scene(), box, resolution=resolution)
-    coarse = job_lattice(scene(), ((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01)), resolution=32)
-    assert coarse.h >= 8 * np.spacing(np.float32(1000.01))
+        job_lattice(scene(), FAR, resolution=128)
+    assert job_lattice(scene(), FAR, resolution=32).h >= 8 * np.spacing(np.float32(1000.01))
+    # the float64 oracle's positions are float64: a bake or contours may go finer
+    assert job_lattice(scene(), FAR, resolution=128, float32=False).h < 2e-4
+    # a tiny cell, whose square underflows, is refused on every back end (it made a mesh of
+    # 800,000 triangles all at 0)
+    for float32 in (True, False):
+        with pytest.raises(dg.SdfError, match="is below 1e-12"):
+            job_lattice(scene(), ((0,) * 3, (1e-300,) * 3), resolution=8, float32=float32)
+
+
+def test_a_python_bake_far_from_the_origin_keeps_float64_positions():
+    s = sdflang.load("translate(1000, 0, 0) sphere(0.01);")
+    grid = s.bake(bounds=FAR, resolution=128, backend="python")
+    assert len(grid.coords)
+    with pytest.raises(dg.SdfError, match="finer than float32"):
+        s.mesh(bounds=FAR, resolution=128, backend="python")
 
 
 # ------------------------------------------------------------------ the file

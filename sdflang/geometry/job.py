@@ -5,8 +5,9 @@ one given), the cell size, and their checks (docs/geometry.md, "Box and cell siz
   (so that no surface touches it); a scene without a finite box (a plane, an infinite
   repetition, a size that depends on a param) needs `bounds`.
 - The cell size is `voxel`, or the box's longest side over `resolution` cells (default
-  DEFAULT_RESOLUTION); at most MAX_RESOLUTION cells along the longest side, and no finer than
-  float32 resolves at the box's coordinates (F32_CELLS, MIN_VOXEL).
+  DEFAULT_RESOLUTION); at most MAX_RESOLUTION cells along the longest side, and, for a job
+  whose positions are float32 (OpenCL's samples, a mesh's vertices), no finer than float32
+  resolves at the box's coordinates (F32_CELLS, MIN_VOXEL).
 """
 from __future__ import annotations
 
@@ -65,9 +66,11 @@ def check_box(box, dim: int) -> tuple:
 
 
 def job_lattice(scene, box=None, voxel: float | None = None,
-                resolution: int | None = None) -> Lattice:
+                resolution: int | None = None, float32: bool = True) -> Lattice:
     """The lattice of a geometry job on `scene` (see the module's docstring). `box` is (lo, hi)
-    or None (the scene's own); SdfError (usage) for what cannot be sampled."""
+    or None (the scene's own); SdfError (usage) for what cannot be sampled. `float32`: whether
+    the job's positions are float32 (an OpenCL field's samples, a mesh's vertices), so that
+    the cell must be one float32 resolves in the box (_check_float32)."""
     from .. import bounds
 
     dim = scene.dim
@@ -112,22 +115,25 @@ def job_lattice(scene, box=None, voxel: float | None = None,
         raise _usage(f"the voxel size {voxel:g} makes {math.ceil(longest / voxel)} cells along "
                      f"the box's longest side (at most {MAX_RESOLUTION[dim]})",
                      help=f"try --voxel {longest / MAX_RESOLUTION[dim]:.3g} or larger")
-    _check_float32(box, voxel)
+    _check_fine(box, voxel, float32)
     return lattice_for(box, dim, voxel=voxel)
 
 
-def _check_float32(box, voxel: float) -> None:
-    """A usage error for a cell that float32 cannot resolve: the OpenCL field makes its samples
-    in float32 and every mesh's vertices are float32, so a cell must be at least F32_CELLS of
-    float32's spacing at the box's farthest coordinate (and MIN_VOXEL: a smaller one squared
-    underflows float32)."""
+def _check_fine(box, voxel: float, float32: bool) -> None:
+    """A usage error for a cell below MIN_VOXEL (its square underflows float32), or, when the
+    job's positions are float32 (the OpenCL field makes its samples in float32; a mesh's
+    vertices are float32), one below F32_CELLS of float32's spacing at the box's farthest
+    coordinate, which float32 cannot resolve."""
+    if voxel < MIN_VOXEL:
+        raise _usage(f"the voxel size {voxel:g} is below {MIN_VOXEL:g}",
+                     help="scale the scene up, or give a larger voxel")
     far = max(abs(x) for x in box[0] + box[1])
-    finest = max(MIN_VOXEL, F32_CELLS * float(np.spacing(np.float32(far))))
-    if voxel < finest:
+    finest = F32_CELLS * float(np.spacing(np.float32(far)))
+    if float32 and voxel < finest:
         raise _usage(f"the voxel size {voxel:g} is finer than float32 resolves in this box "
-                     f"(its coordinates reach {far:g}; the samples and the mesh's vertices are "
+                     f"(its coordinates reach {far:g}; the samples or the mesh's vertices are "
                      f"float32)", help=f"try --voxel {finest:.3g} or larger, or move the "
-                     f"scene nearer the origin")
+                     f"scene nearer the origin (or --backend python, for a bake or contours)")
 
 
 def _no_box(scene) -> tuple[str, str]:
