@@ -262,3 +262,22 @@ def test_one_grid_program_per_dimension_serves_every_bake(bake3, bake2, tmp_path
     inner = np.all(index < np.array(g.lattice.samples) - 1, axis=-1)
     assert inner.mean() > 0.75
     assert np.abs(got - g.values)[inner].max() <= 1e-5
+
+
+@pytest.mark.parametrize("damage, why", [
+    (lambda m: m["camera"].update(fov=0), "gives no view"),
+    (lambda m: m["camera"].update(fov=180), "gives no view"),
+    (lambda m: m["camera"].update(up=[0.4, 1.1, 2.9]), "gives no view"),  # along the view
+    (lambda m: m.update(lights=[{"kind": "directional", "vector": [0, 0, 0],
+                                 "color": [1, 1, 1], "intensity": 1}]), "without a direction"),
+    (lambda m: m.update(lights=m["lights"] * 9), "more than 8 lights"),
+])
+def test_a_bakes_meta_is_held_to_the_languages_camera_and_lights(bake3, damage, why):
+    """What a scene may not say (a NaN camera or light), its bake's meta may not either."""
+    from sdflang.geometry.bakeview import settings_from_meta
+
+    meta = {**bake3[1].grid.meta}
+    meta["camera"] = dict(meta["camera"])
+    damage(meta)
+    with pytest.raises(sdflang.SdfError, match=why):
+        settings_from_meta(meta, 3, "b.npz")

@@ -66,6 +66,19 @@ def settings_from_meta(meta: dict, dim: int, name: str = "the bake"):
             np.linalg.norm(np.subtract(st.camera["target"], st.camera["eye"])) == 0:
         raise _bad_meta(name, "holds a camera, light or background that is not three finite "
                         "numbers")
+    # what the language refuses in a scene (spec.py, elaborate.camera_problem), so that a
+    # bake's picture is never made of NaNs
+    from ..elaborate import camera_problem
+    from ..shading import MAX_LIGHTS
+
+    problem = camera_problem(st.camera)
+    if problem is not None or not 0 < st.camera["fov"] < 180:
+        raise _bad_meta(name, "holds a camera that gives no view (its target is its eye, its up "
+                        "is parallel to its view, or its fov is not between 0 and 180)")
+    if len(st.lights) > MAX_LIGHTS or any(
+            li.kind == "directional" and not any(li.vector) for li in st.lights):
+        raise _bad_meta(name, f"holds more than {MAX_LIGHTS} lights, or a directional light "
+                        f"without a direction")
     return st
 
 
