@@ -140,6 +140,9 @@ def bake(scene, output, band, colors, voxel, resolution, bounds_text, sets, back
         raise click.UsageError(f"cannot write {job.out}: a bake is written as "
                                f"{' or '.join(BAKE_FORMATS)}, by the extension of -o")
     nvdb = job.out.suffix.lower() == ".nvdb"
+    if nvdb and colors:
+        raise click.UsageError(f"cannot write {job.out} with --colors: a NanoVDB file holds "
+                               f"the distances only; the colours are kept in a .npz bake")
     if nvdb and job.scene.dim != 3:
         raise click.UsageError(f"cannot write {job.out}: a NanoVDB grid is 3D; a 2D scene's "
                                f"bake is written as .npz")

@@ -646,6 +646,11 @@ def test_cli_bake_writes_nanovdb(capsys, tmp_path, scene_file):
     rc, _, err = cli(capsys, "bake", flat, "-o", tmp_path / "f.nvdb", "--backend", "python")
     assert rc == 2 and "a NanoVDB grid is 3D" in err
     assert not (tmp_path / "f.nvdb").exists()
+    # colours asked for and not kept: said, not dropped silently
+    rc, _, err = cli(capsys, "bake", scene_file, "-o", tmp_path / "c.nvdb", "--colors",
+                     "--resolution", 24, "--backend", "python")
+    assert rc == 2 and "holds the distances only" in err
+    assert not (tmp_path / "c.nvdb").exists()
 
 
 def test_cli_bake_refuses_an_empty_bake(capsys, tmp_path, scene_file):
