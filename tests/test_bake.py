@@ -265,6 +265,31 @@ def test_scene_bake_refuses_bad_input():
     assert len(grid.coords)
 
 
+FAR = ((999.99, -0.01, -0.01), (1000.01, 0.01, 0.01))
+
+
+def test_a_cell_float32_cannot_resolve_is_refused():
+    # cells of 2.6 float32 spacings: vertices a third of a cell off the surface
+    with pytest.raises(dg.SdfError, match="finer than float32 resolves"):
+        job_lattice(scene(), FAR, resolution=128)
+    assert job_lattice(scene(), FAR, resolution=32).h >= 8 * np.spacing(np.float32(1000.01))
+    # the float64 oracle's positions are float64: a bake or contours may go finer
+    assert job_lattice(scene(), FAR, resolution=128, float32=False).h < 2e-4
+    # a tiny cell, whose square underflows, is refused on every back end (it made a mesh of
+    # 800,000 triangles all at 0)
+    for float32 in (True, False):
+        with pytest.raises(dg.SdfError, match="is below 1e-12"):
+            job_lattice(scene(), ((0,) * 3, (1e-300,) * 3), resolution=8, float32=float32)
+
+
+def test_a_python_bake_far_from_the_origin_keeps_float64_positions():
+    s = sdflang.load("translate(1000, 0, 0) sphere(0.01);")
+    grid = s.bake(bounds=FAR, resolution=128, backend="python")
+    assert len(grid.coords)
+    with pytest.raises(dg.SdfError, match="finer than float32"):
+        s.mesh(bounds=FAR, resolution=128, backend="python")
+
+
 # ------------------------------------------------------------------ the file
 def test_the_file_round_trips(tmp_path):
     s = scene()
@@ -304,6 +329,14 @@ def write_arrays(path, arrays):
     (lambda a: a.update(format=np.array("something else")), "format"),
     (lambda a: a.update(meta=np.array("{not json")), "not JSON"),
     (lambda a: a.update(colors=a["values"][..., None]), "`colors` has the shape"),
+    (lambda a: a["values"].__setitem__((0, 1, 2, 3), np.inf), "within the band"),
+    (lambda a: a["values"].__setitem__((0, 1, 2, 3), 1e3), "within the band"),
+    (lambda a: a.update(sides=a["sides"] + 5), "`sides`"),
+    (lambda a: a.update(band=np.float64(1e300)), "not a valid number"),
+    (lambda a: a.update(origin=a["origin"] + 100), "not those of its box and voxel"),
+    (lambda a: a.update(voxel=a["voxel"] * 1e-9), "not those of its box and voxel"),
+    (lambda a: a.update(colors=np.full(a["values"].shape + (3,), np.nan, np.float16)),
+     "colour is not a finite"),
 ])
 def test_load_refuses_a_damaged_file(tmp_path, damage, why):
     grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
@@ -315,6 +348,29 @@ def test_load_refuses_a_damaged_file(tmp_path, damage, why):
         sparse.load(path)
     d = e.value.diagnostics[0]
     assert d.code == "E002" and why in d.message and "bad.npz" in d.message
+
+
+def test_load_never_trusts_a_smaller_lipschitz_than_the_values(tmp_path):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    arrays["lipschitz"] = np.float64(1e-30)  # a renderer stepping by it would skip the surface
+    write_arrays(tmp_path / "g.npz", arrays)
+    assert sparse.load(tmp_path / "g.npz").lipschitz == grid.lipschitz
+
+
+def test_load_refuses_a_zip_bomb_before_unpacking_it(tmp_path, monkeypatch):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    arrays["values"] = np.zeros((1 << 14,) + (8, 8, 8), np.float32)  # 32 MiB, packed to ~32 KiB
+    path = tmp_path / "bomb.npz"
+    np.savez_compressed(path, **arrays)
+    assert path.stat().st_size < (1 << 20)
+    monkeypatch.setattr(sparse, "MAX_UNPACKED_BYTES", 1 << 24)
+    unpacked = []
+    monkeypatch.setattr(np, "load", lambda *a, **k: unpacked.append(1))
+    with pytest.raises(dg.SdfError, match="unpacked"):
+        sparse.load(path)
+    assert not unpacked
 
 
 def test_load_refuses_a_truncated_or_foreign_file(tmp_path):
@@ -590,6 +646,11 @@ def test_cli_bake_writes_nanovdb(capsys, tmp_path, scene_file):
     rc, _, err = cli(capsys, "bake", flat, "-o", tmp_path / "f.nvdb", "--backend", "python")
     assert rc == 2 and "a NanoVDB grid is 3D" in err
     assert not (tmp_path / "f.nvdb").exists()
+    # colours asked for and not kept: said, not dropped silently
+    rc, _, err = cli(capsys, "bake", scene_file, "-o", tmp_path / "c.nvdb", "--colors",
+                     "--resolution", 24, "--backend", "python")
+    assert rc == 2 and "holds the distances only" in err
+    assert not (tmp_path / "c.nvdb").exists()
 
 
 def test_cli_bake_refuses_an_empty_bake(capsys, tmp_path, scene_file):
