@@ -14,7 +14,9 @@
 //   the kept bricks, -1 for a dropped brick outside, -2 for one inside; then one float a
 //   brick: a lower bound of the distance from any point of the brick to the surface (0 for a
 //   kept brick); then the kept bricks' values, BRICK^DIM floats each (the last axis fastest),
-//   then their colours, 3 halves a sample.
+//   then their colours, 3 halves a sample; then (with colours) the colour of every brick's
+//   samples when it is dropped, 3 halves a brick (the last axis fastest): a brick dropped
+//   inside has its inside colour, any other grey 0.8 (the Sampler's fill_colors).
 // The field (sdflang/geometry/sampler.py, the same numbers in float32): at a sample, its
 // brick's value (side * band * h in a dropped brick); between samples, the trilinear
 // (bilinear) interpolation; beyond the samples, the background plus the distance to them.
@@ -46,7 +48,18 @@ FN float grid_sample(global const float *restrict T, const int *s) {
     return T[(int)T[13] + (int)row * per + l];
 }
 
-// the colour of sample s: interpolated by the caller; grey 0.8 in a dropped brick
+// the colour of dropped brick b's samples (with colours only)
+FN void grid_brick_rgb(global const float *restrict T, int b, float *rgb) {
+    const int per = GRID_DIM == 3 ? 512 : 64;
+    global const half *C = (global const half *)T;
+    const int at = 2 * ((int)T[13] + (int)T[14] * per) + 3 * (int)T[14] * per + 3 * b;
+    rgb[0] = vload_half(at, C);
+    rgb[1] = vload_half(at + 1, C);
+    rgb[2] = vload_half(at + 2, C);
+}
+
+// the colour of sample s (with colours only): interpolated by the caller; a dropped brick's
+// own colour (grid_brick_rgb)
 FN void grid_sample_rgb(global const float *restrict T, const int *s, float *rgb) {
     int b = 0, l = 0;
     for (int a = 0; a < GRID_DIM; a++) {
@@ -55,7 +68,7 @@ FN void grid_sample_rgb(global const float *restrict T, const int *s, float *rgb
     }
     const float row = T[GRID_HEADER + b];
     if (row < 0.0f) {
-        rgb[0] = rgb[1] = rgb[2] = 0.8f;
+        grid_brick_rgb(T, b, rgb);
         return;
     }
     const int per = GRID_DIM == 3 ? 512 : 64;
@@ -99,10 +112,10 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
         l = l * GRID_BRICK + (i0[a] & 7);
     }
     const float row = one ? T[GRID_HEADER + b] : 0.0f;
-    if (one && row < 0.0f) {  // a dropped brick: its side's background, grey
+    if (one && row < 0.0f) {  // a dropped brick: its side's background, its colour
         v = row < -1.5f ? -T[10] : T[10];
         if (colours)
-            acc[0] = acc[1] = acc[2] = 0.8f;
+            grid_brick_rgb(T, b, acc);
     } else if (one) {
         const int per = GRID_DIM == 3 ? 512 : 64;
         const int at = (int)row * per + l;

@@ -20,7 +20,10 @@
    bricks and the shell of cells around each). A cell takes its corners from the bricks'
    stored values (looked up, not evaluated again: the bound is of the very numbers in the
    file), side*band*h in a dropped brick; a cell with a corner past the grid's first or last
-   brick is outside the grid and not counted.
+   brick is outside the grid and not counted;
+5. with colours: the material colour at every sample of the kept bricks, and one colour for
+   each brick dropped inside, at its centre (`inside_colors`), so that a shape's inside has its
+   colour and not the grey of a bake without colours.
 """
 from __future__ import annotations
 
@@ -70,9 +73,26 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
             c = field.color(lattice_points(lat.brick_origins(part), h, BRICK))
             c = np.clip(c, -F16_MAX, F16_MAX)  # a colour far above 1 stays finite
             rgb[start:start + len(part)] = c.reshape((len(part),) + (BRICK,) * dim + (3,))
-    grid = SparseGrid(lat, float(band), coords.astype(np.int32), values, sides, 1.0, rgb, {})
+        inside = inside_colors(field, lat, sides)
+    grid = SparseGrid(lat, float(band), coords.astype(np.int32), values, sides, 1.0, rgb, {},
+                      inside if colors else None)
     grid.lipschitz = interpolant_lipschitz(grid)
     return grid
+
+
+def inside_colors(field, lat: Lattice, sides: np.ndarray) -> np.ndarray:
+    """The colour (float16, lat.bricks + (3,)) of every brick dropped inside: the field's
+    colour at the centre of the brick's samples (one evaluation a brick; 0 for every other
+    brick). A brick dropped inside is whole inside a shape and farther than the band from its
+    surface, so the material there is, for a scene of solid materials, the one at its centre;
+    a colour that varies inside a shape (a gradient, a blend) is sampled once a brick."""
+    out = np.zeros(tuple(lat.bricks) + (3,), dtype=np.float16)
+    inner = np.argwhere(sides < 0)
+    if len(inner):
+        centres = lat.brick_origins(inner) + lat.h * (BRICK - 1) / 2
+        c = np.clip(field.color(centres), -F16_MAX, F16_MAX)
+        out[tuple(inner.T)] = c.astype(np.float16)
+    return out
 
 
 def shells(grid: SparseGrid, rows: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -4,6 +4,9 @@ float64 (docs/geometry.md, "Sampling a bake").
 - A sample of a brick that was kept is its stored value; a sample of a dropped brick is the
   clamped background, side * band * h (side -1 inside, +1 outside) — which is what the clamped
   field is there, since every sample of a dropped brick is farther than the band.
+- With colours, a kept brick's sample has its stored colour, a sample of a brick dropped
+  inside the brick's one colour (`inside_colors`), any other sample grey (0.8); they are
+  interpolated as the values are.
 - Between samples the value is the trilinear (bilinear in 2D) interpolation of the cell's
   corners.
 - Beyond the samples (outside the hull of the lattice's samples, which lies outside the box
@@ -35,6 +38,12 @@ class Sampler:
             self.index[tuple(grid.coords.T.astype(np.int64))] = np.arange(len(grid.coords))
         self.side = np.where(grid.sides < 0, -1.0, 1.0)
         self.gap = _brick_gaps(self.index >= 0) * (BRICK * lat.h)
+        # the colour of a dropped brick's samples (bricks + (3,)): its inside_colors for a
+        # brick dropped inside, else grey 0.8 (and for every brick of a bake without them)
+        self.fill_colors = np.full(self.index.shape + (3,), 0.8)
+        if grid.inside_colors is not None:
+            inner = grid.sides < 0
+            self.fill_colors[inner] = grid.inside_colors[inner].astype(np.float64)
 
     def _corner(self, s: np.ndarray, table: np.ndarray, fill: np.ndarray) -> np.ndarray:
         """The values (N, ...) of samples s (N, dim) from `table` (a kept brick's row), else
@@ -73,11 +82,13 @@ class Sampler:
         return np.where(outside > 0, self.background + outside, d)
 
     def color(self, points) -> np.ndarray:
-        """The interpolated linear RGB colours (N, 3); grey (0.8) where the bake has none."""
+        """The interpolated linear RGB colours (N, 3): a kept brick's sample has its own, a
+        sample of a brick dropped inside its brick's `inside_colors` (grey 0.8 in a bake made
+        before there were any), any other grey 0.8 — and all grey where the bake has none."""
         if self.grid.colors is None:
             return np.full((len(np.asarray(points).reshape(-1, self.dim)), 3), 0.8)
-        fill = np.full(self.index.shape + (3,), 0.8)
-        rgb, _ = self._interpolate(points, self.grid.colors.astype(np.float64), fill)
+        rgb, _ = self._interpolate(points, self.grid.colors.astype(np.float64),
+                                   self.fill_colors)
         return rgb
 
     def skip(self, points) -> np.ndarray:

@@ -19,6 +19,7 @@ Every array of the file:
 | `sides` | int8 (bricks…) | over every brick: 0 kept, -1 dropped inside, +1 dropped outside |
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
+| `inside_colors` | float16 (bricks…, 3), optional (only with `colors`) | over every brick: the linear RGB material colour at the centre of a brick dropped inside (its samples' colour); 0 for the others (unused) |
 | `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
@@ -49,6 +50,7 @@ class SparseGrid:
     lipschitz: float
     colors: np.ndarray | None = None  # (M, 8, ..., 8, 3) float16
     meta: dict | None = None
+    inside_colors: np.ndarray | None = None  # (bricks..., 3) float16, only with colors
 
     @property
     def dim(self) -> int:
@@ -57,8 +59,8 @@ class SparseGrid:
     @property
     def nbytes(self) -> int:
         """The memory its arrays take."""
-        return sum(a.nbytes for a in (self.coords, self.values, self.sides, self.colors)
-                   if a is not None)
+        return sum(a.nbytes for a in (self.coords, self.values, self.sides, self.colors,
+                                      self.inside_colors) if a is not None)
 
     def arrays(self) -> dict:
         lat = self.lattice
@@ -74,6 +76,8 @@ class SparseGrid:
                "meta": np.array(json.dumps(self.meta or {}))}
         if self.colors is not None:
             out["colors"] = self.colors.astype(np.float16)
+            if self.inside_colors is not None:
+                out["inside_colors"] = self.inside_colors.astype(np.float16)
         return out
 
     def save(self, path) -> None:
@@ -169,10 +173,18 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
     colors = None
     if "colors" in a:
         colors = _get(a, "colors", name, "f", values.shape + (3,)).astype(np.float16)
+    inside = None
+    if "inside_colors" in a:
+        if colors is None:
+            raise _bad(name, "it has `inside_colors` without `colors`")
+        inside = _get(a, "inside_colors", name, "f", tuple(lat.bricks) + (3,)).astype(np.float16)
+        if not np.all(np.isfinite(inside)):
+            raise _bad(name, "an inside colour is not a finite number")
     try:
         meta = json.loads(str(a.get("meta", "{}")))
     except ValueError:
         raise _bad(name, "its `meta` is not JSON") from None
     if not isinstance(meta, dict):
         raise _bad(name, "its `meta` is not a JSON object")
-    return SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta)
+    return SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta,
+                      inside)

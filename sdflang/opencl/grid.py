@@ -63,7 +63,8 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     head[12] = 1.0 if grid.colors is not None else 0.0
     head[13] = values_at
     head[14] = m
-    if values_at >= 2 ** 24 or 3 * (values_at + m * BRICK ** dim) >= 2 ** 31:
+    halves_end = 2 * (values_at + m * BRICK ** dim) + 3 * (m * BRICK ** dim + nb)
+    if values_at >= 2 ** 24 or max(halves_end, 3 * (values_at + m * BRICK ** dim)) >= 2 ** 31:
         from .. import diagnostics as dg
 
         raise dg.SdfError([dg.LimitError(None, f"the bake's {m} bricks ({nb} in all) are more "
@@ -75,7 +76,8 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     parts = [head.astype(np.float32), rows.ravel(), brick_bounds(sampler).astype(np.float32).ravel(),
              grid.values.astype(np.float32).ravel()]
     if grid.colors is not None:
-        halves = np.ascontiguousarray(grid.colors, dtype=np.float16).ravel()
+        halves = np.concatenate([np.ascontiguousarray(grid.colors, dtype=np.float16).ravel(),
+                                 sampler.fill_colors.astype(np.float16).ravel()])
         if len(halves) % 2:
             halves = np.concatenate([halves, np.zeros(1, np.float16)])
         parts.append(halves.view(np.float32))
