@@ -214,6 +214,32 @@ def test_colors_are_the_materials_at_the_samples():
     assert bake(f, lat, 2.0).colors is None
 
 
+TWO_COLOURS_2D = """
+material(color = (0.9, 0.1, 0.1)) translate((-0.5, 0)) circle(0.6);
+material(color = (0.1, 0.2, 0.9)) translate((0.6, 0.1)) rect((0.5, 0.6));
+"""
+
+
+@pytest.mark.parametrize("text,box,resolution", [
+    (SHAPES, BOX3, 96), (TWO_COLOURS_2D, ((-1.2, -0.8), (1.2, 0.8)), 160)])
+def test_inside_colors_are_the_materials_at_the_brick_centres(text, box, resolution):
+    s, f = oracle(text)
+    lat = lat_of(s, box, resolution)
+    grid = bake(f, lat, 2.0, colors=True)
+    ic = grid.inside_colors
+    assert ic.dtype == np.float16 and ic.shape == tuple(lat.bricks) + (3,)
+    inner = np.argwhere(grid.sides < 0)
+    assert len(inner) >= 2  # the test sees bricks dropped inside
+    centres = lat.brick_origins(inner) + lat.h * (BRICK - 1) / 2
+    assert np.all(s.eval(centres) < -grid.band * lat.h)
+    assert np.allclose(ic[tuple(inner.T)], s.color(centres), atol=1e-3)
+    # both materials are inside somewhere, and nothing but them
+    seen = {tuple(np.round(c, 1)) for c in ic[tuple(inner.T)].astype(float)}
+    assert len(seen) == 2 and seen <= {(0.9, 0.1, 0.1), (0.1, 0.2, 0.9)}
+    assert np.all(ic[grid.sides >= 0] == 0)
+    assert bake(f, lat, 2.0).inside_colors is None
+
+
 def test_a_2d_bake():
     s, f = oracle(CIRCLE)
     grid = bake(f, job_lattice(s, ((-1.2, -1.0), (1.4, 1.0)), resolution=200), 2.0)
@@ -278,6 +304,7 @@ def test_the_file_round_trips(tmp_path):
     assert np.array_equal(back.values, grid.values)
     assert np.array_equal(back.sides, grid.sides)
     assert np.array_equal(back.colors, grid.colors)
+    assert np.array_equal(back.inside_colors, grid.inside_colors)
     assert back.meta == grid.meta
     # a reader needs only numpy: the docs' snippet
     z = np.load(path)
@@ -315,6 +342,42 @@ def test_load_refuses_a_damaged_file(tmp_path, damage, why):
         sparse.load(path)
     d = e.value.diagnostics[0]
     assert d.code == "E002" and why in d.message and "bad.npz" in d.message
+
+
+@pytest.mark.parametrize("damage,why", [
+    (lambda a: a.update(inside_colors=a["inside_colors"][:-1]), "`inside_colors` has the shape"),
+    (lambda a: a["inside_colors"].__setitem__((0, 0, 0, 1), np.inf), "not a finite number"),
+    (lambda a: a.update(inside_colors=a["sides"]), "`inside_colors` is int8"),
+    (lambda a: a.pop("colors"), "`inside_colors` without `colors`"),
+])
+def test_load_refuses_damaged_inside_colors(tmp_path, damage, why):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python", colors=True)
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    damage(arrays)
+    path = tmp_path / "bad.npz"
+    write_arrays(path, arrays)
+    with pytest.raises(dg.SdfError) as e:
+        sparse.load(path)
+    assert why in e.value.diagnostics[0].message
+
+
+def test_a_bake_without_inside_colors_still_loads(tmp_path):
+    """A file of version 1 from before `inside_colors` (colours only in the kept bricks)
+    loads, and its dropped bricks' samples are grey."""
+    from sdflang.geometry.sampler import Sampler
+
+    grid = scene().bake(resolution=96, bounds=BOX3, backend="python", colors=True)
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    arrays.pop("inside_colors")
+    path = tmp_path / "old.npz"
+    write_arrays(path, arrays)
+    back = sparse.load(path)
+    assert back.inside_colors is None and back.colors is not None
+    inner = np.argwhere(back.sides < 0)
+    assert len(inner)
+    centres = back.lattice.brick_origins(inner) + back.lattice.h * (BRICK - 1) / 2
+    assert np.allclose(Sampler(back).color(centres), 0.8)
+    assert not np.allclose(Sampler(grid).color(centres), 0.8, atol=0.05)
 
 
 def test_load_refuses_a_truncated_or_foreign_file(tmp_path):

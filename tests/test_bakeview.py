@@ -178,6 +178,21 @@ def test_2d_bake_renders_flat_like_its_scene(bake2, device):
         assert agree.mean() > 0.98
 
 
+@pytest.mark.parametrize("which", ["bake3", "bake2"])
+def test_a_bake_is_coloured_inside_like_its_scene(which, request, device):
+    """Inside the shapes, past the band (where the bricks were dropped), the bake's colour
+    is the scene's (sparse.py's inside_colors), not grey, on both back ends."""
+    scene, bake, _ = request.getfixturevalue(which)
+    p = _points(bake, 20000, seed=5)
+    deep = scene.eval(p) < -bake.grid.band * bake.grid.lattice.h
+    assert deep.sum() > 50
+    want = scene.color(p[deep])
+    for backend in ("python", "opencl"):
+        got = bake.color(p[deep], backend=backend)
+        close = np.all(np.abs(got - want) <= 0.02, axis=1)
+        assert close.mean() > 0.95, backend  # all but where a material's edge is inside
+
+
 def test_settings_come_from_the_meta(bake3, tmp_path):
     scene, bake, _ = bake3
     assert bake.settings.camera["eye"] == (0.4, 1.1, 2.9)
