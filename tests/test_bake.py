@@ -376,7 +376,7 @@ def test_a_bake_without_inside_colors_still_loads(tmp_path):
     inner = np.argwhere(back.sides < 0)
     assert len(inner)
     centres = back.lattice.brick_origins(inner) + back.lattice.h * (BRICK - 1) / 2
-    assert np.allclose(Sampler(back).color(centres), 0.8)
+    assert np.allclose(Sampler(back).color(centres), 0.8, atol=1e-3)  # (a float16 0.8)
     assert not np.allclose(Sampler(grid).color(centres), 0.8, atol=0.05)
 
 

@@ -38,12 +38,14 @@ class Sampler:
             self.index[tuple(grid.coords.T.astype(np.int64))] = np.arange(len(grid.coords))
         self.side = np.where(grid.sides < 0, -1.0, 1.0)
         self.gap = _brick_gaps(self.index >= 0) * (BRICK * lat.h)
-        # the colour of a dropped brick's samples (bricks + (3,)): its inside_colors for a
-        # brick dropped inside, else grey 0.8 (and for every brick of a bake without them)
-        self.fill_colors = np.full(self.index.shape + (3,), 0.8)
+        # the colour of a dropped brick's samples (bricks + (3,), float16 as stored, in
+        # float64): its inside_colors for a brick dropped inside, else grey 0.8 (and for every
+        # brick of a bake without them)
+        fill = np.full(self.index.shape + (3,), 0.8, dtype=np.float16)
         if grid.inside_colors is not None:
             inner = grid.sides < 0
-            self.fill_colors[inner] = grid.inside_colors[inner].astype(np.float64)
+            fill[inner] = grid.inside_colors[inner]
+        self.fill_colors = fill.astype(np.float64)
 
     def _corner(self, s: np.ndarray, table: np.ndarray, fill: np.ndarray) -> np.ndarray:
         """The values (N, ...) of samples s (N, dim) from `table` (a kept brick's row), else
