@@ -23,7 +23,10 @@
    brick is outside the grid and not counted;
 5. with colours: the material colour at every sample of the kept bricks, and one colour for
    each brick dropped inside, at its centre (`inside_colors`), so that a shape's inside has its
-   colour and not the grey of a bake without colours.
+   colour and not the grey of a bake without colours;
+6. `clearance`: per brick, |f|/L at its centre, a lower bound of the distance from there to the
+   surface, which lets a tracer's bound grow with the distance far from the band
+   (opencl/grid.py, `centre_bounds`).
 """
 from __future__ import annotations
 
@@ -75,9 +78,32 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
             rgb[start:start + len(part)] = c.reshape((len(part),) + (BRICK,) * dim + (3,))
         inside = inside_colors(field, lat, sides)
     grid = SparseGrid(lat, float(band), coords.astype(np.int32), values, sides, 1.0, rgb, {},
-                      inside if colors else None)
+                      inside if colors else None, clearance(field, lat))
     grid.lipschitz = interpolant_lipschitz(grid)
     return grid
+
+
+def brick_centres(lat: Lattice, coords: np.ndarray) -> np.ndarray:
+    """The centres (M, dim) of the bricks `coords`: the middle of their samples,
+    origin + h*(8b + 3.5)."""
+    return lat.brick_origins(coords) + lat.h * (BRICK - 1) / 2
+
+
+def clearance(field, lat: Lattice) -> np.ndarray:
+    """Per brick (float32, lat.bricks), a lower bound of the distance from its centre to the
+    field's surface: |f|/L there (L the field's Lipschitz factor), rounded down to float32 —
+    one evaluation a brick, 1/512 of the lattice's samples in 3D."""
+    nb = tuple(lat.bricks)
+    every = np.stack(np.meshgrid(*[np.arange(n) for n in nb], indexing="ij"), -1)
+    out = np.empty(int(np.prod(nb)), dtype=np.float64)
+    centres = brick_centres(lat, every.reshape(-1, lat.dim))
+    step = CHUNK * BRICK ** lat.dim
+    for start in range(0, len(centres), step):
+        out[start:start + step] = np.abs(field.distance(centres[start:start + step]))
+    out /= field.lipschitz
+    low = out.astype(np.float32)
+    low = np.where(low > out, np.nextafter(low, np.float32(0)), low)
+    return np.maximum(low, np.float32(0)).reshape(nb)
 
 
 def inside_colors(field, lat: Lattice, sides: np.ndarray) -> np.ndarray:
@@ -89,7 +115,7 @@ def inside_colors(field, lat: Lattice, sides: np.ndarray) -> np.ndarray:
     out = np.zeros(tuple(lat.bricks) + (3,), dtype=np.float16)
     inner = np.argwhere(sides < 0)
     if len(inner):
-        centres = lat.brick_origins(inner) + lat.h * (BRICK - 1) / 2
+        centres = brick_centres(lat, inner)
         c = np.clip(field.color(centres), -F16_MAX, F16_MAX)
         out[tuple(inner.T)] = c.astype(np.float16)
     return out

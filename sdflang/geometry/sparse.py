@@ -20,6 +20,7 @@ Every array of the file:
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
 | `inside_colors` | float16 (bricks…, 3), optional (only with `colors`) | over every brick: the linear RGB material colour at the centre of a brick dropped inside (its samples' colour); 0 for the others (unused) |
+| `clearance` | float32 (bricks…), optional | over every brick: a lower bound of the distance from its centre (origin + h*(8b + 3.5)) to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
 | `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
@@ -51,6 +52,7 @@ class SparseGrid:
     colors: np.ndarray | None = None  # (M, 8, ..., 8, 3) float16
     meta: dict | None = None
     inside_colors: np.ndarray | None = None  # (bricks..., 3) float16, only with colors
+    clearance: np.ndarray | None = None  # (bricks...) float32
 
     @property
     def dim(self) -> int:
@@ -60,7 +62,7 @@ class SparseGrid:
     def nbytes(self) -> int:
         """The memory its arrays take."""
         return sum(a.nbytes for a in (self.coords, self.values, self.sides, self.colors,
-                                      self.inside_colors) if a is not None)
+                                      self.inside_colors, self.clearance) if a is not None)
 
     def arrays(self) -> dict:
         lat = self.lattice
@@ -74,6 +76,8 @@ class SparseGrid:
                "coords": self.coords.astype(np.int32), "values": self.values.astype(np.float32),
                "sides": self.sides.astype(np.int8), "lipschitz": np.float64(self.lipschitz),
                "meta": np.array(json.dumps(self.meta or {}))}
+        if self.clearance is not None:
+            out["clearance"] = self.clearance.astype(np.float32)
         if self.colors is not None:
             out["colors"] = self.colors.astype(np.float16)
             if self.inside_colors is not None:
@@ -180,6 +184,11 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
         inside = _get(a, "inside_colors", name, "f", tuple(lat.bricks) + (3,)).astype(np.float16)
         if not np.all(np.isfinite(inside)):
             raise _bad(name, "an inside colour is not a finite number")
+    clearance = None
+    if "clearance" in a:
+        clearance = _get(a, "clearance", name, "f", lat.bricks).astype(np.float32)
+        if not np.all(clearance >= 0):  # (and no NaN)
+            raise _bad(name, "a clearance is negative or not a number")
     try:
         meta = json.loads(str(a.get("meta", "{}")))
     except ValueError:
@@ -187,4 +196,4 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
     if not isinstance(meta, dict):
         raise _bad(name, "its `meta` is not a JSON object")
     return SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta,
-                      inside)
+                      inside, clearance)

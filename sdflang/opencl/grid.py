@@ -47,12 +47,31 @@ def brick_bounds(sampler) -> np.ndarray:
     return np.minimum(np.maximum(sampler.gap - slack, 0.0), GAP_CAP)
 
 
+def centre_bounds(grid) -> np.ndarray:
+    """Per brick, c_b with: at any point p, the distance from p to the zero set of the grid's
+    interpolant is at least c_b - |p - the brick's centre| (float64, lat.bricks; -GAP_CAP,
+    i.e. no bound, for a bake without `clearance`). c_b is the brick's clearance less
+    sqrt(dim) * h:
+    - the clearance C bounds the distance from the centre m to the field's surface Z, so the
+      distance from p to Z is at least C - |p - m| (a distance is 1-Lipschitz);
+    - every point z of the interpolant's zero set lies in a cell with corners of both signs (or
+      a zero corner): a cell whose corners have one strict sign has a positive (negative)
+      trilinear blend throughout, and beyond the samples the value is positive. The samples
+      have the field's signs (a clamp and a rounding to float32 keep a sign; a dropped brick's
+      samples are all on its side), so the field changes sign on the segment between two of
+      that cell's corners: Z meets the cell, within sqrt(dim) * h (its diagonal) of z;
+    so the distance from p to the zero set is at least C - |p - m| - sqrt(dim) * h."""
+    if grid.clearance is None:
+        return np.full(tuple(grid.lattice.bricks), -GAP_CAP)
+    return grid.clearance.astype(np.float64) - math.sqrt(grid.dim) * grid.lattice.h
+
+
 def grid_buffer(grid, sampler) -> np.ndarray:
     """T for the grid program (float32): kernels/grid.cl's layout."""
     lat, dim = grid.lattice, grid.dim
     nb = int(np.prod(lat.bricks))
     m = len(grid.coords)
-    values_at = HEADER + 2 * nb
+    values_at = HEADER + 3 * nb
     head = np.zeros(HEADER, dtype=np.float64)
     head[0:dim] = lat.origin
     head[3] = lat.h
@@ -73,8 +92,12 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     rows = np.where(grid.sides < 0, -2.0, -1.0).astype(np.float32)
     if m:
         rows[tuple(grid.coords.T.astype(np.int64))] = np.arange(m, dtype=np.float32)
+    # the centre bounds rounded down to float32 (stay lower bounds)
+    cb = centre_bounds(grid)
+    cb32 = cb.astype(np.float32)
+    cb32 = np.where(cb32 > cb, np.nextafter(cb32, np.float32(-np.inf)), cb32)
     parts = [head.astype(np.float32), rows.ravel(), brick_bounds(sampler).astype(np.float32).ravel(),
-             grid.values.astype(np.float32).ravel()]
+             cb32.ravel(), grid.values.astype(np.float32).ravel()]
     if grid.colors is not None:
         halves = np.concatenate([np.ascontiguousarray(grid.colors, dtype=np.float16).ravel(),
                                  sampler.fill_colors.astype(np.float16).ravel()])
