@@ -13,10 +13,9 @@
 //   then, from GRID_HEADER, one float a brick (the last axis fastest): the brick's row among
 //   the kept bricks, -1 for a dropped brick outside, -2 for one inside; then one float a
 //   brick: a lower bound of the distance from any point of the brick to the surface (0 for a
-//   kept brick); then one float a brick: its centre bound c_b (opencl/grid.py, centre_bounds:
-//   the distance from any point p to the surface is at least c_b - |p - the brick's centre|,
-//   the centre being origin + h * (8b + 3.5); -1e30 for a bake without clearances); then the
-//   kept bricks' values, BRICK^DIM floats each (the last axis fastest),
+//   kept brick); then one float a corner of the brick grid ((bricks + 1) along each axis, the
+//   last fastest): K, its clearance less sqrt(dim) * h (-1e30 for a bake without clearances),
+//   for the far bound (grid_far); then the kept bricks' values, BRICK^DIM floats each (the last axis fastest),
 //   then their colours, 3 halves a sample; then (with colours) the colour of every brick's
 //   samples when it is dropped, 3 halves a brick (the last axis fastest): a brick dropped
 //   inside has its inside colour, any other grey 0.8 (the Sampler's fill_colors).
@@ -25,10 +24,9 @@
 // (bilinear) interpolation; beyond the samples, the background plus the distance to them.
 // With U_CONTRACT 1 (the field's kernels) scene_dist is that value. With U_CONTRACT 0 (the
 // tracer) it is a lower bound of the distance to the interpolant's zero set, with its sign:
-// the largest of |value| / lipschitz, the brick's bound, and its centre bound less the distance
-// to its centre (the three are lower bounds, so their maximum is; the last grows with the
-// distance from the surface, smoothly, where the others stop at band * h / L and a brick's
-// gap); beyond the samples,
+// the largest of |value| / lipschitz, the brick's bound, and the far bound (grid_far) (the three
+// are lower bounds, so their maximum is; the last grows with the distance from the surface,
+// smoothly, where the others stop at band * h / L and a brick's gap); beyond the samples,
 // sqrt(outside^2 + the bound at the nearest sample point^2) (the hull is convex).
 
 #define GRID_HEADER 16
@@ -38,6 +36,34 @@
 #else
 #define GRID_DIM 2
 #endif
+
+// the far bound at a point of brick bi (per axis) at t (per axis, its position in the brick,
+// 0 to 1): the blend of the brick's corners' K less 8h * sqrt(sum of t(1 - t)), a lower bound
+// of the distance to the interpolant's zero set (proved in opencl/grid.py, far_bounds)
+FN float grid_far(global const float *restrict T, int nb, const int *bi, const float *t) {
+    int base = 0, stride[GRID_DIM];
+    float spread = 0.0f, acc = 0.0f;
+    for (int a = GRID_DIM - 1, st = 1; a >= 0; a--) {
+        stride[a] = st;
+        st *= (int)T[7 + a] + 1;
+    }
+    for (int a = 0; a < GRID_DIM; a++) {
+        base += bi[a] * stride[a];
+        spread += t[a] * (1.0f - t[a]);
+    }
+    global const float *restrict K = T + GRID_HEADER + 2 * nb + base;
+    for (int corner = 0; corner < (1 << GRID_DIM); corner++) {
+        float w = 1.0f;
+        int off = 0;
+        for (int a = 0; a < GRID_DIM; a++) {
+            const int bit = (corner >> (GRID_DIM - 1 - a)) & 1;
+            off += bit * stride[a];
+            w *= bit ? t[a] : 1.0f - t[a];
+        }
+        acc += w * K[off];
+    }
+    return acc - 8.0f * T[3] * sqrt(spread);
+}
 
 // the value of sample s (sample indices) of the grid: its brick's stored value, or the side's
 // background in a dropped brick
@@ -92,8 +118,8 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
     const float h = T[3], inv = 1.0f / h;
     int i0[GRID_DIM];
     float t[GRID_DIM];
-    float out2 = 0.0f, mid2 = 0.0f;
-    int bb = 0;
+    float out2 = 0.0f, tb[GRID_DIM];
+    int bb = 0, bi[GRID_DIM];
     for (int a = 0; a < GRID_DIM; a++) {
         const float u = (p[a] - T[a]) * inv;
         const float top = T[4 + a] - 1.0f;
@@ -103,10 +129,10 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
         const int i = min((int)floor(c), (int)top - 1);
         i0[a] = i;
         t[a] = c - (float)i;
-        const float bi = fmin(floor(c * 0.125f), T[7 + a] - 1.0f);
-        const float m = (c - (8.0f * bi + 3.5f)) * h;  // to the brick's centre
-        mid2 += m * m;
-        bb = bb * (int)T[7 + a] + (int)bi;
+        const float fb = fmin(floor(c * 0.125f), T[7 + a] - 1.0f);
+        bi[a] = (int)fb;
+        tb[a] = c * 0.125f - fb;
+        bb = bb * (int)T[7 + a] + bi[a];
     }
     float v = 0.0f;
     float acc[3] = {0.8f, 0.8f, 0.8f};  // grey where the bake has no colours
@@ -168,8 +194,7 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
     const int nb = GRID_DIM == 3 ? (int)(T[7] * T[8] * T[9]) : (int)(T[7] * T[8]);
     if (!tracing)
         return out2 > 0.0f ? T[10] + sqrt(out2) : v;
-    float d = fmax(fmax(fabs(v) / T[11], T[GRID_HEADER + nb + bb]),
-                   T[GRID_HEADER + 2 * nb + bb] - sqrt(mid2));
+    float d = fmax(fmax(fabs(v) / T[11], T[GRID_HEADER + nb + bb]), grid_far(T, nb, bi, tb));
     if (out2 > 0.0f) {
         const float q = v > 0.0f ? d : 0.0f;
         return sqrt(out2 + q * q);
@@ -207,7 +232,8 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     const int tracing = U[U_CONTRACT] == 0.0f;
     const float h = T[3], inv = 1.0f / h;
     VT p[3] = {x, y, z}, t[GRID_DIM];
-    VT out2 = (VT)(0.0f), mid2 = (VT)(0.0f), bb = (VT)(0.0f), cell = (VT)(0.0f), fi[GRID_DIM];
+    VT out2 = (VT)(0.0f), bb = (VT)(0.0f), cell = (VT)(0.0f), fi[GRID_DIM], vb[GRID_DIM];
+    VT vt[GRID_DIM];
     for (int a = 0; a < GRID_DIM; a++) {
         const VT u = (p[a] - T[a]) * inv;
         const float top = T[4 + a] - 1.0f;
@@ -218,11 +244,17 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
         fi[a] = i;
         t[a] = c - i;
         const VT bi = vmin(floor(c * 0.125f), (VT)(T[7 + a] - 1.0f));
-        const VT m = (c - (8.0f * bi + 3.5f)) * h;
-        mid2 += m * m;
+        vb[a] = bi;
+        vt[a] = c * 0.125f - bi;
         bb = bb * T[7 + a] + bi;
     }
-    float lb[LANES], gap[LANES], mid[LANES], cv[1 << GRID_DIM][LANES];
+    float lb[LANES], gap[LANES], farb[LANES], lt[GRID_DIM][LANES];
+    int lbi[GRID_DIM][LANES];
+    for (int a = 0; a < GRID_DIM; a++) {
+        VSTOREN(VCONVI(vb[a]), lbi[a]);
+        VSTOREN(vt[a], lt[a]);
+    }
+    float cv[1 << GRID_DIM][LANES];
     int li[GRID_DIM][LANES];
     for (int a = 0; a < GRID_DIM; a++)
         VSTOREN(VCONVI(fi[a]), li[a]);
@@ -238,7 +270,15 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
             off = off * GRID_BRICK + (i0[a] & 7);
         }
         gap[l] = T[GRID_HEADER + nb + (int)lb[l]];
-        mid[l] = T[GRID_HEADER + 2 * nb + (int)lb[l]];
+        if (tracing) {
+            int b3[GRID_DIM];
+            float t3[GRID_DIM];
+            for (int a = 0; a < GRID_DIM; a++) {
+                b3[a] = lbi[a][l];
+                t3[a] = lt[a][l];
+            }
+            farb[l] = grid_far(T, nb, b3, t3);
+        }
         const float row = one ? T[GRID_HEADER + b] : 0.0f;
         if (one && row < 0.0f) {
             const float v = row < -1.5f ? -T[10] : T[10];
@@ -271,7 +311,7 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     const VI beyond = VM(out2 > 0.0f);
     if (!tracing)
         return VSEL(v, T[10] + sqrt(out2), beyond);
-    VT d = vmax(vmax(fabs(v) / T[11], VLOADN(gap)), VLOADN(mid) - sqrt(mid2));
+    VT d = vmax(vmax(fabs(v) / T[11], VLOADN(gap)), VLOADN(farb));
     const VT q = VSEL((VT)(0.0f), d, VM(v > 0.0f));
     return VSEL(VSEL(d, -d, VM(v < 0.0f)), sqrt(out2 + q * q), beyond);
 }

@@ -24,9 +24,9 @@
 5. with colours: the material colour at every sample of the kept bricks, and one colour for
    each brick dropped inside, at its centre (`inside_colors`), so that a shape's inside has its
    colour and not the grey of a bake without colours;
-6. `clearance`: per brick, |f|/L at its centre, a lower bound of the distance from there to the
-   surface, which lets a tracer's bound grow with the distance far from the band
-   (opencl/grid.py, `centre_bounds`).
+6. `clearance`: at every corner of the brick grid, |f|/L, a lower bound of the distance from
+   there to the surface, which lets a tracer's bound grow with the distance far from the band
+   (opencl/grid.py, `far_bounds`).
 """
 from __future__ import annotations
 
@@ -90,16 +90,17 @@ def brick_centres(lat: Lattice, coords: np.ndarray) -> np.ndarray:
 
 
 def clearance(field, lat: Lattice) -> np.ndarray:
-    """Per brick (float32, lat.bricks), a lower bound of the distance from its centre to the
-    field's surface: |f|/L there (L the field's Lipschitz factor), rounded down to float32 —
-    one evaluation a brick, 1/512 of the lattice's samples in 3D."""
-    nb = tuple(lat.bricks)
+    """At every corner b of the brick grid (0 to lat.bricks along each axis; float32, shape
+    lat.bricks + 1), at origin + 8*h*b, a lower bound of the distance to the field's surface:
+    |f|/L there (L the field's Lipschitz factor), rounded down to float32 — one evaluation a
+    brick, 1/512 of the lattice's samples in 3D."""
+    nb = tuple(n + 1 for n in lat.bricks)
     every = np.stack(np.meshgrid(*[np.arange(n) for n in nb], indexing="ij"), -1)
     out = np.empty(int(np.prod(nb)), dtype=np.float64)
-    centres = brick_centres(lat, every.reshape(-1, lat.dim))
+    corners = lat.brick_origins(every.reshape(-1, lat.dim))
     step = CHUNK * BRICK ** lat.dim
-    for start in range(0, len(centres), step):
-        out[start:start + step] = np.abs(field.distance(centres[start:start + step]))
+    for start in range(0, len(corners), step):
+        out[start:start + step] = np.abs(field.distance(corners[start:start + step]))
     out /= field.lipschitz
     low = out.astype(np.float32)
     low = np.where(low > out, np.nextafter(low, np.float32(0)), low)

@@ -223,7 +223,7 @@ def load_bake(path) -> BakeScene:
 def step_bound(sampler: Sampler, lipschitz: float, points) -> np.ndarray:
     """The tracer's signed lower bound (N,) of the distance to the grid's surface at points
     (N, dim), float64 (the same rule as kernels/grid.cl with U_CONTRACT 0)."""
-    from ..opencl.grid import brick_bounds, centre_bounds
+    from ..opencl.grid import brick_bounds, far_bound, far_bounds
 
     p = np.asarray(points, dtype=np.float64).reshape(-1, sampler.dim)
     u = (p - sampler.origin) / sampler.h
@@ -232,9 +232,7 @@ def step_bound(sampler: Sampler, lipschitz: float, points) -> np.ndarray:
     v = sampler.distance(sampler.origin + uc * sampler.h)
     nb = np.array(sampler.index.shape)
     b = np.minimum(np.floor(uc / BRICK).astype(np.int64), nb - 1)
-    centre = sampler.origin + sampler.h * (BRICK * b + (BRICK - 1) / 2)
-    far = centre_bounds(sampler.grid)[tuple(b.T)] - np.linalg.norm(uc * sampler.h + sampler.origin
-                                                                   - centre, axis=1)
+    far = far_bound(sampler.grid, far_bounds(sampler.grid), sampler.origin + uc * sampler.h)
     d = np.maximum(np.maximum(np.abs(v) / lipschitz, brick_bounds(sampler)[tuple(b.T)]), far)
     beyond = np.sqrt(outside ** 2 + np.where(v > 0, d, 0.0) ** 2)
     return np.where(outside > 0, beyond, np.where(v < 0, -d, d))

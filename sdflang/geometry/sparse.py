@@ -20,7 +20,7 @@ Every array of the file:
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
 | `inside_colors` | float16 (bricks…, 3), optional (only with `colors`) | over every brick: the linear RGB material colour at the centre of a brick dropped inside (its samples' colour); 0 for the others (unused) |
-| `clearance` | float32 (bricks…), optional | over every brick: a lower bound of the distance from its centre (origin + h*(8b + 3.5)) to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
+| `clearance` | float32 (bricks… + 1), optional | at every brick corner b (0 to bricks along each axis), at origin + 8*h*b: a lower bound of the distance to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
 | `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
@@ -52,7 +52,7 @@ class SparseGrid:
     colors: np.ndarray | None = None  # (M, 8, ..., 8, 3) float16
     meta: dict | None = None
     inside_colors: np.ndarray | None = None  # (bricks..., 3) float16, only with colors
-    clearance: np.ndarray | None = None  # (bricks...) float32
+    clearance: np.ndarray | None = None  # (bricks + 1...) float32, at the bricks' corners
 
     @property
     def dim(self) -> int:
@@ -186,7 +186,8 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
             raise _bad(name, "an inside colour is not a finite number")
     clearance = None
     if "clearance" in a:
-        clearance = _get(a, "clearance", name, "f", lat.bricks).astype(np.float32)
+        corners = tuple(n + 1 for n in lat.bricks)
+        clearance = _get(a, "clearance", name, "f", corners).astype(np.float32)
         if not np.all(clearance >= 0):  # (and no NaN)
             raise _bad(name, "a clearance is negative or not a number")
     try:

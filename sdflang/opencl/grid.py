@@ -47,23 +47,51 @@ def brick_bounds(sampler) -> np.ndarray:
     return np.minimum(np.maximum(sampler.gap - slack, 0.0), GAP_CAP)
 
 
-def centre_bounds(grid) -> np.ndarray:
-    """Per brick, c_b with: at any point p, the distance from p to the zero set of the grid's
-    interpolant is at least c_b - |p - the brick's centre| (float64, lat.bricks; -GAP_CAP,
-    i.e. no bound, for a bake without `clearance`). c_b is the brick's clearance less
-    sqrt(dim) * h:
-    - the clearance C bounds the distance from the centre m to the field's surface Z, so the
-      distance from p to Z is at least C - |p - m| (a distance is 1-Lipschitz);
+def far_bounds(grid) -> np.ndarray:
+    """At every corner of the brick grid (shape lat.bricks + 1, float64), K_i = its clearance
+    less sqrt(dim) * h (-GAP_CAP, no bound, for a bake without `clearance`), so that at a point
+    p of the brick with corners q_i and trilinear weights w_i (p's position in the brick,
+    t = (p - its first corner) / (8h) per axis), the distance from p to the zero set of the
+    grid's interpolant is at least
+
+        sum_i w_i K_i - 8h * sqrt(sum over the axes of t(1 - t))       (`far_bound`)
+
+    - the clearance C_i bounds the distance from q_i to the field's surface Z, so (a distance
+      is 1-Lipschitz) dist(p, Z) >= C_i - |p - q_i| for every i, hence >= any blend of these:
+      sum_i w_i C_i - sum_i w_i |p - q_i|; and sum_i w_i |p - q_i| <=
+      sqrt(sum_i w_i |p - q_i|^2) (Jensen), which for trilinear weights is
+      8h * sqrt(sum_a t_a (1 - t_a)) (the weights are a product over the axes; along one, the
+      mean square of (1 - t) * (8h t)^2 + t * (8h (1 - t))^2 = (8h)^2 t (1 - t));
     - every point z of the interpolant's zero set lies in a cell with corners of both signs (or
-      a zero corner): a cell whose corners have one strict sign has a positive (negative)
-      trilinear blend throughout, and beyond the samples the value is positive. The samples
-      have the field's signs (a clamp and a rounding to float32 keep a sign; a dropped brick's
-      samples are all on its side), so the field changes sign on the segment between two of
-      that cell's corners: Z meets the cell, within sqrt(dim) * h (its diagonal) of z;
-    so the distance from p to the zero set is at least C - |p - m| - sqrt(dim) * h."""
+      a zero corner): a cell whose corners have one strict sign has a blend of that sign
+      throughout, and beyond the samples the value is positive. The samples have the field's
+      signs (a clamp and a rounding to float32 keep a sign; a dropped brick's samples are all
+      on its side), so the field changes sign on the segment between two corners of that
+      cell: Z meets the cell, within sqrt(dim) * h (its diagonal) of z;
+    so the distance from p to the zero set is at least the line above. It is continuous across
+    the bricks' faces (the weights of the corners off a face vanish on it, t(1 - t) too), so a
+    tracer's steps far from the band grow smoothly with the distance, where the other bounds
+    stop at band * h / L and a brick's gap."""
+    corners = tuple(n + 1 for n in grid.lattice.bricks)
     if grid.clearance is None:
-        return np.full(tuple(grid.lattice.bricks), -GAP_CAP)
+        return np.full(corners, -GAP_CAP)
     return grid.clearance.astype(np.float64) - math.sqrt(grid.dim) * grid.lattice.h
+
+
+def far_bound(grid, table, points) -> np.ndarray:
+    """The bound of far_bounds at points (N, dim) inside the samples' hull, from its `table`
+    (float64; what kernels/grid.cl computes in float32)."""
+    lat = grid.lattice
+    u = (np.asarray(points, dtype=np.float64) - np.asarray(lat.origin)) / lat.h
+    nb = np.array(lat.bricks)
+    b = np.minimum(np.floor(u / BRICK).astype(np.int64), nb - 1)
+    t = u / BRICK - b
+    acc = 0.0
+    for corner in np.ndindex(*(2,) * grid.dim):
+        c = np.asarray(corner)
+        w = np.prod(np.where(c, t, 1.0 - t), axis=1)
+        acc = acc + w * table[tuple((b + c).T)]
+    return acc - BRICK * lat.h * np.sqrt(np.sum(t * (1.0 - t), axis=1))
 
 
 def grid_buffer(grid, sampler) -> np.ndarray:
@@ -71,7 +99,8 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     lat, dim = grid.lattice, grid.dim
     nb = int(np.prod(lat.bricks))
     m = len(grid.coords)
-    values_at = HEADER + 3 * nb
+    nc = int(np.prod([n + 1 for n in lat.bricks]))
+    values_at = HEADER + 2 * nb + nc
     head = np.zeros(HEADER, dtype=np.float64)
     head[0:dim] = lat.origin
     head[3] = lat.h
@@ -92,8 +121,8 @@ def grid_buffer(grid, sampler) -> np.ndarray:
     rows = np.where(grid.sides < 0, -2.0, -1.0).astype(np.float32)
     if m:
         rows[tuple(grid.coords.T.astype(np.int64))] = np.arange(m, dtype=np.float32)
-    # the centre bounds rounded down to float32 (stay lower bounds)
-    cb = centre_bounds(grid)
+    # the far bounds' corners rounded down to float32 (they stay lower bounds)
+    cb = far_bounds(grid)
     cb32 = cb.astype(np.float32)
     cb32 = np.where(cb32 > cb, np.nextafter(cb32, np.float32(-np.inf)), cb32)
     parts = [head.astype(np.float32), rows.ravel(), brick_bounds(sampler).astype(np.float32).ravel(),
