@@ -240,6 +240,18 @@ def test_inside_colors_are_the_materials_at_the_brick_centres(text, box, resolut
     assert bake(f, lat, 2.0).inside_colors is None
 
 
+def test_clearance_is_the_distance_at_the_brick_corners_rounded_down():
+    s, f = oracle()
+    lat = lat_of(s, resolution=24)
+    grid = bake(f, lat, 2.0)
+    c = grid.clearance
+    assert c.dtype == np.float32 and c.shape == tuple(n + 1 for n in lat.bricks)
+    corners = np.stack(np.meshgrid(*[np.arange(n) for n in c.shape], indexing="ij"), -1)
+    want = np.abs(s.eval(lat.brick_origins(corners.reshape(-1, 3)))) / f.lipschitz
+    got = c.reshape(-1).astype(np.float64)
+    assert np.all(got <= want) and np.allclose(got, want, rtol=1e-6, atol=0)
+
+
 def test_a_2d_bake():
     s, f = oracle(CIRCLE)
     grid = bake(f, job_lattice(s, ((-1.2, -1.0), (1.4, 1.0)), resolution=200), 2.0)
@@ -305,6 +317,7 @@ def test_the_file_round_trips(tmp_path):
     assert np.array_equal(back.sides, grid.sides)
     assert np.array_equal(back.colors, grid.colors)
     assert np.array_equal(back.inside_colors, grid.inside_colors)
+    assert np.array_equal(back.clearance, grid.clearance)
     assert back.meta == grid.meta
     # a reader needs only numpy: the docs' snippet
     z = np.load(path)
@@ -349,8 +362,11 @@ def test_load_refuses_a_damaged_file(tmp_path, damage, why):
     (lambda a: a["inside_colors"].__setitem__((0, 0, 0, 1), np.inf), "not a finite number"),
     (lambda a: a.update(inside_colors=a["sides"]), "`inside_colors` is int8"),
     (lambda a: a.pop("colors"), "`inside_colors` without `colors`"),
+    (lambda a: a.update(clearance=a["clearance"][1:]), "`clearance` has the shape"),
+    (lambda a: a["clearance"].__setitem__((0, 0, 0), -1.0), "negative or not a number"),
+    (lambda a: a["clearance"].__setitem__((0, 0, 0), np.nan), "negative or not a number"),
 ])
-def test_load_refuses_damaged_inside_colors(tmp_path, damage, why):
+def test_load_refuses_damaged_inside_colors_and_clearances(tmp_path, damage, why):
     grid = scene().bake(resolution=16, bounds=BOX3, backend="python", colors=True)
     arrays = {k: np.array(v) for k, v in grid.arrays().items()}
     damage(arrays)
@@ -369,10 +385,11 @@ def test_a_bake_without_inside_colors_still_loads(tmp_path):
     grid = scene().bake(resolution=96, bounds=BOX3, backend="python", colors=True)
     arrays = {k: np.array(v) for k, v in grid.arrays().items()}
     arrays.pop("inside_colors")
+    arrays.pop("clearance")
     path = tmp_path / "old.npz"
     write_arrays(path, arrays)
     back = sparse.load(path)
-    assert back.inside_colors is None and back.colors is not None
+    assert back.inside_colors is None and back.colors is not None and back.clearance is None
     inner = np.argwhere(back.sides < 0)
     assert len(inner)
     centres = back.lattice.brick_origins(inner) + back.lattice.h * (BRICK - 1) / 2

@@ -7,6 +7,7 @@ import pytest
 import sdflang
 from sdflang.geometry import sparse
 from sdflang.geometry.bakeview import BakeScene, step_bound
+from sdflang.geometry.lattice import BRICK
 from sdflang.geometry.sampler import Sampler
 from sdflang.render import render
 
@@ -144,10 +145,9 @@ def test_the_trace_never_passes_the_surface(bake3, backend, device):
         assert np.all(s.distance(eye + dirs[i] * ts[:, None]) > 0)
 
 
-def test_step_bound_is_a_lower_bound_of_the_distance(bake3):
-    """The tracer's bound at points everywhere against the distance to the zero set of the
-    interpolant, found on a grid half a cell fine (where its sign changes)."""
-    _, bake, _ = bake3
+def _zero_set(bake):
+    """Points of the interpolant's zero set, found on a grid half a cell fine (where its sign
+    changes), and that spacing."""
     s = Sampler(bake.grid)
     lo, hi = (np.array(x) for x in bake.box)
     d = bake.grid.lattice.h / 2
@@ -160,12 +160,57 @@ def test_step_bound_is_a_lower_bound_of_the_distance(bake3):
         lo_[a], hi_[a] = slice(0, -1), slice(1, None)
         change = np.sign(v[tuple(lo_)]) != np.sign(v[tuple(hi_)])
         zero.append(((g[tuple(lo_)] + g[tuple(hi_)]) / 2)[change])
-    zero = np.concatenate(zero)
+    return np.concatenate(zero), d
+
+
+def test_step_bound_is_a_lower_bound_of_the_distance(bake3):
+    """The tracer's bound at points everywhere against the distance to the zero set of the
+    interpolant."""
+    _, bake, _ = bake3
+    s = Sampler(bake.grid)
+    zero, d = _zero_set(bake)
     p = _points(bake, 600, seed=3)
     bound = np.abs(step_bound(s, bake.grid.lipschitz, p))
     dist = np.array([np.sqrt(((zero - q) ** 2).sum(axis=1).min()) for q in p])
     assert np.all(bound <= dist + d)
     assert np.mean(bound > 0.5 * bake.grid.band * bake.grid.lattice.h) > 0.3  # not trivially 0
+
+
+def test_the_far_bound_is_a_lower_bound_that_grows_smoothly(bake3):
+    """The clearance's bound (opencl/grid.py, far_bounds) alone, at points inside the samples'
+    hull: below the distance to the zero set; larger than the band's and the gaps' bounds far
+    from the surface; continuous across the bricks' faces; and the step bound without
+    clearances (a bake made before them) is no larger."""
+    from sdflang.opencl.grid import far_bound, far_bounds
+
+    scene, _, _ = bake3
+    # a box with room around the shapes: far points
+    bake = BakeScene(scene.bake(bounds=((-3, -2.5, -2.5), (3, 2.5, 2.5)), resolution=48,
+                                backend="python"))
+    grid, lat = bake.grid, bake.grid.lattice
+    assert grid.clearance is not None and grid.clearance.shape == tuple(n + 1 for n in lat.bricks)
+    s = Sampler(grid)
+    zero, d = _zero_set(bake)
+    top = np.asarray(lat.origin) + (np.asarray(lat.samples) - 1) * lat.h
+    p = np.random.default_rng(7).uniform(lat.origin, top, (600, 3))
+    table = far_bounds(grid)
+    far = far_bound(grid, table, p)
+    dist = np.array([np.sqrt(((zero - q) ** 2).sum(axis=1).min()) for q in p])
+    assert np.all(far <= dist + d)
+    with_far = np.abs(step_bound(s, grid.lipschitz, p))
+    import dataclasses
+
+    old = Sampler(dataclasses.replace(grid, clearance=None))
+    without = np.abs(step_bound(old, grid.lipschitz, p))
+    assert np.all(without <= with_far)
+    assert np.mean(with_far > without + lat.h) > 0.3  # it is what bounds most far points
+    # continuous across a brick's face: either side of x = a face, the same bound
+    face = np.asarray(lat.origin)[0] + BRICK * lat.h * 2
+    q = p[:50].copy()
+    q[:, 0] = face
+    eps = np.array([1e-9, 0, 0])
+    assert np.allclose(far_bound(grid, table, q - eps), far_bound(grid, table, q + eps),
+                       atol=1e-6)
 
 
 def test_2d_bake_renders_flat_like_its_scene(bake2, device):
