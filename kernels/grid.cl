@@ -24,9 +24,10 @@
 // (bilinear) interpolation; beyond the samples, the background plus the distance to them.
 // With U_CONTRACT 1 (the field's kernels) scene_dist is that value. With U_CONTRACT 0 (the
 // tracer) it is a lower bound of the distance to the interpolant's zero set, with its sign:
-// the largest of |value| / lipschitz, the brick's bound, and the far bound (grid_far) (the three
-// are lower bounds, so their maximum is; the last grows with the distance from the surface,
-// smoothly, where the others stop at band * h / L and a brick's gap); beyond the samples,
+// the largest of |value| / lipschitz, the brick's bound, and, where |value| is band * h (clamped, to 0.1 %:
+// all the cell's corners are), the far bound (grid_far) (each is a lower bound, so their
+// maximum is; the last grows with the distance from the surface, smoothly, where the others
+// stop at band * h / L and a brick's gap); beyond the samples,
 // sqrt(outside^2 + the bound at the nearest sample point^2) (the hull is convex).
 
 #define GRID_HEADER 16
@@ -194,7 +195,9 @@ float grid_at(global const float *restrict T, const float *p, int tracing, float
     const int nb = GRID_DIM == 3 ? (int)(T[7] * T[8] * T[9]) : (int)(T[7] * T[8]);
     if (!tracing)
         return out2 > 0.0f ? T[10] + sqrt(out2) : v;
-    float d = fmax(fmax(fabs(v) / T[11], T[GRID_HEADER + nb + bb]), grid_far(T, nb, bi, tb));
+    float d = fmax(fabs(v) / T[11], T[GRID_HEADER + nb + bb]);
+    if (fabs(v) >= 0.999f * T[10])  // the far bound only where the value is clamped
+        d = fmax(d, grid_far(T, nb, bi, tb));
     if (out2 > 0.0f) {
         const float q = v > 0.0f ? d : 0.0f;
         return sqrt(out2 + q * q);
@@ -248,12 +251,10 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
         vt[a] = c * 0.125f - bi;
         bb = bb * T[7 + a] + bi;
     }
-    float lb[LANES], gap[LANES], farb[LANES], lt[GRID_DIM][LANES];
+    float lb[LANES], gap[LANES];
     int lbi[GRID_DIM][LANES];
-    for (int a = 0; a < GRID_DIM; a++) {
+    for (int a = 0; a < GRID_DIM; a++)
         VSTOREN(VCONVI(vb[a]), lbi[a]);
-        VSTOREN(vt[a], lt[a]);
-    }
     float cv[1 << GRID_DIM][LANES];
     int li[GRID_DIM][LANES];
     for (int a = 0; a < GRID_DIM; a++)
@@ -270,15 +271,6 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
             off = off * GRID_BRICK + (i0[a] & 7);
         }
         gap[l] = T[GRID_HEADER + nb + (int)lb[l]];
-        if (tracing) {
-            int b3[GRID_DIM];
-            float t3[GRID_DIM];
-            for (int a = 0; a < GRID_DIM; a++) {
-                b3[a] = lbi[a][l];
-                t3[a] = lt[a][l];
-            }
-            farb[l] = grid_far(T, nb, b3, t3);
-        }
         const float row = one ? T[GRID_HEADER + b] : 0.0f;
         if (one && row < 0.0f) {
             const float v = row < -1.5f ? -T[10] : T[10];
@@ -311,7 +303,42 @@ VT grid_dist(VT x, VT y, VT z, SCENE_PARAMS) {
     const VI beyond = VM(out2 > 0.0f);
     if (!tracing)
         return VSEL(v, T[10] + sqrt(out2), beyond);
-    VT d = vmax(vmax(fabs(v) / T[11], VLOADN(gap)), VLOADN(farb));
+    VT d = vmax(fabs(v) / T[11], VLOADN(gap));
+    // the far bound (grid_far's numbers, the corners gathered lane by lane, the blend in
+    // vectors) only where the value is clamped (where the interpolant says no more)
+    const VI clamped = VM(fabs(v) >= 0.999f * T[10]);
+    if (VANY(clamped)) {
+        float lc[LANES];
+        VSTOREN(VSEL((VT)(0.0f), (VT)(1.0f), clamped), lc);
+        int stride[GRID_DIM], offs[1 << GRID_DIM];
+        for (int a = GRID_DIM - 1, st = 1; a >= 0; a--) {
+            stride[a] = st;
+            st *= (int)T[7 + a] + 1;
+        }
+        for (int k = 0; k < (1 << GRID_DIM); k++) {
+            offs[k] = 0;
+            for (int a = 0; a < GRID_DIM; a++)
+                offs[k] += ((k >> (GRID_DIM - 1 - a)) & 1) * stride[a];
+        }
+        global const float *restrict K = T + GRID_HEADER + 2 * nb;
+        for (int l = 0; l < LANES; l++) {
+            int base = 0;
+            for (int a = 0; a < GRID_DIM; a++)
+                base += lbi[a][l] * stride[a];
+            for (int k = 0; k < (1 << GRID_DIM); k++)
+                cv[k][l] = lc[l] != 0.0f ? K[base + offs[k]] : -1e30f;
+        }
+        VT far = (VT)(0.0f), spread = (VT)(0.0f);
+        for (int a = 0; a < GRID_DIM; a++)
+            spread += vt[a] * (1.0f - vt[a]);
+        for (int k = 0; k < (1 << GRID_DIM); k++) {
+            VT w = (VT)(1.0f);
+            for (int a = 0; a < GRID_DIM; a++)
+                w *= ((k >> (GRID_DIM - 1 - a)) & 1) ? vt[a] : 1.0f - vt[a];
+            far += w * VLOADN(cv[k]);
+        }
+        d = vmax(d, far - 8.0f * h * sqrt(spread));
+    }
     const VT q = VSEL((VT)(0.0f), d, VM(v > 0.0f));
     return VSEL(VSEL(d, -d, VM(v < 0.0f)), sqrt(out2 + q * q), beyond);
 }

@@ -233,6 +233,7 @@ def step_bound(sampler: Sampler, lipschitz: float, points) -> np.ndarray:
     nb = np.array(sampler.index.shape)
     b = np.minimum(np.floor(uc / BRICK).astype(np.int64), nb - 1)
     far = far_bound(sampler.grid, far_bounds(sampler.grid), sampler.origin + uc * sampler.h)
+    far = np.where(np.abs(v) >= 0.999 * sampler.background, far, -np.inf)  # (clamped only)
     d = np.maximum(np.maximum(np.abs(v) / lipschitz, brick_bounds(sampler)[tuple(b.T)]), far)
     beyond = np.sqrt(outside ** 2 + np.where(v > 0, d, 0.0) ** 2)
     return np.where(outside > 0, beyond, np.where(v < 0, -d, d))
