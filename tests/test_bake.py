@@ -245,11 +245,11 @@ def test_clearance_is_the_distance_at_the_brick_corners_rounded_down():
     lat = lat_of(s, resolution=24)
     grid = bake(f, lat, 2.0)
     c = grid.clearance
-    assert c.dtype == np.float32 and c.shape == tuple(n + 1 for n in lat.bricks)
+    assert c.dtype == np.float16 and c.shape == tuple(n + 1 for n in lat.bricks)
     corners = np.stack(np.meshgrid(*[np.arange(n) for n in c.shape], indexing="ij"), -1)
     want = np.abs(s.eval(lat.brick_origins(corners.reshape(-1, 3)))) / f.lipschitz
     got = c.reshape(-1).astype(np.float64)
-    assert np.all(got <= want) and np.allclose(got, want, rtol=1e-6, atol=0)
+    assert np.all(got <= want) and np.allclose(got, want, rtol=1e-3, atol=0)
 
 
 def test_a_2d_bake():

@@ -92,8 +92,9 @@ def brick_centres(lat: Lattice, coords: np.ndarray) -> np.ndarray:
 def clearance(field, lat: Lattice) -> np.ndarray:
     """At every corner b of the brick grid (0 to lat.bricks along each axis; float32, shape
     lat.bricks + 1), at origin + 8*h*b, a lower bound of the distance to the field's surface:
-    |f|/L there (L the field's Lipschitz factor), rounded down to float32 — one evaluation a
-    brick, 1/512 of the lattice's samples in 3D."""
+    |f|/L there (L the field's Lipschitz factor), rounded down to float16 (at most its largest
+    finite value) — one evaluation a brick, 1/512 of the lattice's samples in 3D, and 2 bytes
+    a brick: it is a bound, so float16's precision (0.1 %) costs only that much of it."""
     nb = tuple(n + 1 for n in lat.bricks)
     every = np.stack(np.meshgrid(*[np.arange(n) for n in nb], indexing="ij"), -1)
     out = np.empty(int(np.prod(nb)), dtype=np.float64)
@@ -102,9 +103,10 @@ def clearance(field, lat: Lattice) -> np.ndarray:
     for start in range(0, len(corners), step):
         out[start:start + step] = np.abs(field.distance(corners[start:start + step]))
     out /= field.lipschitz
-    low = out.astype(np.float32)
-    low = np.where(low > out, np.nextafter(low, np.float32(0)), low)
-    return np.maximum(low, np.float32(0)).reshape(nb)
+    np.minimum(out, F16_MAX, out=out)
+    low = out.astype(np.float16)
+    low = np.where(low > out, np.nextafter(low, np.float16(0)), low)
+    return np.maximum(low, np.float16(0)).reshape(nb)
 
 
 def inside_colors(field, lat: Lattice, sides: np.ndarray) -> np.ndarray:

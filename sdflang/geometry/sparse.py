@@ -20,7 +20,7 @@ Every array of the file:
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
 | `inside_colors` | float16 (bricks…, 3), optional (only with `colors`) | over every brick: the linear RGB material colour at the centre of a brick dropped inside (its samples' colour); 0 for the others (unused) |
-| `clearance` | float32 (bricks… + 1), optional | at every brick corner b (0 to bricks along each axis), at origin + 8*h*b: a lower bound of the distance to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
+| `clearance` | float16 (bricks… + 1), optional | at every brick corner b (0 to bricks along each axis), at origin + 8*h*b: a lower bound of the distance to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
 | `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
@@ -52,7 +52,7 @@ class SparseGrid:
     colors: np.ndarray | None = None  # (M, 8, ..., 8, 3) float16
     meta: dict | None = None
     inside_colors: np.ndarray | None = None  # (bricks..., 3) float16, only with colors
-    clearance: np.ndarray | None = None  # (bricks + 1...) float32, at the bricks' corners
+    clearance: np.ndarray | None = None  # (bricks + 1...) float16, at the bricks' corners
 
     @property
     def dim(self) -> int:
@@ -77,7 +77,7 @@ class SparseGrid:
                "sides": self.sides.astype(np.int8), "lipschitz": np.float64(self.lipschitz),
                "meta": np.array(json.dumps(self.meta or {}))}
         if self.clearance is not None:
-            out["clearance"] = self.clearance.astype(np.float32)
+            out["clearance"] = self.clearance.astype(np.float16)
         if self.colors is not None:
             out["colors"] = self.colors.astype(np.float16)
             if self.inside_colors is not None:
@@ -187,9 +187,10 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
     clearance = None
     if "clearance" in a:
         corners = tuple(n + 1 for n in lat.bricks)
-        clearance = _get(a, "clearance", name, "f", corners).astype(np.float32)
-        if not np.all(clearance >= 0):  # (and no NaN)
+        clearance = _get(a, "clearance", name, "f", corners)
+        if not np.all((clearance >= 0) & (clearance <= np.finfo(np.float16).max)):  # (no NaN)
             raise _bad(name, "a clearance is negative or not a number")
+        clearance = clearance.astype(np.float16)
     try:
         meta = json.loads(str(a.get("meta", "{}")))
     except ValueError:
