@@ -6,8 +6,9 @@ The field is the Sampler's (sampler.py: the samples, trilinear between them, the
 background in dropped bricks, empty beyond the samples); `BakeField` is it in numpy float64
 (the oracle), opencl/grid.GridField in float32 on the grid program. A tracer's step must be a
 lower bound of the distance to the surface (the interpolant's zero set): `step_bound` is it —
-|value| / lipschitz (the interpolant's gradient bound kept in the file), or the brick's gap to
-the kept bricks where that is larger, and beyond the samples the distance to them combined
+the largest of |value| / lipschitz (the interpolant's gradient bound kept in the file), the
+brick's gap to the kept bricks, and where the value is clamped the far bound from the file's
+clearances (opencl/grid.py, far_bounds); beyond the samples the distance to them combined
 with the bound at the nearest sample point.
 """
 from __future__ import annotations
