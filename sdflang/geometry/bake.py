@@ -20,7 +20,13 @@
    bricks and the shell of cells around each). A cell takes its corners from the bricks'
    stored values (looked up, not evaluated again: the bound is of the very numbers in the
    file), side*band*h in a dropped brick; a cell with a corner past the grid's first or last
-   brick is outside the grid and not counted.
+   brick is outside the grid and not counted;
+5. with colours: the material colour at every sample of the kept bricks, and one colour for
+   each brick dropped inside, at its centre (`inside_colors`), so that a shape's inside has its
+   colour and not the grey of a bake without colours;
+6. `clearance`: at every corner of the brick grid, |f|/L, a lower bound of the distance from
+   there to the surface, which lets a tracer's bound grow with the distance far from the band
+   (opencl/grid.py, `far_bounds`).
 """
 from __future__ import annotations
 
@@ -70,9 +76,52 @@ def bake(field, lattice: Lattice, band: float = 3.0, colors: bool = False,
             c = field.color(lattice_points(lat.brick_origins(part), h, BRICK))
             c = np.clip(c, -F16_MAX, F16_MAX)  # a colour far above 1 stays finite
             rgb[start:start + len(part)] = c.reshape((len(part),) + (BRICK,) * dim + (3,))
-    grid = SparseGrid(lat, float(band), coords.astype(np.int32), values, sides, 1.0, rgb, {})
+        inside = inside_colors(field, lat, sides)
+    grid = SparseGrid(lat, float(band), coords.astype(np.int32), values, sides, 1.0, rgb, {},
+                      inside if colors else None, clearance(field, lat))
     grid.lipschitz = interpolant_lipschitz(grid)
     return grid
+
+
+def brick_centres(lat: Lattice, coords: np.ndarray) -> np.ndarray:
+    """The centres (M, dim) of the bricks `coords`: the middle of their samples,
+    origin + h*(8b + 3.5)."""
+    return lat.brick_origins(coords) + lat.h * (BRICK - 1) / 2
+
+
+def clearance(field, lat: Lattice) -> np.ndarray:
+    """At every corner b of the brick grid (0 to lat.bricks along each axis; float32, shape
+    lat.bricks + 1), at origin + 8*h*b, a lower bound of the distance to the field's surface:
+    |f|/L there (L the field's Lipschitz factor), rounded down to float16 (at most its largest
+    finite value) — one evaluation a brick, 1/512 of the lattice's samples in 3D, and 2 bytes
+    a brick: it is a bound, so float16's precision (0.1 %) costs only that much of it."""
+    nb = tuple(n + 1 for n in lat.bricks)
+    every = np.stack(np.meshgrid(*[np.arange(n) for n in nb], indexing="ij"), -1)
+    out = np.empty(int(np.prod(nb)), dtype=np.float64)
+    corners = lat.brick_origins(every.reshape(-1, lat.dim))
+    step = CHUNK * BRICK ** lat.dim
+    for start in range(0, len(corners), step):
+        out[start:start + step] = np.abs(field.distance(corners[start:start + step]))
+    out /= field.lipschitz
+    np.minimum(out, F16_MAX, out=out)
+    low = out.astype(np.float16)
+    low = np.where(low > out, np.nextafter(low, np.float16(0)), low)
+    return np.maximum(low, np.float16(0)).reshape(nb)
+
+
+def inside_colors(field, lat: Lattice, sides: np.ndarray) -> np.ndarray:
+    """The colour (float16, lat.bricks + (3,)) of every brick dropped inside: the field's
+    colour at the centre of the brick's samples (one evaluation a brick; 0 for every other
+    brick). A brick dropped inside is whole inside a shape and farther than the band from its
+    surface, so the material there is, for a scene of solid materials, the one at its centre;
+    a colour that varies inside a shape (a gradient, a blend) is sampled once a brick."""
+    out = np.zeros(tuple(lat.bricks) + (3,), dtype=np.float16)
+    inner = np.argwhere(sides < 0)
+    if len(inner):
+        centres = brick_centres(lat, inner)
+        c = np.clip(field.color(centres), -F16_MAX, F16_MAX)
+        out[tuple(inner.T)] = c.astype(np.float16)
+    return out
 
 
 def shells(grid: SparseGrid, rows: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -6,8 +6,9 @@ The field is the Sampler's (sampler.py: the samples, trilinear between them, the
 background in dropped bricks, empty beyond the samples); `BakeField` is it in numpy float64
 (the oracle), opencl/grid.GridField in float32 on the grid program. A tracer's step must be a
 lower bound of the distance to the surface (the interpolant's zero set): `step_bound` is it —
-|value| / lipschitz (the interpolant's gradient bound kept in the file), or the brick's gap to
-the kept bricks where that is larger, and beyond the samples the distance to them combined
+the largest of |value| / lipschitz (the interpolant's gradient bound kept in the file), the
+brick's gap to the kept bricks, and where the value is clamped the far bound from the file's
+clearances (opencl/grid.py, far_bounds); beyond the samples the distance to them combined
 with the bound at the nearest sample point.
 """
 from __future__ import annotations
@@ -236,7 +237,7 @@ def load_bake(path) -> BakeScene:
 def step_bound(sampler: Sampler, lipschitz: float, points) -> np.ndarray:
     """The tracer's signed lower bound (N,) of the distance to the grid's surface at points
     (N, dim), float64 (the same rule as kernels/grid.cl with U_CONTRACT 0)."""
-    from ..opencl.grid import brick_bounds
+    from ..opencl.grid import brick_bounds, far_bound, far_bounds
 
     p = np.asarray(points, dtype=np.float64).reshape(-1, sampler.dim)
     u = (p - sampler.origin) / sampler.h
@@ -245,7 +246,9 @@ def step_bound(sampler: Sampler, lipschitz: float, points) -> np.ndarray:
     v = sampler.distance(sampler.origin + uc * sampler.h)
     nb = np.array(sampler.index.shape)
     b = np.minimum(np.floor(uc / BRICK).astype(np.int64), nb - 1)
-    d = np.maximum(np.abs(v) / lipschitz, brick_bounds(sampler)[tuple(b.T)])
+    far = far_bound(sampler.grid, far_bounds(sampler.grid), sampler.origin + uc * sampler.h)
+    far = np.where(np.abs(v) >= 0.999 * sampler.background, far, -np.inf)  # (clamped only)
+    d = np.maximum(np.maximum(np.abs(v) / lipschitz, brick_bounds(sampler)[tuple(b.T)]), far)
     beyond = np.sqrt(outside ** 2 + np.where(v > 0, d, 0.0) ** 2)
     return np.where(outside > 0, beyond, np.where(v < 0, -d, d))
 

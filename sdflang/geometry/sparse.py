@@ -19,6 +19,8 @@ Every array of the file:
 | `sides` | int8 (bricks…) | over every brick: 0 kept, -1 dropped inside, +1 dropped outside |
 | `lipschitz` | float64 | a bound of the gradient of the grid's trilinear interpolant |
 | `colors` | float16 (M, 8, …, 8, 3), optional | linear RGB material colours at the samples |
+| `inside_colors` | float16 (bricks…, 3), optional (only with `colors`) | over every brick: the linear RGB material colour at the centre of a brick dropped inside (its samples' colour); 0 for the others (unused) |
+| `clearance` | float16 (bricks… + 1), optional | at every brick corner b (0 to bricks along each axis), at origin + 8*h*b: a lower bound of the distance to the surface, abs(f)/L there, rounded down (for the tracer's steps far from the band) |
 | `meta` | str | JSON: the scene's name and sha256, params, settings (for rendering a bake; bakemeta.py) |
 """
 from __future__ import annotations
@@ -51,6 +53,8 @@ class SparseGrid:
     lipschitz: float
     colors: np.ndarray | None = None  # (M, 8, ..., 8, 3) float16
     meta: dict | None = None
+    inside_colors: np.ndarray | None = None  # (bricks..., 3) float16, only with colors
+    clearance: np.ndarray | None = None  # (bricks + 1...) float16, at the bricks' corners
 
     @property
     def dim(self) -> int:
@@ -59,8 +63,8 @@ class SparseGrid:
     @property
     def nbytes(self) -> int:
         """The memory its arrays take."""
-        return sum(a.nbytes for a in (self.coords, self.values, self.sides, self.colors)
-                   if a is not None)
+        return sum(a.nbytes for a in (self.coords, self.values, self.sides, self.colors,
+                                      self.inside_colors, self.clearance) if a is not None)
 
     def arrays(self) -> dict:
         lat = self.lattice
@@ -74,8 +78,12 @@ class SparseGrid:
                "coords": self.coords.astype(np.int32), "values": self.values.astype(np.float32),
                "sides": self.sides.astype(np.int8), "lipschitz": np.float64(self.lipschitz),
                "meta": np.array(json.dumps(self.meta or {}))}
+        if self.clearance is not None:
+            out["clearance"] = self.clearance.astype(np.float16)
         if self.colors is not None:
             out["colors"] = self.colors.astype(np.float16)
+            if self.inside_colors is not None:
+                out["inside_colors"] = self.inside_colors.astype(np.float16)
         return out
 
     def save(self, path) -> None:
@@ -188,13 +196,28 @@ def from_arrays(a: dict, name: str = "the bake") -> SparseGrid:
         colors = _get(a, "colors", name, "f", values.shape + (3,)).astype(np.float16)
         if not np.all(np.isfinite(colors)):
             raise _bad(name, "a colour is not a finite number")
+    inside = None
+    if "inside_colors" in a:
+        if colors is None:
+            raise _bad(name, "it has `inside_colors` without `colors`")
+        inside = _get(a, "inside_colors", name, "f", tuple(lat.bricks) + (3,)).astype(np.float16)
+        if not np.all(np.isfinite(inside)):
+            raise _bad(name, "an inside colour is not a finite number")
+    clearance = None
+    if "clearance" in a:
+        corners = tuple(n + 1 for n in lat.bricks)
+        clearance = _get(a, "clearance", name, "f", corners)
+        if not np.all((clearance >= 0) & (clearance <= np.finfo(np.float16).max)):  # (no NaN)
+            raise _bad(name, "a clearance is negative or not a number")
+        clearance = clearance.astype(np.float16)
     try:
         meta = json.loads(str(a.get("meta", "{}")))
     except ValueError:
         raise _bad(name, "its `meta` is not JSON") from None
     if not isinstance(meta, dict):
         raise _bad(name, "its `meta` is not a JSON object")
-    grid = SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta)
+    grid = SparseGrid(lat, band, coords.astype(np.int32), values, sides, lip, colors, meta,
+                      inside, clearance)
     # the renderer steps by it: never trust a smaller bound than the values' own (bake.py)
     from .bake import interpolant_lipschitz
 
