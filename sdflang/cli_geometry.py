@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from . import diagnostics as dg
-from .console import Console, Progress, progress_text
+from .console import Console, Phases, Progress
 from .cli import (_SceneFailed, _a_file_name, _imports, _load, _need_scene, _not_an_input,
                   _target, cli, import_path_option, parse_set)  # noqa: F401 - cli: the group
 from .opencl.program import EngineError
@@ -105,18 +105,10 @@ class reported:
 BAKE_FORMATS = (".npz", ".nvdb")  # what `bake -o` writes, by extension
 
 
-class BakeProgress(Progress):
+def BakeProgress(console) -> Progress:
     """Render's progress line (console.Progress), for a bake: `baking  42% (1.5 of 3.7 M
     samples), 3 s left`."""
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.perf_counter()
-        if self.first is None:
-            self.first = (now, done)
-        if now - self.start < self.SHOW_AFTER_S or done >= total:
-            return
-        text = progress_text(done, total, self.first, now)
-        self.console.status("baking" + text[len("rendering"):])
+    return Progress(console, "baking")
 
 
 @cli.command()
@@ -189,25 +181,6 @@ def _mesh_formats() -> str:
     return ", ".join("." + e for e in meshfiles.FORMATS)
 
 
-class _MeshProgress:
-    """The share of a mesh job done as the progress line, on a terminal once it has taken a
-    second (as console.Progress)."""
-
-    def __init__(self, console):
-        from .console import Progress
-
-        self.line = Progress(console)
-
-    def __call__(self, done: int, total: int) -> None:
-        import time
-
-        line = self.line
-        if time.perf_counter() - line.start >= line.SHOW_AFTER_S and done < total:
-            line.console.status(f"meshing {100 * done / total:3.0f}%")
-
-    def close(self) -> None:
-        self.line.close()
-
 
 @cli.command()
 @click.argument("scene", type=click.Path(dir_okay=False))
@@ -235,7 +208,7 @@ def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, d
     lat = job.lattice(bounds_text, voxel, resolution)
     field = job.field(backend, device, engine, work=expected_evaluations(lat))
     console = Console(quiet)
-    progress = _MeshProgress(console)
+    progress = Phases(console, "meshing")
     try:
         with reported():
             m = make_mesh(field, lat, progress=progress, method=method)
@@ -258,23 +231,7 @@ def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, d
 
 
 # ---------------------------------------------------------------------------- contour
-class _Phases:
-    """The progress line of a geometry job: `contouring  60%` once it has taken a second."""
 
-    SHOW_AFTER_S = 1.0
-
-    def __init__(self, console, what: str):
-        import time
-
-        self.console, self.what, self.clock = console, what, time.perf_counter
-        self.start = self.clock()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.clock() - self.start >= self.SHOW_AFTER_S and done < total:
-            self.console.status(f"{self.what} {100 * done / total:3.0f}%")
-
-    def close(self) -> None:
-        self.console.clear_line()
 
 
 def _on(field) -> str:
@@ -307,7 +264,7 @@ def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device
     lat = job.lattice(bounds_text, voxel, resolution, float32=backend != "python")
     field = job.field(backend, device, engine, work=150.0 * max(lat.cells))
     console = Console(quiet)
-    progress = _Phases(console, "contouring")
+    progress = Phases(console, "contouring")
     try:
         with reported():
             result = contours(field, lat, progress=progress)

@@ -111,8 +111,9 @@ class Progress:
 
     SHOW_AFTER_S = 1.0
 
-    def __init__(self, console: Console):
+    def __init__(self, console: Console, verb: str = "rendering"):
         self.console = console
+        self.verb = verb  # what the line says is happening: rendering, baking
         self.start = time.perf_counter()
         self.first: tuple | None = None  # (time, done) at the first tile
 
@@ -125,20 +126,39 @@ class Progress:
             self.first = (now, done)
         if now - self.start < self.SHOW_AFTER_S or done >= total:
             return
-        self.console.status(progress_text(done, total, self.first, now))
+        self.console.status(progress_text(done, total, self.first, now, self.verb))
 
     def close(self) -> None:
         self.console.clear_line()
 
 
-def progress_text(done: int, total: int, first: tuple, now: float) -> str:
+class Phases:
+    """The progress line of a job that knows only its share done (a mesh's or contour's
+    phases): `meshing  60%` on a terminal once it has taken a second, as Progress."""
+
+    SHOW_AFTER_S = Progress.SHOW_AFTER_S
+
+    def __init__(self, console: Console, verb: str):
+        self.console, self.verb = console, verb
+        self.start = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if time.perf_counter() - self.start >= self.SHOW_AFTER_S and done < total:
+            self.console.status(f"{self.verb} {100 * done / total:3.0f}%")
+
+    def close(self) -> None:
+        self.console.clear_line()
+
+
+def progress_text(done: int, total: int, first: tuple, now: float,
+                  verb: str = "rendering") -> str:
     """`rendering  42% (1.5 of 3.7 M samples), 3 s left` (no estimate before a second tile)."""
     t0, d0 = first
     left = ""
     if done > d0 and now > t0:
         secs = (now - t0) / (done - d0) * (total - done)
         left = f", {secs:.0f} s left" if secs >= 1.5 else ", 1 s left"
-    return (f"rendering {100 * done / total:3.0f}% ({_count(done, total)} samples){left}")
+    return f"{verb} {100 * done / total:3.0f}% ({_count(done, total)} samples){left}"
 
 
 def _count(done: int, total: int) -> str:

@@ -104,6 +104,20 @@ def test_the_progress_line_counts_samples_with_the_time_left_and_is_cleared(monk
     assert text.endswith("\r\x1b[K")  # the line is gone at the end
 
 
+def test_phases_show_the_share_done_after_a_second(monkeypatch):
+    """A mesh's or contour's line (console.Phases): the share only, after a second, cleared at
+    the end."""
+    tty = Tty()
+    p = console.Phases(console.Console(stream=tty), "meshing")
+    p(1, 4)  # at once: nothing yet
+    assert tty.getvalue() == ""
+    p.start -= 2
+    p(3, 4)
+    p(4, 4)  # done: no 100% line
+    p.close()
+    assert tty.getvalue() == "\rmeshing  75%\x1b[K\r\x1b[K"
+
+
 def test_progress_text():
     # 400 samples in 2 s: the 1,600 left take 8 s
     assert console.progress_text(500, 2100, (0.0, 100), 2.0) == \
