@@ -84,7 +84,8 @@ def _refuse_kind(mode: int) -> None:
 
 def _refuse_size(size: int, cap: int) -> None:
     if size > cap:
-        raise Refused(f"it is more than {size_text(cap)}, the most a scene file may have")
+        what = "a scene file" if cap == MAX_BYTES else "such a file"
+        raise Refused(f"it is more than {size_text(cap)}, the most {what} may have")
 
 
 def check_file(path: str | os.PathLike, cap: int | None = None) -> None:

@@ -184,6 +184,8 @@ class Scene:
                 or not (math.isfinite(band) and 0 < band <= MAX_BAND):
             raise dg.SdfError([dg.UsageErr(None, f"the band must be a number of cells above 0 "
                                            f"and at most {MAX_BAND:g}, not {band!r}")])
+        if not isinstance(colors, (bool, np.bool_)):
+            raise dg.SdfError([dg.UsageErr(None, f"colors is True or False, not {colors!r}")])
         box = None if bounds is None else check_box(bounds, self.dim)
         lat = job_lattice(self, box, voxel=voxel, resolution=resolution,
                           float32=backend != "python")

@@ -746,3 +746,23 @@ def test_cli_bake_refuses_an_empty_bake(capsys, tmp_path, scene_file):
     # the API gives the empty grid (a valid one: it says which side the box is on)
     grid = scene().bake(resolution=16, bounds=((5,) * 3, (6,) * 3), backend="python")
     assert len(grid.coords) == 0 and np.all(grid.sides == 1)
+
+
+def test_the_api_refuses_what_is_not_a_path_or_a_flag():
+    """load_bake(5) would read file descriptor 5; colors="yes" is not a flag."""
+    from sdflang.geometry.bakeview import load_bake
+
+    with pytest.raises(TypeError, match="takes a path"):
+        load_bake(5)
+    with pytest.raises(dg.SdfError, match="colors is True or False"):
+        scene().bake(resolution=16, bounds=BOX3, backend="python", colors="yes")
+
+
+def test_a_bake_too_big_is_refused_in_a_bakes_words(tmp_path, monkeypatch):
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
+    grid.save(tmp_path / "g.npz")
+    monkeypatch.setattr(sparse, "MAX_FILE_BYTES", 1000)
+    with pytest.raises(dg.SdfError) as e:
+        sparse.load(tmp_path / "g.npz")
+    message = e.value.diagnostics[0].message
+    assert "the most such a file may have" in message and "scene file" not in message

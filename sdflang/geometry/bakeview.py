@@ -229,7 +229,12 @@ def _check_engine(engine) -> None:
 
 def load_bake(path) -> BakeScene:
     """The bake at `path` (an .npz of `sdflang bake`), ready to evaluate and render; SdfError
-    (InputError, E002) for a file that is not one."""
+    (InputError, E002) for a file that is not one, TypeError for a `path` that is not a str or
+    os.PathLike (an int would be read as a file descriptor)."""
+    import os
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"load_bake takes a path (str or os.PathLike), not {type(path).__name__}")
     return BakeScene(load(path), str(path))
 
 
