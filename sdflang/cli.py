@@ -372,17 +372,25 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
             "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
             "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
                                 for k, v in s.param_values(params).items())}
+    write_rendered(out, r, aovs, meta, view, console, "engine")
+    if r.engine and engine == "auto":
+        prebuild.start(s, scene, device, r.engine,  # what the next render will want
+                       import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
+    return 0
+
+
+def write_rendered(out: Path, r, aovs, meta: dict, view: str, console, kind: str) -> None:
+    """Write a render's image (with its AOVs and metadata) and say so, as render does for a
+    scene and for a bake: `OUT: WxH, S s on DEVICE, ENGINE <kind>`."""
+    from . import image
+
     try:
         image.write(out, r.rgba, r.aov, aovs, {**meta, "view": view}, display=r.display)
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
     h, w = r.rgba.shape[:2]
-    on = f"{r.device}, {r.engine} engine" if r.engine else r.device
+    on = f"{r.device}, {r.engine} {kind}" if r.engine else r.device
     console.note(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}")
-    if r.engine and engine == "auto":
-        prebuild.start(s, scene, device, r.engine,  # what the next render will want
-                       import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
-    return 0
 
 
 @cli.command()

@@ -45,8 +45,8 @@ def render(path: str, out: Path, params: dict, aovs: tuple, quiet: bool, *, widt
            aa, backend, device, view, engine) -> int:
     """`sdflang render BAKE.npz`: the picture with the bake's settings (its meta) and the
     options given."""
-    from . import diagnostics as dg, image
-    from .cli import _SceneFailed
+    from . import diagnostics as dg
+    from .cli import _SceneFailed, write_rendered
     from .console import Console, Progress
     from .opencl.runtime import DeviceError
 
@@ -67,11 +67,5 @@ def render(path: str, out: Path, params: dict, aovs: tuple, quiet: bool, *, widt
             "bake_sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
             "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
             "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items()))}
-    try:
-        image.write(out, r.rgba, r.aov, aovs, {**meta, "view": view}, display=r.display)
-    except image.ImageError as e:
-        raise click.UsageError(str(e)) from None
-    h, w = r.rgba.shape[:2]
-    on = f"{r.device}, {r.engine} program" if r.engine else r.device
-    console.note(f"{out}: {w}x{h}, {r.seconds:.2f} s on {on}")
+    write_rendered(out, r, aovs, meta, view, console, "program")
     return 0

@@ -357,6 +357,18 @@ def write_arrays(path, arrays):
         np.savez(f, **arrays)
 
 
+def damaged(tmp_path, damage, colors=False):
+    """The diagnostic of loading a small bake whose arrays `damage` changed."""
+    grid = scene().bake(resolution=16, bounds=BOX3, backend="python", colors=colors)
+    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
+    damage(arrays)
+    path = tmp_path / "bad.npz"
+    write_arrays(path, arrays)
+    with pytest.raises(dg.SdfError) as e:
+        sparse.load(path)
+    return e.value.diagnostics[0]
+
+
 @pytest.mark.parametrize("damage,why", [
     (lambda a: a.update(values=a["values"][:, :4]), "`values` has the shape"),
     (lambda a: a.update(coords=a["coords"][:, :2]), "`coords` has the shape"),
@@ -379,14 +391,7 @@ def write_arrays(path, arrays):
      "colour is not a finite"),
 ])
 def test_load_refuses_a_damaged_file(tmp_path, damage, why):
-    grid = scene().bake(resolution=16, bounds=BOX3, backend="python")
-    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
-    damage(arrays)
-    path = tmp_path / "bad.npz"
-    write_arrays(path, arrays)
-    with pytest.raises(dg.SdfError) as e:
-        sparse.load(path)
-    d = e.value.diagnostics[0]
+    d = damaged(tmp_path, damage)
     assert d.code == "E002" and why in d.message and "bad.npz" in d.message
 
 
@@ -422,14 +427,7 @@ def test_load_refuses_a_zip_bomb_before_unpacking_it(tmp_path, monkeypatch):
     (lambda a: a["clearance"].__setitem__((0, 0, 0), np.nan), "negative or not a number"),
 ])
 def test_load_refuses_damaged_inside_colors_and_clearances(tmp_path, damage, why):
-    grid = scene().bake(resolution=16, bounds=BOX3, backend="python", colors=True)
-    arrays = {k: np.array(v) for k, v in grid.arrays().items()}
-    damage(arrays)
-    path = tmp_path / "bad.npz"
-    write_arrays(path, arrays)
-    with pytest.raises(dg.SdfError) as e:
-        sparse.load(path)
-    assert why in e.value.diagnostics[0].message
+    assert why in damaged(tmp_path, damage, colors=True).message
 
 
 def test_a_bake_without_inside_colors_still_loads(tmp_path):
