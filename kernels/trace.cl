@@ -265,7 +265,7 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
     VSTOREN(stp, fs); VSTOREN(inside, in); VSTOREN(lx, lx0); VSTOREN(ly, ly0);
     for (int l = 0; l < LANES; l++) {
         if (!in[l]) continue;
-        const int pix = ly0[l] * W + lx0[l];
+        const int pix = (ly0[l] - (int)U[U_ROW0]) * W + lx0[l];  // the buffer's rows from U_ROW0
         vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
         if (want_aov) {
             aov[5 * pix + 0] = fd[l];
@@ -650,7 +650,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         VSTOREN(depth, fd); VSTOREN(nz, fz); VSTOREN(inside, in);
         for (int l = 0; l < LANES; l++) {
             if (!in[l]) continue;
-            const int pix = (oy + (gy * PACKETS + k) * TY + l / TX) * W + ox + gx * TX + l % TX;
+            const int pix = (oy + (gy * PACKETS + k) * TY + l / TX - (int)U[U_ROW0]) * W + ox +
+                            gx * TX + l % TX;
             vstore4((float4)(fr[l], fg[l], fb[l], fa[l]), pix, rgba);
             if (!want_aov) continue;
             aov[5 * pix + 0] = fd[l];

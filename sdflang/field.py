@@ -81,11 +81,12 @@ class Field:
         raise NotImplementedError
 
     def trace(self, width: int, height: int, settings, progress=None,
-              aov: bool = True) -> tuple:
+              aov: bool = True, rows: tuple[int, int] | None = None) -> tuple:
         """A W x H frame of the scene with the field's params, one sample per pixel: (RGBA
         (H, W, 4) linear, the AOVs (H, W, 5): t, normal xyz, steps — or None when not `aov`
         and not made anyway). `settings`: the RenderSettings, resolved for the params;
-        `progress(done, total)` as render's."""
+        `progress(done, total)` as render's; `rows` (y0, y1): only those rows of the frame
+        (the arrays (y1 - y0, W, …)), each pixel as in the whole frame."""
         raise NotImplementedError
 
     def describe(self) -> str:
@@ -129,6 +130,15 @@ class Field:
         return self.distance(lattice_points(o, h, n)).reshape((len(o),) + (n,) * self.dim)
 
 
+def band_of(frame: tuple, rows) -> tuple:
+    """(rgba, aov) of a whole frame cut to the rows (y0, y1) (None: all of them); the oracle's
+    bands (it traces the whole frame: it is the reference, not the fast path)."""
+    if rows is None:
+        return frame
+    y0, y1 = rows
+    return tuple(None if a is None else a[y0:y1] for a in frame)
+
+
 def lattice_points(origins: np.ndarray, h: float, n: int) -> np.ndarray:
     """The points of `Field.lattice`, (M * n^dim, dim), in its order (the last axis fastest)."""
     dim = origins.shape[1]
@@ -161,11 +171,12 @@ class PythonField(Field):
                                   default_material(len(p)))
         return rgb
 
-    def trace(self, width, height, settings, progress=None, aov=True):
+    def trace(self, width, height, settings, progress=None, aov=True, rows=None):
         from .deep import run_deep
         from .oracle import trace
 
-        return run_deep(trace.render, self.scene, width, height, self.values, settings)
+        return band_of(run_deep(trace.render, self.scene, width, height, self.values, settings),
+                       rows)
 
     def describe(self) -> str:
         return "python (numpy float64 oracle)"

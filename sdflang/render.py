@@ -98,7 +98,7 @@ def frame_work(scene, width: int, height: int, params: dict, render_settings) ->
     return float(width * height * (1 + shadowed))
 
 
-def view_image(view: str, field, rgba, aov, st) -> np.ndarray:
+def view_image(view: str, field, rgba, aov, st, rows=None) -> np.ndarray:
     """A debug view (H, W, 4) made from the pixel-centre AOVs, the same for both back ends, in
     display values (written without sRGB encoding): normals as 0.5 + 0.5*n, depth as
     1 - log(1 + t)/log(1 + t_far) (t_far the farthest hit), steps as a blue-to-red heat map of
@@ -125,7 +125,9 @@ def view_image(view: str, field, rgba, aov, st) -> np.ndarray:
             from .oracle.trace import primary_rays
 
             h, w = hit.shape
-            eye, dirs = primary_rays(scene.settings, params, w, h)
+            eye, dirs = primary_rays(scene.settings, params, w, st.height if rows else h)
+            if rows:  # a band's rows of the frame's rays
+                dirs = dirs.reshape(st.height, w, 3)[rows[0]:rows[1]].reshape(-1, 3)
             p = eye + dirs[idx] * aov[..., 0].ravel()[idx, None]
             flat = out[..., :3].reshape(-1, 3)
             flat[idx] = field.color(p)
@@ -137,11 +139,12 @@ def view_image(view: str, field, rgba, aov, st) -> np.ndarray:
 
 
 def render(scene, *, width=None, height=None, aa=None, params=None, backend="opencl",
-           aov=False, device=None, progress=None, view="beauty", engine=None,
+           aov=False, device=None, progress=None, view="beauty", engine=None, rows=None,
            **settings) -> Rendered:
     """Render `scene`; returns linear RGBA (and the AOVs when `aov`), or a debug `view`.
     `settings` override the scene's render settings (settings.RenderSettings; SdfError for an
-    unknown one or a bad value); `engine` (OpenCL only): auto, compiled or tape."""
+    unknown one or a bad value); `engine` (OpenCL only): auto, compiled or tape; `rows`
+    (y0, y1): only those rows of the image (render_field)."""
     from .field import field_of
     from .scene import BACKENDS
 
@@ -154,22 +157,34 @@ def render(scene, *, width=None, height=None, aa=None, params=None, backend="ope
                          aa=aa if view == "beauty" else 1, **settings)
     work = frame_work(scene, st.width * st.aa, st.height * st.aa, values, st)
     field = field_of(scene, values, backend, device, engine, work=work, frames=True)
-    return render_field(field, st, aov=aov, progress=progress, view=view)
+    return render_field(field, st, aov=aov, progress=progress, view=view, rows=rows)
 
 
-def render_field(field, st, aov: bool = False, progress=None, view: str = "beauty") -> Rendered:
+def render_field(field, st, aov: bool = False, progress=None, view: str = "beauty",
+                 rows: tuple[int, int] | None = None) -> Rendered:
     """Render the scene of `field` (field.Field) with its params and the resolved render
-    settings `st`: what `render` does once it has the field."""
+    settings `st`: what `render` does once it has the field. `rows` (y0, y1): only the image's
+    rows y0 <= y < y1 (a band: Rendered.rgba is (y1 - y0, W, 4)), each pixel the same as in
+    the whole image — a frame cut in bands and put together is the frame (cluster.py). Debug
+    views other than the depth view (whose scale is the frame's farthest hit) allow bands."""
+    h0 = st.height
+    if rows is not None:
+        rows = (int(rows[0]), int(rows[1]))
+        if not 0 <= rows[0] < rows[1] <= h0:
+            raise ValueError(f"rows {rows[0]}..{rows[1]} are not a band of an image {h0} high")
+        if view == "depth":
+            raise ValueError("the depth view is scaled by the whole frame: it has no bands")
     if view != "beauty":
-        r = render_field(field, st, aov=True, progress=progress)
-        img = view_image(view, field, r.rgba, r.aov, r.settings)
+        r = render_field(field, st, aov=True, progress=progress, rows=rows)
+        img = view_image(view, field, r.rgba, r.aov, r.settings, rows=rows)
         return Rendered(img, r.aov if aov else None, r.seconds, r.device, r.settings, True,
                         r.engine)
     w, h, n = st.width, st.height, st.aa
+    band = None if rows is None else (rows[0] * n, rows[1] * n)
     t0 = time.perf_counter()
-    rgba, aovs = field.trace(w * n, h * n, st, progress, aov=aov and n == 1)
+    rgba, aovs = field.trace(w * n, h * n, st, progress, aov=aov and n == 1, rows=band)
     if n > 1 and aov:
-        _, aovs = field.trace(w, h, st)
+        _, aovs = field.trace(w, h, st, rows=rows)
     rgba = _downsample(rgba, n)  # a fresh array (or the frame's own): changed in place
     exposure, tonemap = st.exposure, st.tonemap
     if exposure != 1.0 or tonemap != "none":  # else the image is already final

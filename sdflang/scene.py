@@ -258,6 +258,41 @@ class Scene:
                          work=expected_evaluations(lat))
         return mesh(field, lat, progress=progress, method=method)
 
+    def with_camera(self, eye=None, target=None, up=None, fov=None) -> "Scene":
+        """The same scene seen through another camera: each of `eye`, `target`, `up` (3
+        numbers) and `fov` (degrees, 0 < fov < 180) that is given replaces the scene's. Nothing
+        is compiled again (the camera is a uniform of the program: the copy shares the
+        scene's programs and tape). SdfError (usage) for a value that makes no camera: not
+        finite, eye at the target, up along the view."""
+        import dataclasses
+
+        cam = dict(self.settings.camera)
+        for name, v in (("eye", eye), ("target", target), ("up", up)):
+            if v is None:
+                continue
+            a = np.asarray(v, dtype=np.float64).ravel()
+            if a.shape != (3,) or not np.all(np.isfinite(a)) or float32.problem(a.tolist()):
+                raise dg.SdfError([dg.UsageErr(None, f"the camera's {name} is 3 finite "
+                                               f"numbers, not {v!r}")])
+            cam[name] = tuple(float(x) for x in a)
+        if fov is not None:
+            f = float(fov)
+            if not (0.0 < f < 180.0):
+                raise dg.SdfError([dg.UsageErr(None, f"the camera's fov is above 0 and below "
+                                               f"180 degrees, not {fov!r}")])
+            cam["fov"] = f
+        new = dataclasses.replace(self, settings=dataclasses.replace(self.settings, camera=cam))
+        from .shading import camera_basis
+
+        with np.errstate(invalid="ignore", divide="ignore"):
+            basis = camera_basis(new.settings, self.param_values())
+        if not all(np.all(np.isfinite(b)) for b in basis):
+            raise dg.SdfError([dg.UsageErr(None, "the camera's eye is at its target, or its up "
+                                           "is along the view: no picture")])
+        # what was derived from the shapes (programs' text, tape, sizes) holds for the copy
+        new.__dict__.update({k: v for k, v in self.__dict__.items() if k.startswith("_")})
+        return new
+
     def opencl_source(self) -> str:
         """The scene as one self-contained OpenCL C file (what `sdflang compile` writes): the
         library, this scene's functions, the tracer and the kernels, with a header saying how a

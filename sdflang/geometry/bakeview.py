@@ -292,11 +292,13 @@ class BakeField(Field):
     def _color(self, p):
         return self.scene.sampler.color(p)
 
-    def trace(self, width, height, settings, progress=None, aov=True):
+    def trace(self, width, height, settings, progress=None, aov=True, rows=None):
         from ..deep import run_deep
+        from ..field import band_of
         from ..oracle import trace
 
-        return run_deep(trace.render, self.scene, width, height, {}, settings, _Traced(self))
+        return band_of(run_deep(trace.render, self.scene, width, height, {}, settings,
+                                _Traced(self)), rows)
 
     def describe(self) -> str:
         return "python (numpy float64 oracle)"

@@ -36,8 +36,8 @@ class ProgramField(Field):
         self.evaluations += len(o) * n ** self.dim
         return self.program.lattice(o, h, n)
 
-    def trace(self, width, height, settings, progress=None, aov=True):
-        frame = self.program.render(width, height, settings, progress, aov)
+    def trace(self, width, height, settings, progress=None, aov=True, rows=None):
+        frame = self.program.render(width, height, settings, progress, aov, rows=rows)
         return frame.rgba, frame.aov
 
     def describe(self) -> str:

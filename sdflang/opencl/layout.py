@@ -84,6 +84,8 @@ FRAME_PART = (
     ("FLOOR", 1, "1: shadow rays take the one plane's steps in one go"),
     ("MARCH", 1, "march (0 sphere tracing, 1 fixed steps with bisection)"),
     ("STEP", 1, "the fixed march's step"),
+    ("ROW0", 1, "the image row the pixel buffers start at (0; a band of a frame rendered "
+                "alone, as a cluster's tile: its first row)"),
 )
 FIELDS: dict[str, Field] = _fields((("field", FIELD_PART), ("frame", FRAME_PART)))
 HEADER_SIZE = max(f.at + f.size for f in FIELDS.values())

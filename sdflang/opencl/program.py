@@ -322,12 +322,13 @@ def frame_values(scene, params: dict, render) -> dict:
     return out
 
 
-def uniforms(scene, params: dict, render, engine: str = "compiled") -> np.ndarray:
+def uniforms(scene, params: dict, render, engine: str = "compiled", row0: int = 0) -> np.ndarray:
     """The whole uniform buffer U (float32) of a render: both parts (layout.py), U_CONTRACT 0
     (the tracer's tighter bounds outside groups' boxes). `render`: the scene's RenderSettings,
-    resolved for `params`."""
+    resolved for `params`; `row0`: the image row the pixel buffers start at (a band)."""
     values, slots = field_values(scene, params, engine)
-    return pack({**values, "CONTRACT": (0.0,), **frame_values(scene, params, render)}, slots)
+    return pack({**values, "CONTRACT": (0.0,), **frame_values(scene, params, render),
+                 "ROW0": (float(row0),)}, slots)
 
 
 def escape_values(scene) -> dict[str, tuple]:

@@ -44,12 +44,17 @@ class SceneProgram:
 
     def __init__(self, scene, values: dict, device: str | None = None,
                  engine: str | None = None, work: float | None = None,
-                 lanes: int | None = None, frames: bool = True):
+                 lanes: int | None = None, frames: bool = True, queue=None):
         self.scene = scene
         self.values = values
         self.rt = runtime.get_runtime(device)
         self.engine = engine_for(scene, engine, work=work, frames=frames)
         self.lanes = lanes or self.rt.lanes
+        # the command queue its launches go to: the runtime's, or (a build in the background
+        # beside renders on another engine: live.Engines) its own, so that a kernel's first
+        # launch, when PoCL makes its machine code, does not hold up the other's frames
+        self.queue = queue if queue is not None else self.rt.queue
+        self._buffers = None if queue is None else {}  # its own pixel buffers then
         # the kernels of the whole program (True) and those the field's kernels run in (False:
         # the field program's, or the whole program's)
         self._kernels = {}
@@ -116,13 +121,13 @@ class SceneProgram:
         k = self.build(frames=name == "render")[name]
         k.set_args(*args)
         self.rt.first_launch(k, len(gsize))
-        return cl.enqueue_nd_range_kernel(self.rt.queue, k, gsize,
+        return cl.enqueue_nd_range_kernel(self.queue, k, gsize,
                                           runtime.LOCAL_SIZE[:len(gsize)])
 
     def _finish(self, out: np.ndarray, obuf) -> np.ndarray:
         cl = runtime._cl()
-        cl.enqueue_copy(self.rt.queue, out, obuf)
-        self.rt.queue.finish()
+        cl.enqueue_copy(self.queue, out, obuf)
+        self.queue.finish()
         self.rt.record()
         return out
 
@@ -166,40 +171,59 @@ class SceneProgram:
         obuf = cl.Buffer(self.rt.ctx, mf.WRITE_ONLY | mf.USE_HOST_PTR, hostbuf=out)
         self.launch("eval_lattice", (m,), *bufs, obuf, self.field_u, self.tape,
                     np.float32(h), np.int32(n), np.int32(m))
-        mapped, _ = cl.enqueue_map_buffer(self.rt.queue, obuf, cl.map_flags.READ, 0, shape,
+        mapped, _ = cl.enqueue_map_buffer(self.queue, obuf, cl.map_flags.READ, 0, shape,
                                           out.dtype)
         del mapped  # (unmapped: out holds the values)
-        self.rt.queue.finish()
+        self.queue.finish()
         self.rt.record()
         return out
 
     # ------------------------------------------------------------------ the frame
+    def _buffer(self, role: str, nbytes: int):
+        """A pixel buffer: the runtime's shared one (Runtime.buffer), or on a program with its
+        own queue its own (renders on two queues at once never share one)."""
+        if self._buffers is None:
+            return self.rt.buffer(role, nbytes)
+        buf = self._buffers.get(role)
+        if buf is None or buf.size != nbytes:
+            cl = runtime._cl()
+            buf = self._buffers[role] = cl.Buffer(self.rt.ctx, cl.mem_flags.READ_WRITE, nbytes)
+        return buf
+
     def render(self, width: int, height: int, render_settings, progress=None,
-               aov: bool = True) -> Frame:
+               aov: bool = True, rows: tuple[int, int] | None = None) -> Frame:
         """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is
         called with pixel counts after each tile, and `progress.building(text)`, where it
         exists, before a build this machine has not made before. Ctrl-C stops between tiles
         (KeyboardInterrupt propagates). Without `aov` the AOVs are not written (Frame.aov is
         None). `render_settings`: the RenderSettings (one that depends on a param takes its
-        value for the program's params)."""
+        value for the program's params). `rows` (y0, y1): only the frame's rows y0 <= y < y1,
+        the same pixels as in the whole frame (Frame.rgba is then (y1 - y0, W, 4)): a pixel's
+        packet-mates are part of its march, so the band is traced from the row of a work-item
+        of the whole frame at or above y0, and cut."""
         cl = runtime._cl()
-        rt = self.rt
         self.build(announce=getattr(progress, "building", None))
         render_settings = render_settings.resolved(self.values)
-        ubuf = self._const(uniforms(self.scene, self.values, render_settings, self.engine))
-        rgba = np.empty((height, width, 4), dtype=np.float32)
-        aovs = np.empty((height, width, 5) if aov else (1, 1, 5), dtype=np.float32)
-        rbuf = rt.buffer("rgba", rgba.nbytes)
-        abuf = rt.buffer("aov", aovs.nbytes)
         tx, ty, packets = PACKET_SHAPES[self.lanes]
         rows_step = ty * packets
+        top, y1 = (0, height) if rows is None else (int(rows[0]), int(rows[1]))
+        if not 0 <= top < y1 <= height:
+            raise ValueError(f"rows {top}..{y1} are not a band of a frame {height} high")
+        y0 = top - top % rows_step  # the whole frame's work-items' rows
+        band = y1 - y0
+        ubuf = self._const(uniforms(self.scene, self.values, render_settings, self.engine,
+                                    row0=y0))
+        rgba = np.empty((band, width, 4), dtype=np.float32)
+        aovs = np.empty((band, width, 5) if aov else (1, 1, 5), dtype=np.float32)
+        rbuf = self._buffer("rgba", rgba.nbytes)
+        abuf = self._buffer("aov", aovs.nbytes)
 
         def whole(pixels):  # rows for about this many pixels, in whole work-items
             return max(rows_step, -(-max(1, pixels // width) // rows_step) * rows_step)
 
-        first, rows = min(whole(runtime.FIRST_TILE_PIXELS), height), whole(runtime.TILE_PIXELS)
-        tiles = [(0, 0, width, first)] + [(0, y, width, min(rows, height - y))
-                                          for y in range(first, height, rows)]
+        first, step = min(whole(runtime.FIRST_TILE_PIXELS), band), whole(runtime.TILE_PIXELS)
+        tiles = [(0, y0, width, first)] + [(0, y, width, min(step, y1 - y))
+                                           for y in range(y0 + first, y1, step)]
         t0 = time.perf_counter()
         pending: list = []
         done = 0
@@ -224,14 +248,16 @@ class SceneProgram:
                     launch(tiles[i + runtime.IN_FLIGHT])
                 if progress is not None:
                     done += tiles[i][2] * tiles[i][3]
-                    progress(done, width * height)
+                    progress(done, width * band)
         finally:
-            rt.queue.finish()
-        cl.enqueue_copy(rt.queue, rgba, rbuf)
+            self.queue.finish()
+        cl.enqueue_copy(self.queue, rgba, rbuf)
         if aov:
-            cl.enqueue_copy(rt.queue, aovs, abuf)
-        rt.queue.finish()
-        rt.record()
+            cl.enqueue_copy(self.queue, aovs, abuf)
+        self.queue.finish()
+        self.rt.record()
+        if y0 < top:
+            rgba, aovs = rgba[top - y0:], aovs[top - y0:] if aov else aovs
         return Frame(rgba, aovs if aov else None, time.perf_counter() - t0, first_tile or 0.0,
                      self.engine)
 
