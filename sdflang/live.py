@@ -12,6 +12,10 @@ or camera renders on whichever engine is current, with nothing rebuilt.
 
 One background build runs at a time in a process (BUILD_LOCK: each is a compiler on a core);
 a build asked for by Engines that were closed meanwhile (the scene edited again) is skipped.
+A build waits for the first tape frame (at most FIRST_FRAME_WAIT_S): PoCL makes the machine
+code of one program at a time, so a build begun first would hold up the process's first tape
+frame (the tape's own code, from its cached binary, made at its first launch) by the 2–5 s
+the build takes.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from .opencl.program import (TooDeep, compiled_is_built, engine_for, scene_tape,
                              small_enough, source_of)
 
 BUILD_LOCK = threading.Lock()
+FIRST_FRAME_WAIT_S = 30.0
 
 
 class Engines:
@@ -39,6 +44,7 @@ class Engines:
         self.build_error: str | None = None  # why the background build failed, if it did
         self._closed = False
         self._compiled = threading.Event()  # set when the compiled program is ready
+        self._framed = threading.Event()  # set when a frame has been rendered
         self._thread: threading.Thread | None = None
         if self.requested != "auto":
             self._engine = engine_for(scene, self.requested)  # EngineError for a bad one
@@ -94,6 +100,7 @@ class Engines:
         from .opencl import runtime
         from .opencl.scene_program import SceneProgram
 
+        self._framed.wait(FIRST_FRAME_WAIT_S)
         with BUILD_LOCK:
             if self._closed:
                 return
@@ -132,5 +139,8 @@ class Engines:
         values = s.param_values(params)
         st = merged_settings(s, values, aa=settings.pop("aa", None) if view == "beauty" else 1,
                              **settings)
-        return render_field(self.field(values, s), st, aov=aov, progress=progress, view=view,
-                            rows=rows)
+        try:
+            return render_field(self.field(values, s), st, aov=aov, progress=progress,
+                                view=view, rows=rows)
+        finally:
+            self._framed.set()
