@@ -29,7 +29,15 @@ class Terminated(BaseException):
         return signal.Signals(self.signum).name
 
 
-_held = {"depth": 0, "pending": None}  # held() blocks open; the stop that waits for them
+# held() blocks open; the stop that waits for them; the last stop raised
+_held = {"depth": 0, "pending": None, "last": None}
+
+
+def last_stop() -> BaseException | None:
+    """The stop (KeyboardInterrupt, Terminated) the handlers raised last: for code whose
+    caller swallows it (watchfiles' watcher, which turns any error a signal handler raises into
+    a KeyboardInterrupt of its own)."""
+    return _held["last"]
 
 
 @contextmanager
@@ -47,6 +55,7 @@ def held():
 
 
 def _stop(stop: BaseException):
+    _held["last"] = stop
     if _held["depth"]:
         _held["pending"] = stop
         return
