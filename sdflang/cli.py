@@ -338,13 +338,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     for a in aovs:
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
-    _a_file_name(output)
-    out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
-    _not_an_input(out, [(scene, "the scene")])
-    try:
-        image.check_target(out, aovs)
-    except image.ImageError as e:
-        raise click.UsageError(str(e)) from None
+    out = image_target(scene, output, aovs)
     if cli_bake.is_bake(scene):  # a bake: its own settings, no params (cli_bake.py)
         return cli_bake.render(scene, out, params, aovs, quiet, width=width, height=height,
                                aa=aa, backend=backend, device=device, view=view, engine=engine)
@@ -367,16 +361,36 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         raise click.UsageError(str(e)) from None
     finally:
         progress.close()
-    meta = {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
-            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
-            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
-            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
-                                for k, v in s.param_values(params).items())}
-    write_rendered(out, r, aovs, meta, view, console, "engine")
+    write_rendered(out, r, aovs, render_meta(scene, s, r, params), view, console, "engine")
     if r.engine and engine == "auto":
         prebuild.start(s, scene, device, r.engine,  # what the next render will want
                        import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
     return 0
+
+
+def image_target(scene: str, output: str | None, aovs: tuple = ()) -> Path:
+    """`-o OUTPUT` of a command that writes SCENE's image (default: SCENE's stem + .png in the
+    working directory), checked before any work is done: usage errors."""
+    from . import image
+
+    _a_file_name(output)
+    out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
+    _not_an_input(out, [(scene, "the scene")])
+    try:
+        image.check_target(out, aovs)
+    except image.ImageError as e:
+        raise click.UsageError(str(e)) from None
+    return out
+
+
+def render_meta(scene: str, s, r, params: dict) -> dict:
+    """The metadata of the image of a render `r` of the loaded scene `s` (the file `scene`)
+    with the `--set` values `params`."""
+    return {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
+            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
+            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
+            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
+                                for k, v in s.param_values(params).items())}
 
 
 def write_rendered(out: Path, r, aovs, meta: dict, view: str, console, kind: str) -> None:
@@ -470,8 +484,9 @@ def cache_dir_cmd():
 
 
 from . import cli_geometry  # noqa: E402 - registers mesh, contour and bake
+from . import cli_watch  # noqa: E402 - registers watch
 
-del cli_geometry
+del cli_geometry, cli_watch
 
 
 def _save_npy(tmp: str, arr) -> None:
