@@ -473,6 +473,10 @@ from . import cli_geometry  # noqa: E402 - registers mesh, contour and bake
 
 del cli_geometry
 
+from . import cli_serve  # noqa: E402 - registers serve
+
+del cli_serve
+
 
 def _save_npy(tmp: str, arr) -> None:
     with open(tmp, "wb") as f:
