@@ -315,6 +315,9 @@ class Preview:
         resp.headers.setdefault("Referrer-Policy", "no-referrer")
         return resp
 
+    async def no_icon(self, request):
+        return web.Response(status=204)
+
     async def page(self, request):
         return await self.static_file("index.html")
 
@@ -454,6 +457,7 @@ class Preview:
         app.router.add_get("/static/{name}", self.static)
         app.router.add_get("/files/{path:.*}", self.files)
         app.router.add_get("/ws", self.websocket)
+        app.router.add_get("/favicon.ico", self.no_icon)
         return app
 
     async def start(self) -> int:
