@@ -97,7 +97,8 @@ def _params(given, params: dict, mid, notes: list) -> dict:
         info = params.get(name)
         if info is None:
             hint = dg.similar(name, params)
-            more = f" (did you mean `{hint}`?)" if hint else ""
+            known = ", ".join(f"`{n}`" for n in params) or "none"
+            more = f" (did you mean `{hint}`?)" if hint else f" (its params are: {known})"
             raise ProtocolError(f"the scene has no param `{dg.printable(name[:80])}`{more}", mid)
         vals = raw if isinstance(raw, list) else [raw]
         kind = "a number" if info.dim == 1 else f"a list of {info.dim} numbers"
