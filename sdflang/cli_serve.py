@@ -59,8 +59,10 @@ def serve(scene, port, host, sets, device, engine):
                 raise _SceneFailed(e.diagnostics) from None
         for d in preview.state.diagnostics:
             console.write(d["text"])
-        where = "" if host in ("127.0.0.1", "localhost", "::1") else f" (listening on {host})"
-        console.write(f"serving {scene} at {preview.url}{where}")
+        if host not in ("127.0.0.1", "localhost", "::1"):
+            console.write(f"sdflang: warning: listening on {host}: the scene and its folder's "
+                          f".sdf files can be read from other machines")
+        console.write(f"serving {scene} at {preview.url}")
         try:
             await asyncio.Event().wait()  # until Ctrl-C
         finally:

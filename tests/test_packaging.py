@@ -36,6 +36,12 @@ def test_wheel_contains_grammar_and_kernels(wheel):
     assert "sdflang/cli.py" in names
 
 
+def test_wheel_contains_the_preview_page(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    for name in ("index.html", "app.js", "style.css"):  # sdflang serve's page (docs/serve.md)
+        assert f"sdflang/serve/page/{name}" in names
+
+
 def test_installed_wheel_checks_an_example_from_elsewhere(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)

@@ -345,3 +345,31 @@ def test_the_command_line(tmp_path, device):
     finally:
         proc.terminate()
         proc.wait(20)
+
+
+def test_an_edit_of_an_import_reaches_the_page(tmp_path, device):
+    (tmp_path / "lib").mkdir()
+    part = tmp_path / "lib" / "part.sdf"
+    part.write_text("def knob(s) = sphere(s);\n")
+    scene = tmp_path / "main.sdf"
+    scene.write_text('import "lib/part.sdf";\nrender(width = 32, height = 18);\nknob(1);\n')
+    run = Running(scene)
+
+    async def body(s, first):
+        assert first["ok"]
+        before = await s.frame(1)
+        part.write_text("def knob(s) = box(s);\n")
+        edited = await s.next(20)
+        after = await s.frame(2)
+        part.write_text("def knob(s) = box(s;\n")
+        bad = await s.next(20)
+        return before, edited, after, bad
+
+    try:
+        before, edited, after, bad = talk(run, body)
+    finally:
+        run.close()
+    assert edited["type"] == "scene" and edited["ok"]
+    assert not np.array_equal(before["image"], after["image"])
+    assert not bad["ok"] and bad["diagnostics"][0]["line"] is None  # not in main.sdf's text
+    assert "part.sdf:1:" in bad["diagnostics"][0]["text"]

@@ -129,7 +129,6 @@ class Preview:
         self.reloads = 0
         self._runner: web.AppRunner | None = None
         self._watch_task: asyncio.Task | None = None
-        self._watch_stop: asyncio.Event | None = None
         self._watched_dirs: tuple = ()
 
     # ------------------------------------------------------------------ loading (worker)
@@ -428,16 +427,15 @@ class Preview:
         while True:
             dirs = self._dirs()
             self._watched_dirs = dirs
-            self._watch_stop = asyncio.Event()
             if not dirs:  # the scene's folder itself is gone: look again later
                 await asyncio.sleep(0.5)
                 continue
             watched = {str(f) for f in self._files()}
             try:
                 async for changes in watchfiles.awatch(
-                        *dirs, stop_event=self._watch_stop, debounce=WATCH_DEBOUNCE_MS,
-                        step=20, recursive=False, watch_filter=None):
-                    if not any(str(Path(p).resolve()) in watched or p in watched
+                        *dirs, debounce=WATCH_DEBOUNCE_MS, step=20, recursive=False,
+                        watch_filter=None):
+                    if not any(p in watched or str(Path(p).resolve()) in watched
                                for _, p in changes):
                         continue
                     if await loop.run_in_executor(self.pool, self.load):
@@ -445,10 +443,13 @@ class Preview:
                     if self._dirs() != dirs:
                         break  # the imports moved: watch their folders
                     watched = {str(f) for f in self._files()}
-            except (OSError, RuntimeError):  # a folder went away under the watcher
+            except asyncio.CancelledError:
+                raise
+            except Exception:  # noqa: BLE001 - a folder went away under the watcher: again
                 await asyncio.sleep(0.5)
-                if await loop.run_in_executor(self.pool, self.load):
-                    await self.broadcast_scene()
+                with contextlib.suppress(Exception):
+                    if await loop.run_in_executor(self.pool, self.load):
+                        await self.broadcast_scene()
 
     # ------------------------------------------------------------------ running
     def app(self) -> web.Application:

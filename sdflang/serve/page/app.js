@@ -222,6 +222,7 @@
       const div = document.createElement("div");
       div.className = "diagnostic";
       if (d.line !== null) div.dataset.line = String(d.line);
+      if (d.file) div.dataset.file = d.file;
       div.textContent = d.text;
       div.addEventListener("click", () => {
         const line = document.querySelector(`#source .line[data-line="${d.line}"]`);
