@@ -76,9 +76,9 @@
 
   // a change: a new version, its preview asked for at the next animation frame (one request
   // per frame of the screen however many input events come)
-  function changed() {
+  function changed(byInput = true) {
     version += 1;
-    inputTime.set(version, performance.now());
+    if (byInput) inputTime.set(version, performance.now()); // what lastLatencyMs measures
     if (inputTime.size > 200) inputTime.delete(inputTime.keys().next().value);
     if (!rafQueued) {
       rafQueued = true;
@@ -193,7 +193,7 @@
     $("hint").textContent = msg.flat ? "a flat 2D view has no camera to move"
       : "left-drag: orbit · right- or shift-drag: pan · wheel: zoom";
     $("reset-camera").disabled = !!msg.flat;
-    if (msg.ok || first) changed();
+    if (msg.ok || first) changed(false);
   }
 
   function showSource(msg) {
