@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENE = """\
 param r = 1 in 0.5 .. 1.5;
 param tint = (0.9, 0.4, 0.2);
-camera(eye = (0, 1.5, 5), target = (0, 0, 0));
+param cx = 0 in -2 .. 2;
+camera(eye = (cx, 1.5, 5), target = (0, 0, 0));
 render(width = 64, height = 36);
 color(tint) sphere(r);
 translate(1.6, 0, 0) box(0.5);
@@ -137,15 +138,16 @@ def test_frames_over_the_websocket(served):
         assert scene["ok"] and scene["dim"] == 3 and scene["diagnostics"] == []
         assert scene["file"] == "scene.sdf" and "sphere(r)" in scene["source"]
         assert [(p["name"], p["lo"], p["hi"], p["dim"]) for p in scene["params"]] == \
-            [("r", [0.5], [1.5], 1), ("tint", None, None, 3)]
+            [("r", [0.5], [1.5], 1), ("tint", None, None, 3), ("cx", [-2], [2], 1)]
         assert scene["camera"]["eye"] == [0, 1.5, 5] and scene["camera"]["fov"] == 45
         quick = await s.frame(1, {"r": 1.0}, quality="preview")
         full = await s.frame(2, {"r": 1.0})
         bigger = await s.frame(3, {"r": 1.4})
         turned = await s.frame(4, {"r": 1.0}, camera={"eye": [4, 1, 3]})
-        return quick, full, bigger, turned
+        moved = await s.frame(5, {"r": 1.0, "cx": 1.5})  # a param of the scene's camera
+        return quick, full, bigger, turned, moved
 
-    quick, full, bigger, turned = talk(served, body)
+    quick, full, bigger, turned, moved = talk(served, body)
     assert (quick["width"], quick["height"]) == (16, 9) and quick["image"].shape == (9, 16, 3)
     assert (full["width"], full["height"], full["quality"]) == (64, 36, "full")
     assert full["image"].shape == (36, 64, 3) and full["engine"] == "tape" and full["id"] == 2
@@ -155,6 +157,8 @@ def test_frames_over_the_websocket(served):
     assert np.abs(bigger["image"].astype(int) - full["image"]).max() > 50  # a param: new pixels
     assert not np.array_equal(turned["image"], full["image"])  # another camera
     assert turned["camera"]["eye"] == [4, 1, 3] and turned["camera"]["target"] == [0, 0, 0]
+    assert moved["camera"]["eye"] == [1.5, 1.5, 5] and full["camera"]["eye"] == [0, 1.5, 5]
+    assert not np.array_equal(moved["image"], full["image"])
 
 
 def test_bad_messages_are_answered_and_the_connection_lives_on(served):
@@ -197,7 +201,7 @@ def test_bad_messages_are_answered_and_the_connection_lives_on(served):
     assert all(m["type"] == "error" and m["text"] for m in said), said
     texts = [m["text"] for m in said]
     assert "not a JSON message" in texts[0] and "unknown message type" in texts[2]
-    assert "its params are: `r`, `tint`" in texts[6] and "`r` is a number" in texts[7]
+    assert "its params are: `r`, `tint`, `cx`" in texts[6] and "`r` is a number" in texts[7]
     assert "a list of 3 numbers" in texts[9] and "NaN" in texts[10] and "finite" in texts[11]
     assert said[-2]["id"] == 7 and "no picture" in texts[-2] and said[-1]["id"] == 8
     assert frame["id"] == 9 and frame["image"].shape == (36, 64, 3)
@@ -310,7 +314,7 @@ def test_edits_on_disk_reach_the_page(tmp_path, device):
     assert not np.array_equal(before["image"], after["image"])
     assert bad["type"] == "scene" and not bad["ok"] and bad["diagnostics"]
     d = bad["diagnostics"][0]
-    assert d["line"] == 6 and d["col"] >= 1 and d["text"].startswith("live.sdf:6:")
+    assert d["line"] == 7 and d["col"] >= 1 and d["text"].startswith("live.sdf:7:")
     assert "box(0.5 +);" in bad["source"] and bad["params"]  # the last good params
     assert np.array_equal(kept["image"], after["image"])
     assert gone["type"] == "scene" and gone["gone"] and not gone["ok"]

@@ -45,7 +45,8 @@ def _number(x) -> bool:
 
 
 def _fmt(v) -> str:
-    return ", ".join(f"{x:g}" for x in v)
+    text = ", ".join(f"{x:g}" for x in v)
+    return text if len(v) == 1 else f"({text})"
 
 
 def parse(text, params: dict) -> Request:
