@@ -488,6 +488,10 @@ from . import cli_watch  # noqa: E402 - registers watch
 
 del cli_geometry, cli_watch
 
+from . import cli_serve  # noqa: E402 - registers serve
+
+del cli_serve
+
 
 def _save_npy(tmp: str, arr) -> None:
     with open(tmp, "wb") as f:
