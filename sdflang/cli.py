@@ -322,13 +322,25 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
+@click.option("--frames", type=click.IntRange(1, 100_000), metavar="N",
+              help="an animation of N frames (with --animate): -o out_####.png (the #s are "
+              "the frame number), out.png (out_0000.png…), out.mp4, out.gif or out.webp  "
+              "[default: SCENE's stem + _0000.png…]")
+@click.option("--animate", "animates", multiple=True, metavar="NAME=FROM..TO",
+              help="a param that goes from FROM (frame 0) to TO (the last frame); a vector as "
+              "1,2,3..4,5,6; repeatable")
+@click.option("--ease", is_flag=True, help="animate by a smoothstep (slow in, slow out), not "
+              "linearly")
+@click.option("--fps", type=click.FloatRange(0, 1000, min_open=True), metavar="F",
+              help="frames per second of a video or animated image  [default: 24]")
 @click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
               help="nothing on stderr but errors and warnings")
 @import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
-           quiet):
-    """Render SCENE to an image. SCENE may be a bake (BAKE.npz, from `sdflang bake`): its
-    grid is rendered with the settings it was baked with."""
+           frames, animates, ease, fps, quiet):
+    """Render SCENE to an image, or with --frames and --animate to frames or a video
+    (docs/animation.md). SCENE may be a bake (BAKE.npz, from `sdflang bake`): its grid is
+    rendered with the settings it was baked with."""
     from . import image
     from .render import render as do_render
 
@@ -339,6 +351,14 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
     _a_file_name(output)
+    if frames is not None or animates or ease or fps is not None or \
+            Path(output or "").suffix.lower() in (".mp4", ".gif", ".webp"):
+        from . import cli_animate
+
+        return cli_animate.render(scene, output, frames, animates, ease, fps, params, aovs,
+                                  width=width, height=height, aa=aa, backend=backend,
+                                  device=device, view=view, engine=engine, quiet=quiet,
+                                  scene_meta=render_meta)
     out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
     _not_an_input(out, [(scene, "the scene")])
     try:
@@ -367,16 +387,21 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         raise click.UsageError(str(e)) from None
     finally:
         progress.close()
-    meta = {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
-            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
-            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
-            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
-                                for k, v in s.param_values(params).items())}
-    write_rendered(out, r, aovs, meta, view, console, "engine")
+    write_rendered(out, r, aovs, render_meta(scene, s, r, params), view, console, "engine")
     if r.engine and engine == "auto":
         prebuild.start(s, scene, device, r.engine,  # what the next render will want
                        import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
     return 0
+
+
+def render_meta(scene: str, s, r, params) -> dict:
+    """The metadata of a rendered image (`r`: render.Rendered or animation.Frame) of the scene
+    `s` read from `scene` with `params`: the same for a frame of an animation."""
+    return {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
+            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
+            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
+            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
+                                for k, v in s.param_values(params).items())}
 
 
 def write_rendered(out: Path, r, aovs, meta: dict, view: str, console, kind: str) -> None:

@@ -158,6 +158,36 @@ class Scene:
         return render(self, width=width, height=height, aa=aa, params=params, backend=backend,
                       device=device, engine=engine, **settings).rgba
 
+    def render_frames(self, frames: int, animate, ease: bool = False,
+                      params: dict | None = None, width: int | None = None,
+                      height: int | None = None, aa: int | None = None,
+                      engine: str | None = None, device: str | None = None,
+                      backend: str = "opencl", **settings):
+        """Yield the frames of an animation (docs/animation.md): `frames` of them, each an
+        `animation.Frame` (`.index`, `.params` — the values it was rendered with, `.rgba` —
+        (H, W, 4) linear RGB and coverage as `render` returns it, `.engine`, `.seconds`).
+
+        `animate` maps param names to (FROM, TO) — numbers, or sequences for a vector param —
+        (or is a list of `"NAME=FROM..TO"` strings, as on the command line); frame k of N has
+        t = k/(N-1) (t = 0 for one frame), linear from FROM to TO, or the smoothstep 3t²-2t³
+        with `ease`. A param the camera uses animates the camera. `params` sets other params;
+        the other arguments are those of `render`. On OpenCL, `engine` auto (the default)
+        renders the first frames on the tape at once while the scene's compiled program is
+        built beside them, and the frames after it is ready on it; nothing is rebuilt from
+        frame to frame. An unknown param, a value of the wrong size or outside the param's
+        range raise SdfError before any frame is rendered.
+
+            for f in scene.render_frames(120, {"angle": (0, 357)}, width=640, height=360):
+                save(f.index, f.rgba)
+
+        `animation.Output.of("out_####.png", 120).write(frames)` writes them as
+        `sdflang render` does (frame files or a video, all or none)."""
+        self._need_root()
+        from .animation import render_frames
+        return render_frames(self, frames, animate, ease=ease, params=params, width=width,
+                             height=height, aa=aa, engine=engine, device=device,
+                             backend=backend, **settings)
+
     def bake(self, voxel: float | None = None, resolution: int | None = None, bounds=None,
              band: float = 3, colors: bool = False, params: dict | None = None,
              backend: str = "opencl", device: str | None = None, engine: str | None = None,
