@@ -255,8 +255,10 @@ def render_frames(scene, frames: int, animate, ease: bool = False, params: dict 
         engines = Engines(scene, device=device, engine=engine)
     try:
         for k, v in enumerate(values):
-            r = engines.render(v, aov=aov, view=view, width=width, height=height, aa=aa,
-                               progress=progress, **settings)
+            # (a debug view is traced at aa 1: Engines.render takes no aa with one)
+            more = {"aa": aa} if view == "beauty" else {}
+            r = engines.render(v, aov=aov, view=view, width=width, height=height,
+                               progress=progress, **more, **settings)
             yield Frame(k, v, r.rgba, r.engine, r.seconds, r.device, r.settings, r.display,
                         r.aov)
     finally:

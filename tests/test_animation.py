@@ -182,6 +182,9 @@ def test_the_tape_and_compiled_frames_agree(scene, device):
     oracle = list(scene.render_frames(2, ["angle=0..90"], width=8, height=5, backend="python"))
     assert [f.engine for f in oracle] == ["", ""] and oracle[1].rgba.shape == (5, 8, 4)
     assert animation.engines_summary([f.engine for f in oracle]) == "on the oracle"
+    normals = next(scene.render_frames(1, ["angle=0..1"], width=8, height=5, aa=2,
+                                       view="normals", engine="compiled"))
+    assert normals.display and normals.rgba.shape == (5, 8, 4)
 
 
 def test_render_frames_starts_on_the_tape_and_switches_to_compiled(device, monkeypatch):
@@ -307,3 +310,14 @@ def test_write_frames_takes_index_rgba_pairs_in_any_order(work):
     with pytest.raises(ValueError, match="not one of"):
         animation.write_frames(iter([(0, rgba[0]), (0, rgba[0])]), "v.png", 2)
     assert not list(work.glob("v*")) and not list(work.glob(".v*"))
+
+
+def test_the_progress_line_counts_frames(work, capsys, monkeypatch):
+    from sdflang import console
+
+    monkeypatch.setattr(console, "_isatty", lambda stream: True)  # stderr as a terminal
+    rc, _, err = cli(capsys, "render", "turn.sdf", "--frames", "3", "--animate", "angle=0..90",
+                     "--engine", "compiled", "-o", "p.png")
+    assert rc == 0, err
+    assert "\rframe 1/3 (compiled), " in err and "\rframe 3/3 (compiled), " in err
+    assert err.rstrip().endswith("frames/s)") and "3 frames 32x18, on the compiled engine" in err
