@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, cachedir, cli_bake, diagnostics as dg, files
+from . import __version__, atomic, cachedir, cli_animate, cli_bake, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -322,22 +322,12 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
-@click.option("--frames", type=click.IntRange(1, 100_000), metavar="N",
-              help="an animation of N frames (with --animate): -o out_####.png (the #s are "
-              "the frame number), out.png (out_0000.png…), out.mp4, out.gif or out.webp  "
-              "[default: SCENE's stem + _0000.png…]")
-@click.option("--animate", "animates", multiple=True, metavar="NAME=FROM..TO",
-              help="a param that goes from FROM (frame 0) to TO (the last frame); a vector as "
-              "1,2,3..4,5,6; repeatable")
-@click.option("--ease", is_flag=True, help="animate by a smoothstep (slow in, slow out), not "
-              "linearly")
-@click.option("--fps", type=click.FloatRange(0, 1000, min_open=True), metavar="F",
-              help="frames per second of a video or animated image  [default: 24]")
+@cli_animate.options  # --frames, --animate, --ease, --fps
 @click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
               help="nothing on stderr but errors and warnings")
 @import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
-           frames, animates, ease, fps, quiet):
+           quiet, **animation):
     """Render SCENE to an image, or with --frames and --animate to frames or a video
     (docs/animation.md). SCENE may be a bake (BAKE.npz, from `sdflang bake`): its grid is
     rendered with the settings it was baked with."""
@@ -351,14 +341,11 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
     _a_file_name(output)
-    if frames is not None or animates or ease or fps is not None or \
-            Path(output or "").suffix.lower() in (".mp4", ".gif", ".webp"):
-        from . import cli_animate
-
-        return cli_animate.render(scene, output, frames, animates, ease, fps, params, aovs,
-                                  width=width, height=height, aa=aa, backend=backend,
-                                  device=device, view=view, engine=engine, quiet=quiet,
-                                  scene_meta=render_meta)
+    if cli_animate.wanted(output, **animation):  # an animation: cli_animate.py
+        return cli_animate.render(scene, output, params, aovs, width=width, height=height,
+                                  aa=aa, backend=backend, device=device, view=view,
+                                  engine=engine, quiet=quiet, scene_meta=render_meta,
+                                  **animation)
     out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
     _not_an_input(out, [(scene, "the scene")])
     try:

@@ -32,6 +32,37 @@ class _Notes:
         pass
 
 
+def options(f):
+    """The animation options of `sdflang render` (they reach cli.render as **animation, and
+    pass through it to `render` below: an option added here needs no edit of cli.py)."""
+    for opt in reversed(OPTIONS):
+        f = opt(f)
+    return f
+
+
+OPTIONS = [
+    click.option("--frames", type=click.IntRange(1, animation.MAX_FRAMES), metavar="N",
+                 help="an animation of N frames (with --animate): -o out_####.png (the #s are "
+                 "the frame number), out.png (out_0000.png…), out.mp4, out.gif or out.webp  "
+                 "[default: SCENE's stem + _0000.png…]"),
+    click.option("--animate", "animates", multiple=True, metavar="NAME=FROM..TO",
+                 help="a param that goes from FROM (frame 0) to TO (the last frame); a vector "
+                 "as 1,2,3..4,5,6; repeatable"),
+    click.option("--ease", is_flag=True, help="animate by a smoothstep (slow in, slow out), "
+                 "not linearly"),
+    click.option("--fps", type=click.FloatRange(0, 1000, min_open=True), metavar="F",
+                 help="frames per second of a video or animated image  [default: 24]"),
+]
+
+
+def wanted(output, frames=None, animates=(), ease=False, fps=None, **more) -> bool:
+    """Whether a render is an animation: any animation option given, or a video's -o. (Options
+    added to OPTIONS for other jobs, `more`, do not make one: a single frame's render gets them
+    in cli.render's **animation too.)"""
+    return (frames is not None or bool(animates) or ease or fps is not None
+            or Path(output or "").suffix.lower() in animation.VIDEOS)
+
+
 def check_options(output, frames, animates, ease, fps) -> None:
     """Usage errors of the animation options that need no scene."""
     video = output is not None and Path(output).suffix.lower() in animation.VIDEOS
@@ -49,8 +80,9 @@ def check_options(output, frames, animates, ease, fps) -> None:
                                "from frame to frame)")
 
 
-def render(scene_path: str, output, frames, animates, ease, fps, params, aovs, *, width,
-           height, aa, backend, device, view, engine, quiet, scene_meta) -> int:
+def render(scene_path: str, output, params, aovs, *, width, height, aa, backend, device,
+           view, engine, quiet, scene_meta, frames=None, animates=(), ease=False, fps=None,
+           **more) -> int:
     """The animation half of `sdflang render` (see the module's text); returns the status.
     `scene_meta(path, scene, frame, params)` is render's metadata of an image (the frame's
     file carries it as `render --set` would, its own render_seconds aside)."""
@@ -101,12 +133,14 @@ def render(scene_path: str, output, frames, animates, ease, fps, params, aovs, *
                            f"{done / secs:.1f} frames/s, {secs / done * (frames - done):.0f} s "
                            f"left")
 
+        # the frames' source: this process (a cluster's results would come in here, as
+        # Frames in any order: animation.Output.write)
+        source = animation.render_frames(s, frames, ends, params=params, width=width,
+                                         height=height, aa=aa, backend=backend, device=device,
+                                         view=view, aov=bool(aovs), engines=engines,
+                                         plan_values=values, progress=_Notes(console))
         try:
-            out.write(animation.render_frames(s, frames, ends, params=params, width=width,
-                                              height=height, aa=aa, backend=backend,
-                                              device=device, view=view, aov=bool(aovs),
-                                              engines=engines, plan_values=values,
-                                              progress=_Notes(console)), on_frame)
+            out.write(source, on_frame)
         finally:
             console.clear_line()
     except dg.SdfError as e:
