@@ -232,13 +232,24 @@ def render_frames(scene, frames: int, animate, ease: bool = False, params: dict 
     after it is ready). `engines` may be a live.Engines to reuse (left open); `plan_values`
     a plan already made (plan()); `progress` is each frame's render progress (its
     `building(text)` hears of a build). The plan and settings are checked before the first
-    frame renders (SdfError)."""
-    from .render import merged_settings, render
+    frame renders: SdfError from this call, before the iterator it returns is used."""
+    from .render import merged_settings
 
     values = plan_values if plan_values is not None else plan(scene, frames, animate, ease,
                                                               params)
     merged_settings(scene, scene.param_values(values[0]), width=width, height=height,
                     aa=aa if view == "beauty" else 1, **settings)  # bad settings: before work
+    if backend not in ("python", "opencl"):
+        from .scene import _unavailable
+        _unavailable(backend)
+    return _frames(scene, values, width, height, aa, engine, device, backend, view, aov,
+                   engines, progress, settings)
+
+
+def _frames(scene, values, width, height, aa, engine, device, backend, view, aov, engines,
+            progress, settings):
+    from .render import render
+
     if backend == "python":
         for k, v in enumerate(values):
             r = render(scene, width=width, height=height, aa=aa, params=v, backend="python",
@@ -246,9 +257,6 @@ def render_frames(scene, frames: int, animate, ease: bool = False, params: dict 
             yield Frame(k, v, r.rgba, r.engine, r.seconds, r.device, r.settings, r.display,
                         r.aov)
         return
-    if backend != "opencl":
-        from .scene import _unavailable
-        _unavailable(backend)
     own = engines is None
     if own:
         from .live import Engines

@@ -182,6 +182,10 @@ def test_the_tape_and_compiled_frames_agree(scene, device):
     oracle = list(scene.render_frames(2, ["angle=0..90"], width=8, height=5, backend="python"))
     assert [f.engine for f in oracle] == ["", ""] and oracle[1].rgba.shape == (5, 8, 4)
     assert animation.engines_summary([f.engine for f in oracle]) == "on the oracle"
+    with pytest.raises(dg.SdfError, match="no param `nope`"):
+        scene.render_frames(3, {"nope": (0, 1)})  # at the call, before any frame
+    with pytest.raises(dg.SdfError, match="did you mean `fog`"):
+        scene.render_frames(3, {"angle": (0, 1)}, fogg=0.1)
     normals = next(scene.render_frames(1, ["angle=0..1"], width=8, height=5, aa=2,
                                        view="normals", engine="compiled"))
     assert normals.display and normals.rgba.shape == (5, 8, 4)
@@ -321,3 +325,30 @@ def test_the_progress_line_counts_frames(work, capsys, monkeypatch):
     assert rc == 0, err
     assert "\rframe 1/3 (compiled), " in err and "\rframe 3/3 (compiled), " in err
     assert err.rstrip().endswith("frames/s)") and "3 frames 32x18, on the compiled engine" in err
+
+
+def test_ctrl_c_mid_job_leaves_no_files(work):
+    """A real SIGINT to `sdflang render --frames` while its frames are being staged."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    p = subprocess.Popen([sys.executable, "-m", "sdflang", "render", "turn.sdf", "--frames",
+                          "400", "--animate", "angle=0..360", "--engine", "compiled",
+                          "-o", "c.png"], cwd=work, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and p.poll() is None:
+            staging = list(work.glob(".c_0000.png.*.frames"))
+            if staging and len(os.listdir(staging[0])) >= 2:
+                break
+            time.sleep(0.02)
+        assert p.poll() is None, p.communicate()[1]
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    finally:
+        p.kill()
+    assert p.returncode == 1 and "interrupted" in err, err
+    assert os.listdir(work) == ["turn.sdf"]
