@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, cachedir, cli_bake, diagnostics as dg, files
+from . import __version__, atomic, cachedir, cli_animate, cli_bake, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -322,13 +322,15 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
+@cli_animate.options  # --frames, --animate, --ease, --fps
 @click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
               help="nothing on stderr but errors and warnings")
 @import_path_option
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
-           quiet):
-    """Render SCENE to an image. SCENE may be a bake (BAKE.npz, from `sdflang bake`): its
-    grid is rendered with the settings it was baked with."""
+           quiet, **animation):
+    """Render SCENE to an image, or with --frames and --animate to frames or a video
+    (docs/animation.md). SCENE may be a bake (BAKE.npz, from `sdflang bake`): its grid is
+    rendered with the settings it was baked with."""
     from . import image
     from .render import render as do_render
 
@@ -338,6 +340,12 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     for a in aovs:
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
+    _a_file_name(output)
+    if cli_animate.wanted(output, **animation):  # an animation: cli_animate.py
+        return cli_animate.render(scene, output, params, aovs, width=width, height=height,
+                                  aa=aa, backend=backend, device=device, view=view,
+                                  engine=engine, quiet=quiet, scene_meta=render_meta,
+                                  **animation)
     out = image_target(scene, output, aovs)
     if cli_bake.is_bake(scene):  # a bake: its own settings, no params (cli_bake.py)
         return cli_bake.render(scene, out, params, aovs, quiet, width=width, height=height,
@@ -383,9 +391,9 @@ def image_target(scene: str, output: str | None, aovs: tuple = ()) -> Path:
     return out
 
 
-def render_meta(scene: str, s, r, params: dict) -> dict:
-    """The metadata of the image of a render `r` of the loaded scene `s` (the file `scene`)
-    with the `--set` values `params`."""
+def render_meta(scene: str, s, r, params) -> dict:
+    """The metadata of a rendered image (`r`: render.Rendered or animation.Frame) of the scene
+    `s` read from `scene` with `params`: the same for a frame of an animation and for watch."""
     return {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
             "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
             "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
