@@ -3,10 +3,16 @@ that answers soonest first, the scene's compiled program built beside it.
 
 `Engines(scene)` renders on the OpenCL engine `auto` would start a live loop with: the
 compiled engine when this process or this machine has built the scene's program already,
-else the tape interpreter (one program for every scene: no wait), while a background thread
-builds the scene's compiled program and launches its tracer once (which is when PoCL makes its
-machine code) on a command queue of its own, so that the tape's frames go on meanwhile. Once
-that is done, the next frame is on the compiled engine. A fixed `engine` (compiled or tape)
+else the tape interpreter (one program for every scene: no wait), while the scene's compiled
+program is built beside it. PoCL makes the machine code of one program at a time in a
+process, and a tape frame's launch waits for it, so a build in this process would stall the
+tape's frames for the seconds it takes: the build runs in a child process instead, at the
+loop's own priority (`python -m sdflang.opencl.prebuild --now`, the command line's background
+build: at a low priority, an animation's frames would starve it), which
+keeps the program's binary and its kernels' machine code in the cache; a thread here then
+loads it (a few ms) and launches its tracer once on a command queue of its own. A scene not
+read from a file (or a cache that is not kept) is built by that thread itself. Once that is
+done, the next frame is on the compiled engine. A fixed `engine` (compiled or tape)
 never switches. The program is per scene, not per param values or camera: a new param value
 or camera renders on whichever engine is current, with nothing rebuilt.
 
@@ -19,7 +25,11 @@ the build takes.
 """
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 from .opencl.program import (TooDeep, compiled_is_built, engine_for, scene_tape,
                              small_enough, source_of)
@@ -34,10 +44,11 @@ class Engines:
     beside the tape's frames (else it stays on the tape)."""
 
     def __init__(self, scene, device: str | None = None, engine: str | None = None,
-                 background: bool = True):
+                 background: bool = True, path: str | os.PathLike | None = None):
         from .opencl import runtime
 
         self.scene = scene
+        self.path = Path(path) if path is not None else _scene_file(scene)
         self.device = device
         self.requested = engine or "auto"
         self.rt = runtime.get_runtime(device)
@@ -105,6 +116,9 @@ class Engines:
             if self._closed:
                 return
             try:
+                self._build_elsewhere()  # the compile and the machine code, in a child
+                if self._closed:
+                    return
                 cl = runtime._cl()
                 queue = cl.CommandQueue(self.rt.ctx, self.rt.device)
                 prog = SceneProgram(self.scene, self.scene.param_values(), self.device,
@@ -117,6 +131,28 @@ class Engines:
                 self.build_error = f"{type(e).__name__}: {e}"
                 return
         self._compiled.set()
+
+    def _build_elsewhere(self) -> bool:
+        """Build and warm the scene's compiled program in a child process (opencl/prebuild.py)
+        when the scene is a file and the cache is kept; True if it did. Its imports' folders are
+        allowed to it as they were here."""
+        from . import cachedir, files
+
+        if self.path is None or not cachedir.persistent():
+            return False
+        digest = source_of(self.scene, "compiled")[1]
+        cmd = [sys.executable, "-m", "sdflang.opencl.prebuild", "--now", str(self.path), digest]
+        if self.device:
+            cmd += ["--device", self.device]
+        folders = {str(Path(f).parent) for f in self.scene.files[1:]}
+        allowed = os.pathsep.join([*sorted(folders), *map(str, files.env_dirs())])
+        env = {**os.environ, cachedir.ENV_CACHE: str(cachedir.root()), files.ENV: allowed}
+        try:
+            done = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, env=env, cwd="/", timeout=900)
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return done.returncode == 0  # (else: the file changed, or the build failed: here then)
 
     # ------------------------------------------------------------------ frames
     def field(self, values: dict, scene=None):
@@ -137,10 +173,22 @@ class Engines:
 
         s = scene or self.scene
         values = s.param_values(params)
-        st = merged_settings(s, values, aa=settings.pop("aa", None) if view == "beauty" else 1,
-                             **settings)
+        aa = settings.pop("aa", None)
+        st = merged_settings(s, values, aa=aa if view == "beauty" else 1, **settings)
         try:
             return render_field(self.field(values, s), st, aov=aov, progress=progress,
                                 view=view, rows=rows)
         finally:
             self._framed.set()
+
+
+def _scene_file(scene) -> Path | None:
+    """The file `scene` was read from (its first file, when the scene's name is that file), or
+    None for a scene given as text."""
+    if not scene.files:
+        return None
+    first = Path(scene.files[0])
+    try:
+        return first if Path(scene.source.name).resolve() == first.resolve() else None
+    except (OSError, ValueError):
+        return None

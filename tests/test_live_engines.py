@@ -22,10 +22,24 @@ def scene():
     return sdflang.load(SCENE)
 
 
-def test_auto_starts_on_the_tape_and_switches_once_the_compiled_program_is_built(device):
-    s = sdflang.load(SCENE + "\n// a scene of its own: its compiled program is new here\n"
-                     "translate(0, -1, 0) sphere(0.25);")
+def _new_scene(tmp_path=None):
+    """A scene whose compiled program no run has built (a constant of its own), from a file
+    in `tmp_path` (built by a child process: live.Engines) or as text (built by a thread)."""
+    import time
+
+    text = SCENE + f"translate(0, -1, 0) sphere({0.2 + (time.time_ns() % 10**6) * 1e-8!r});\n"
+    if tmp_path is None:
+        return sdflang.load(text)
+    (tmp_path / "new.sdf").write_text(text)
+    return sdflang.load(tmp_path / "new.sdf")
+
+
+@pytest.mark.parametrize("from_file", [True, False], ids=["file", "text"])
+def test_auto_starts_on_the_tape_and_switches_once_the_compiled_program_is_built(
+        device, tmp_path, from_file):
+    s = _new_scene(tmp_path if from_file else None)
     e = Engines(s)
+    assert (e.path is not None) == from_file
     assert e.engine == "tape" and e.building
     first = e.render({"r": 0.8}, width=48, height=27)
     assert first.engine == "tape"

@@ -192,10 +192,15 @@ def build_interpreter(dim: int, digest: str, device: str | None = None) -> bool:
 
 
 def main(argv: list[str]) -> int:
-    try:
-        os.nice(10)
-    except OSError:
-        pass
+    """`SCENE DIGEST` or `--interpreter DIM DIGEST`, with `--device D`; `--now`: at the
+    caller's priority (a loop waits for it: live.Engines), else at a low one."""
+    if "--now" in argv:
+        argv = [a for a in argv if a != "--now"]
+    else:
+        try:
+            os.nice(10)
+        except OSError:
+            pass
     device = None
     try:
         if "--device" in argv:
