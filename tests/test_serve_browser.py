@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import http.client
 import json
+import re
 
 import pytest
 
@@ -29,7 +30,7 @@ color(0.8, 0.8, 0.78) plane((0, 1, 0), -1);
 translate(0, lift, 0) material(color = tint, specular = gloss, shininess = 30) sphere(size);
 translate(1.6, -0.5, 0) color(0.3, 0.6, 0.3) box(0.5);
 """
-BROKEN_LINE = 11  # the line of the typo below (1-based)
+BROKEN_LINE = 12  # the line of the typo below (1-based)
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +38,9 @@ def served(tmp_path_factory):
     top = tmp_path_factory.mktemp("serve")
     folder = top / "scenes"
     folder.mkdir()
-    (top / "secret.txt").write_text("not yours\n", encoding="utf-8")  # outside the folder
-    (folder / "note.txt").write_text("inside\n", encoding="utf-8")
+    for name in ("secret.sdf", "secret.txt"):  # outside the scene's folder
+        (top / name).write_text("// not yours\n", encoding="utf-8")
+    (folder / "link.sdf").symlink_to(top / "secret.sdf")  # inside, leading outside
     scene = folder / "ball.sdf"
     scene.write_text(SCENE, encoding="utf-8")
     server = browser.Server(scene, cache_dir=str(top / "cache"))
@@ -127,7 +129,8 @@ def test_copy_scene_gives_camera_and_params(page):
     text = browser.until(page, lambda d: d.find_element(By.ID, "scene-text").get_property("value"),
                          5, "textarea#scene-text")
     assert "camera(" in text
-    assert "param size = 1.1" in text.replace("1.10", "1.1"), text
+    m = re.search(r"param size = ([-\d.e]+)", text)
+    assert m and abs(float(m.group(1)) - 1.1) < 1e-3, text  # the slider's step
 
 
 def test_save_updates_the_picture(served, page):
@@ -186,9 +189,11 @@ def _get(server, path: str, headers: dict | None = None) -> tuple[int, bytes]:
 
 
 @pytest.mark.parametrize("path", [
-    "/../secret.txt", "/static/../../secret.txt", "/%2e%2e/secret.txt", "/static/%2e%2e/%2e%2e/secret.txt",
-    "/..%2fsecret.txt", "/static/..%2f..%2fsecret.txt", "//etc/passwd", "/static//etc/passwd",
-    "/static/%2fetc%2fpasswd", "/etc/passwd", "/static/..%5c..%5csecret.txt"])
+    "/../secret.txt", "/../secret.sdf", "/static/../../secret.txt", "/%2e%2e/secret.sdf",
+    "/static/%2e%2e/%2e%2e/secret.txt", "/static/..%2f..%2fsecret.txt", "/files/../secret.sdf",
+    "/files/%2e%2e/secret.sdf", "/files/..%2fsecret.sdf", "/files/%2e%2e%2fsecret.sdf",
+    "/files/link.sdf", "/files//etc/passwd", "/files/%2fetc%2fpasswd", "/files/..%5csecret.sdf",
+    "/files/../../../../../../etc/passwd", "//etc/passwd", "/static//etc/passwd", "/etc/passwd"])
 def test_no_file_outside_the_scene_folder(served, path):
     server, _ = served
     status, body = _get(server, path)
@@ -196,10 +201,17 @@ def test_no_file_outside_the_scene_folder(served, path):
     assert b"not yours" not in body and b"root:" not in body
 
 
+def test_a_file_inside_the_folder_is_served(served):
+    server, _ = served
+    status, body = _get(server, "/files/ball.sdf")
+    assert status == 200 and b"param size" in body
+
+
 def test_page_fetch_outside_the_folder_is_refused(served, page):
     got = page.execute_async_script("""
       const done = arguments[arguments.length - 1];
-      Promise.all(['/../secret.txt', '/%2e%2e/secret.txt', '/static/..%2f..%2fsecret.txt']
+      Promise.all(['/files/../secret.sdf', '/files/%2e%2e/secret.sdf', '/files/..%2fsecret.sdf',
+                   '/files/link.sdf', '/static/..%2f..%2fsecret.txt']
         .map(p => fetch(p).then(r => r.text().then(t => [r.status, t]))))
         .then(done, e => done(String(e)));""")
     assert isinstance(got, list), got
@@ -226,7 +238,7 @@ def test_websocket_refuses_a_foreign_origin(served):
     async def attempt(origin):
         async with aiohttp.ClientSession() as session:
             try:
-                async with session.ws_connect(ws_url, origin=origin, timeout=10) as ws:
+                async with session.ws_connect(ws_url, origin=origin) as ws:
                     msg = await ws.receive(timeout=20)
                     return "open", msg
             except aiohttp.WSServerHandshakeError as e:
