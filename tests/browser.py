@@ -90,10 +90,12 @@ FRAME_HOOK = r"""
 
 
 class Server:
-    """`python -m sdflang serve SCENE --port 0 [args]` in a subprocess; `.url` once started."""
+    """`python -m sdflang serve SCENE --port 0 [args]` in a subprocess. `.url` and `.port`
+    wait for its `serving ... at URL` line (RuntimeError with its output if it exits or prints
+    none within `timeout` s); `wait=False` returns at once (start a browser meanwhile)."""
 
     def __init__(self, scene, args=(), cache_dir: str | None = None, timeout: float = 60,
-                 env: dict | None = None):
+                 env: dict | None = None, wait: bool = True):
         self._own_cache = cache_dir is None
         self.cache_dir = cache_dir or tempfile.mkdtemp(prefix="sdflang-serve-cache-")
         full_env = dict(os.environ, CI="true", SDFLANG_CACHE_DIR=self.cache_dir,
@@ -107,27 +109,43 @@ class Server:
         self.stderr_lines: list[str] = []
         self.stdout_lines: list[str] = []
         self._url_found = threading.Event()
-        self.url: str | None = None
-        self.port: int | None = None
+        self._url: str | None = None
+        self._port: int | None = None
+        self.timeout = timeout
+        self._started = time.monotonic()
         threading.Thread(target=self._read, args=(self.proc.stderr, self.stderr_lines, True),
                          daemon=True).start()
         threading.Thread(target=self._read, args=(self.proc.stdout, self.stdout_lines, True),
                          daemon=True).start()
-        deadline = time.monotonic() + timeout
+        if wait:
+            self.wait_url()
+
+    def wait_url(self) -> str:
+        deadline = self._started + self.timeout
         while not self._url_found.wait(0.05):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 time.sleep(0.2)  # the rest of its output
                 why = ("exited with status %s" % self.proc.returncode
-                       if self.proc.poll() is not None else f"printed no URL in {timeout} s")
+                       if self.proc.poll() is not None else f"printed no URL in {self.timeout} s")
                 self.stop()
                 raise RuntimeError(f"{' '.join(self.cmd)} {why}:\n{self.output}")
+        return self._url
+
+    @property
+    def url(self) -> str:
+        return self.wait_url()
+
+    @property
+    def port(self) -> int:
+        self.wait_url()
+        return self._port
 
     def _read(self, stream, lines, look):
         for line in stream:
             lines.append(line)
-            m = SERVING.search(line) if look and self.url is None else None
+            m = SERVING.search(line) if look and self._url is None else None
             if m:
-                self.url, self.port = m.group(1), int(m.group(2))
+                self._url, self._port = m.group(1), int(m.group(2))
                 self._url_found.set()
 
     @property
@@ -207,12 +225,18 @@ def wait_frame(driver, after: int, quality: str | None = "full", timeout: float 
 
 
 PIXELS_JS = """
+  const done = arguments[arguments.length - 1];
   const img = document.getElementById('view');
-  if (!img || !img.complete || !img.naturalWidth) return null;
-  const c = document.createElement('canvas');
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  c.getContext('2d').drawImage(img, 0, 0);
-  return [img.dataset.frame ?? null, img.dataset.quality ?? null, c.toDataURL('image/png')];
+  if (!img || !img.getAttribute('src')) { done(null); return; }
+  // the attributes and the src change together; the src may still be decoding
+  const frame = img.dataset.frame ?? null, quality = img.dataset.quality ?? null;
+  const draw = () => {
+    const c = document.createElement('canvas');
+    c.width = img.naturalWidth; c.height = img.naturalHeight;
+    c.getContext('2d').drawImage(img, 0, 0);
+    done([frame, quality, c.toDataURL('image/png')]);
+  };
+  if (img.complete && img.naturalWidth) draw(); else img.decode().then(draw, () => done(null));
 """
 
 
@@ -222,7 +246,7 @@ def pixels(driver):
     import numpy as np
     from PIL import Image
 
-    got = driver.execute_script(PIXELS_JS)
+    got = driver.execute_async_script(PIXELS_JS)
     if got is None:
         raise AssertionError(f"img#view shows no image; page: {page_state(driver)}")
     frame, quality, url = got

@@ -43,7 +43,7 @@ def served(tmp_path_factory):
     (folder / "link.sdf").symlink_to(top / "secret.sdf")  # inside, leading outside
     scene = folder / "ball.sdf"
     scene.write_text(SCENE, encoding="utf-8")
-    server = browser.Server(scene, cache_dir=str(top / "cache"))
+    server = browser.Server(scene, cache_dir=str(top / "cache"), wait=False)  # a browser starts meanwhile
     yield server, scene
     status = server.stop()
     assert "Traceback" not in server.output, server.output
