@@ -50,7 +50,7 @@ MOVE_JS = """
   ob = new MutationObserver(() => {
     if (+img.dataset.frame > n0 && img.dataset.quality === 'full') {
       const seen = performance.now() - t0;
-      finish({seen: seen, frame: +img.dataset.frame,
+      finish({seen: seen, t0: t0, frame: +img.dataset.frame,
               server: (window.__sdfFrames || []).slice(frames0)});
     }
   });
@@ -85,6 +85,11 @@ def serve_help() -> str:
     return out.stdout
 
 
+def summary(values):
+    return {"median": round(statistics.median(values), 2),
+            "p90": round(percentile(values, 0.9), 2)} if values else None
+
+
 def percentile(values, p):
     s = sorted(values)
     k = (len(s) - 1) * p
@@ -115,7 +120,7 @@ def main(argv=None) -> int:
     work = Path(tempfile.mkdtemp(prefix="sdflang-serve-bench-"))
     text = args.scene.read_text(encoding="utf-8")
     scene = sdflang.load(args.scene)
-    ranged = [n for n, p in scene.params.items() if p.lo is not None and p.dim == 1]
+    ranged = [n for n, p in scene.params.items() if p.lo is not None and len(p.default) == 1]
     name = args.param or (ranged[0] if ranged else None)
     added = None
     if name is None:
@@ -133,8 +138,10 @@ def main(argv=None) -> int:
         if src.exists():
             (work / imp).parent.mkdir(parents=True, exist_ok=True)
             (work / imp).write_text(src.read_text(encoding="utf-8"), encoding="utf-8")
-    lo, hi = sdflang.load(copy).params[name].lo, sdflang.load(copy).params[name].hi
+    info = sdflang.load(copy).params[name]
+    lo, hi = info.lo[0], info.hi[0]
 
+    load0 = [round(x, 2) for x in os.getloadavg()]
     t_start = time.perf_counter()
     with browser.Server(copy, serve_args, cache_dir=str(work / "cache")) as server:
         driver = browser.chrome(1280, 800, hook_frames=True)
@@ -151,7 +158,9 @@ def main(argv=None) -> int:
                     raise SystemExit(f"serve_latency: {got['error']}; page: "
                                      f"{browser.page_state(driver)}\n{server.output}")
                 full = [m for m in got["server"] if m.get("quality") == "full"]
+                preview = [m for m in got["server"] if m.get("quality") == "preview"]
                 got["full"] = full[-1] if full else None
+                got["preview"] = preview[-1] if preview else None
                 time.sleep(0.05)  # the page's own figure, set beside the frame's display
                 got["stats"] = driver.execute_script("return window.sdflangStats")
                 return got
@@ -175,15 +184,19 @@ def main(argv=None) -> int:
     page = [r["stats"]["lastLatencyMs"] for r in rows]
     seen = [r["seen"] for r in rows]
     ms = [r["full"]["ms"] for r in rows if r["full"] and r["full"].get("ms") is not None]
+    arrived = [r["full"]["t"] - r["t0"] for r in rows if r["full"]]
+    shown = [r["seen"] - (r["full"]["t"] - r["t0"]) for r in rows if r["full"]]
+    pms = [r["preview"]["ms"] for r in rows if r["preview"]]
     engines = sorted({(r["full"] or {}).get("engine") or "?" for r in rows})
     sizes = sorted({f"{r['full']['width']}x{r['full']['height']}" for r in rows if r["full"]})
     figures = {
         "scene": str(args.scene), "param": name, "added_param": added, "moves": len(rows),
         "size": sizes, "engines": engines, "ready_s": round(t_ready, 2), "warm_s": round(t_warm, 2),
-        "page_latency_ms": {"median": statistics.median(page), "p90": percentile(page, 0.9)},
-        "observed_latency_ms": {"median": statistics.median(seen), "p90": percentile(seen, 0.9)},
-        "server_render_ms": ({"median": statistics.median(ms), "p90": percentile(ms, 0.9)}
-                             if ms else None),
+        "page_latency_ms": summary(page), "observed_latency_ms": summary(seen),
+        "server_render_ms": summary(ms), "server_preview_ms": summary(pms),
+        "full_message_arrived_ms": summary(arrived), "arrived_to_shown_ms": summary(shown),
+        "loadavg_before": load0, "loadavg_after": [round(x, 2) for x in os.getloadavg()],
+        "cpus": os.cpu_count(),
     }
     label = args.scene.name + (f" (+ param {added})" if added else "")
     print(f"scene {label}, slider {name}, {len(rows)} moves, frames {', '.join(sizes)} on "
@@ -191,12 +204,17 @@ def main(argv=None) -> int:
     print(f"{'':40} {'median':>8} {'p90':>8}")
     for title, key in (("input -> full frame shown (sdflangStats)", "page_latency_ms"),
                        ("input -> full frame shown (observer)", "observed_latency_ms"),
-                       ("server render", "server_render_ms")):
+                       ("server: full frame (render + PNG)", "server_render_ms"),
+                       ("server: its preview first", "server_preview_ms"),
+                       ("input -> full frame's message arrived", "full_message_arrived_ms"),
+                       ("arrived -> shown (PNG decode)", "arrived_to_shown_ms")):
         f = figures[key]
         if f:
             print(f"{title:40} {f['median']:6.1f} ms {f['p90']:6.1f} ms")
     verdict = figures["page_latency_ms"]["median"] <= 100
-    print(f"target <= 100 ms: {'met' if verdict else 'NOT met'}")
+    print(f"target <= 100 ms: {'met' if verdict else 'NOT met'}; load average "
+          f"{figures['loadavg_before'][0]} before, {figures['loadavg_after'][0]} after "
+          f"on {figures['cpus']} CPUs")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1) + "\n", encoding="utf-8")
     return 0

@@ -37,7 +37,7 @@ def shoot(scene: Path, out: Path, width: int = 1280, height: int = 800) -> int:
             driver.get(server.url)
             n = browser.wait_ready(driver, timeout=120)
             if driver.execute_script("return !!document.querySelector('input[data-param=\"twist\"]')"):
-                browser.set_param(driver, "twist", 55)
+                browser.set_param(driver, "twist", 54)  # on the slider's step
                 n = browser.wait_frame(driver, n, "full", timeout=60)
             view = driver.find_element(By.ID, "view")
             (ActionChains(driver).move_to_element(view).click_and_hold()
