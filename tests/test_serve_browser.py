@@ -62,6 +62,28 @@ def page(served):
         driver.quit()
 
 
+# One test for the page and one for the server's refusals (pytest-xdist hands a module's
+# tests to several workers: each would start its own browser and server); each step is a
+# function below, in the order they run.
+def test_the_page_in_chromium(served, page):
+    _, scene = served
+    _loads_with_a_frame_and_the_params(page)
+    _slider_changes_the_picture(page)
+    _orbit_drag_changes_the_picture(page)
+    _copy_scene_gives_camera_and_params(page)
+    _save_updates_the_picture(page, scene)
+    _broken_edit_shows_the_diagnostic_and_the_fix_clears_it(page, scene)
+    _page_fetch_outside_the_folder_is_refused(page)
+
+
+def test_the_server_refuses_foreign_files_hosts_and_origins(served):
+    server, _ = served
+    _no_file_outside_the_scene_folder(server)
+    _a_file_inside_the_folder_is_served(server)
+    _foreign_host_header_is_refused(server)
+    _websocket_refuses_a_foreign_origin(server)
+
+
 def _full_frame(driver):
     """The current frame once it is a full one: (number, pixels)."""
     f, q = browser.frame_of(driver)
@@ -71,7 +93,7 @@ def _full_frame(driver):
     return n, px
 
 
-def test_page_loads_with_a_frame_and_the_params(page):
+def _loads_with_a_frame_and_the_params(page):
     n, quality, px = browser.pixels(page)
     assert n >= 0 and quality == "full"
     assert px.shape[:2] == (90, 160)
@@ -93,7 +115,7 @@ def test_page_loads_with_a_frame_and_the_params(page):
     assert page.execute_script("return document.querySelectorAll('#diagnostics .diagnostic').length") == 0
 
 
-def test_slider_changes_the_picture(page):
+def _slider_changes_the_picture(page):
     n0, before = _full_frame(page)
     browser.set_param(page, "size", 1.1)
     n1 = browser.wait_frame(page, n0, "full")
@@ -108,7 +130,7 @@ def test_slider_changes_the_picture(page):
     assert browser.differs(after, tinted)
 
 
-def test_orbit_drag_changes_the_picture(page):
+def _orbit_drag_changes_the_picture(page):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
 
@@ -122,7 +144,7 @@ def test_orbit_drag_changes_the_picture(page):
     assert browser.differs(before, after), "the drag orbited nothing"
 
 
-def test_copy_scene_gives_camera_and_params(page):
+def _copy_scene_gives_camera_and_params(page):
     from selenium.webdriver.common.by import By
 
     page.find_element(By.ID, "copy-scene").click()
@@ -133,8 +155,7 @@ def test_copy_scene_gives_camera_and_params(page):
     assert m and abs(float(m.group(1)) - 1.1) < 1e-3, text  # the slider's step
 
 
-def test_save_updates_the_picture(served, page):
-    _, scene = served
+def _save_updates_the_picture(page, scene):
     n0, before = _full_frame(page)
     browser.write_scene(scene, SCENE.replace("color(0.3, 0.6, 0.3) box(0.5)",
                                              "color(0.9, 0.9, 0.1) box(0.7)"))
@@ -149,8 +170,7 @@ def test_save_updates_the_picture(served, page):
         "return document.getElementById('source').innerText").count("box(0.7)") == 1
 
 
-def test_broken_edit_shows_the_diagnostic_and_the_fix_clears_it(served, page):
-    _, scene = served
+def _broken_edit_shows_the_diagnostic_and_the_fix_clears_it(page, scene):
     lines = SCENE.splitlines(keepends=True)
     lines[BROKEN_LINE - 1] = "translate(1.6, -0.5, 0) color(0.3, 0.6, 0.3) bx(0.5);\n"
     browser.write_scene(scene, "".join(lines))
@@ -188,26 +208,25 @@ def _get(server, path: str, headers: dict | None = None) -> tuple[int, bytes]:
         conn.close()
 
 
-@pytest.mark.parametrize("path", [
+OUTSIDE = [
     "/../secret.txt", "/../secret.sdf", "/static/../../secret.txt", "/%2e%2e/secret.sdf",
     "/static/%2e%2e/%2e%2e/secret.txt", "/static/..%2f..%2fsecret.txt", "/files/../secret.sdf",
     "/files/%2e%2e/secret.sdf", "/files/..%2fsecret.sdf", "/files/%2e%2e%2fsecret.sdf",
     "/files/link.sdf", "/files//etc/passwd", "/files/%2fetc%2fpasswd", "/files/..%5csecret.sdf",
-    "/files/../../../../../../etc/passwd", "//etc/passwd", "/static//etc/passwd", "/etc/passwd"])
-def test_no_file_outside_the_scene_folder(served, path):
-    server, _ = served
-    status, body = _get(server, path)
-    assert status in (400, 403, 404), (path, status, body[:200])
-    assert b"not yours" not in body and b"root:" not in body
+    "/files/../../../../../../etc/passwd", "//etc/passwd", "/static//etc/passwd", "/etc/passwd"]
+def _no_file_outside_the_scene_folder(server):
+    for path in OUTSIDE:
+        status, body = _get(server, path)
+        assert status in (400, 403, 404), (path, status, body[:200])
+        assert b"not yours" not in body and b"root:" not in body, path
 
 
-def test_a_file_inside_the_folder_is_served(served):
-    server, _ = served
+def _a_file_inside_the_folder_is_served(server):
     status, body = _get(server, "/files/ball.sdf")
     assert status == 200 and b"param size" in body
 
 
-def test_page_fetch_outside_the_folder_is_refused(served, page):
+def _page_fetch_outside_the_folder_is_refused(page):
     got = page.execute_async_script("""
       const done = arguments[arguments.length - 1];
       Promise.all(['/files/../secret.sdf', '/files/%2e%2e/secret.sdf', '/files/..%2fsecret.sdf',
@@ -219,20 +238,18 @@ def test_page_fetch_outside_the_folder_is_refused(served, page):
         assert status in (400, 403, 404) and "not yours" not in text, got
 
 
-def test_foreign_host_header_is_refused(served):
-    server, _ = served
+def _foreign_host_header_is_refused(server):
     status, _ = _get(server, "/", {"Host": "evil.example"})
     assert status in (400, 403, 421)
     status, body = _get(server, "/")
     assert status == 200 and b'id="view"' in body
 
 
-def test_websocket_refuses_a_foreign_origin(served):
+def _websocket_refuses_a_foreign_origin(server):
     import asyncio
 
     import aiohttp
 
-    server, _ = served
     ws_url = server.url.replace("http://", "ws://") + "ws"
 
     async def attempt(origin):
