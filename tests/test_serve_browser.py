@@ -80,7 +80,7 @@ def test_the_server_refuses_foreign_files_hosts_and_origins(served):
     server, _ = served
     _no_file_outside_the_scene_folder(server)
     _a_file_inside_the_folder_is_served(server)
-    _foreign_host_header_is_refused(server)
+    _foreign_host_and_origin_headers_are_refused(server)
     _websocket_refuses_a_foreign_origin(server)
 
 
@@ -238,10 +238,15 @@ def _page_fetch_outside_the_folder_is_refused(page):
         assert status in (400, 403, 404) and "not yours" not in text, got
 
 
-def _foreign_host_header_is_refused(server):
-    status, _ = _get(server, "/", {"Host": "evil.example"})
-    assert status in (400, 403, 421)
-    status, body = _get(server, "/")
+def _foreign_host_and_origin_headers_are_refused(server):
+    for path in ("/", "/files/ball.sdf", "/static/app.js"):
+        for headers in ({"Host": "evil.example"}, {"Host": f"evil.example:{server.port}"},
+                        {"Origin": "http://evil.example"},
+                        {"Origin": f"http://127.0.0.1:{server.port + 1}"}):
+            status, body = _get(server, path, dict(headers))
+            assert status in (400, 403, 421), (path, headers, status)
+            assert b"param size" not in body, (path, headers)
+    status, body = _get(server, "/", {"Origin": f"http://localhost:{server.port}"})
     assert status == 200 and b'id="view"' in body
 
 
