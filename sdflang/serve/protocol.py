@@ -45,7 +45,8 @@ def _number(x) -> bool:
 
 
 def _fmt(v) -> str:
-    return ", ".join(f"{x:g}" for x in v)
+    text = ", ".join(f"{x:g}" for x in v)
+    return text if len(v) == 1 else f"({text})"
 
 
 def parse(text, params: dict) -> Request:
@@ -97,7 +98,8 @@ def _params(given, params: dict, mid, notes: list) -> dict:
         info = params.get(name)
         if info is None:
             hint = dg.similar(name, params)
-            more = f" (did you mean `{hint}`?)" if hint else ""
+            known = ", ".join(f"`{n}`" for n in params) or "none"
+            more = f" (did you mean `{hint}`?)" if hint else f" (its params are: {known})"
             raise ProtocolError(f"the scene has no param `{dg.printable(name[:80])}`{more}", mid)
         vals = raw if isinstance(raw, list) else [raw]
         kind = "a number" if info.dim == 1 else f"a list of {info.dim} numbers"
