@@ -85,6 +85,12 @@ def serve_help() -> str:
     return out.stdout
 
 
+def shown_path(path: Path) -> str:
+    """A scene's path for the figures: relative to the checkout, else its name only."""
+    p = path.resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else p.name
+
+
 def summary(values):
     return {"median": round(statistics.median(values), 2),
             "p90": round(percentile(values, 0.9), 2)} if values else None
@@ -190,7 +196,7 @@ def main(argv=None) -> int:
     engines = sorted({(r["full"] or {}).get("engine") or "?" for r in rows})
     sizes = sorted({f"{r['full']['width']}x{r['full']['height']}" for r in rows if r["full"]})
     figures = {
-        "scene": str(args.scene), "param": name, "added_param": added, "moves": len(rows),
+        "scene": shown_path(args.scene), "param": name, "added_param": added, "moves": len(rows),
         "size": sizes, "engines": engines, "ready_s": round(t_ready, 2), "warm_s": round(t_warm, 2),
         "page_latency_ms": summary(page), "observed_latency_ms": summary(seen),
         "server_render_ms": summary(ms), "server_preview_ms": summary(pms),
