@@ -13,9 +13,6 @@ import pytest
 
 import browser
 
-pytestmark = pytest.mark.skipif(browser.browser_missing() is not None,
-                                reason=str(browser.browser_missing()))
-
 SCENE = """\
 // the browser tests' scene: small frames, params of every kind
 param size = 0.7 in 0.3 .. 1.2;
@@ -52,6 +49,9 @@ def served(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def page(served):
+    missing = browser.browser_missing()
+    if missing:  # the server's refusals are tested all the same
+        pytest.skip(missing)
     server, _ = served
     driver = browser.chrome(1280, 800)
     try:
