@@ -237,6 +237,25 @@ def test_the_newest_request_is_always_answered(served):
     assert ids == sorted(ids) and ids[-1] == 6 and all(m["type"] == "frame" for m in got)
 
 
+def test_a_progressive_request_gets_its_preview_then_its_full_frame(served):
+    async def body(s, scene):
+        await s.send({"type": "render", "id": 1, "params": {"r": 0.9}, "quality": "progressive"})
+        one = [await s.next(), await s.next()]
+        # a newer request waiting when the preview is done: its full frame is skipped
+        await s.send({"type": "render", "id": 2, "params": {"r": 1.0}, "quality": "progressive"})
+        await s.send({"type": "render", "id": 3, "params": {"r": 1.1}, "quality": "progressive"})
+        got = []
+        while not got or (got[-1]["id"], got[-1]["quality"]) != (3, "full"):
+            got.append(await s.next())
+        return one, got
+
+    one, got = talk(served, body)
+    assert [(m["id"], m["quality"], m["width"]) for m in one] == [(1, "preview", 16),
+                                                                 (1, "full", 64)]
+    assert (2, "full") not in [(m["id"], m["quality"]) for m in got]
+    assert [m["quality"] for m in got if m["id"] == 3] == ["preview", "full"]
+
+
 def test_save_sends_the_scene_size_frame(served):
     async def body(s, scene):
         await s.send({"type": "save", "id": 3, "params": {"r": 1.2}, "camera": None})

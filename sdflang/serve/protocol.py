@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 
 from .. import diagnostics as dg, float32
 
-QUALITIES = ("preview", "full")  # what a `render` asks for; `save` is always the full size
+# what a `render` asks for (progressive: a preview, then the full frame unless a newer request
+# came meanwhile); `save` is always the scene's full size
+QUALITIES = ("preview", "full", "progressive")
 MAX_MESSAGE = 64 * 1024  # bytes of one client message (the largest sane one is some 2 KB)
 
 
@@ -34,7 +36,7 @@ class Request:
 
     type: str  # render | save
     id: int
-    quality: str  # preview | full | save
+    quality: str  # preview | full | progressive | save
     params: dict = field(default_factory=dict)  # name -> tuple of floats (clamped)
     camera: dict | None = None  # eye/target/up (3 floats), fov: what is given
     notes: list = field(default_factory=list)  # clamped values, told in `error` messages
@@ -75,7 +77,7 @@ def parse(text, params: dict) -> Request:
     if kind == "render":
         quality = msg.get("quality", "full")
         if quality not in QUALITIES:
-            raise ProtocolError("`quality` is \"preview\" or \"full\"", mid)
+            raise ProtocolError("`quality` is \"preview\", \"full\" or \"progressive\"", mid)
     else:
         quality = "save"
     req = Request(kind, mid, quality)

@@ -18,6 +18,7 @@ of the scene or an import, found by watchfiles) run in the same thread between f
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import contextlib
 import ipaddress
 import io
@@ -400,18 +401,25 @@ class Preview:
             req, client.pending = client.pending, None
             if req is None:
                 continue
-            try:
-                meta, png = await loop.run_in_executor(self.pool, self.render, req)
-            except asyncio.CancelledError:
-                raise
-            except dg.SdfError as e:
-                text = "\n".join(d.render() for d in e.diagnostics)
-                await client.send(protocol.error(text, req.id))
-                continue
-            except Exception as e:  # noqa: BLE001 - OpenCL, a scene with no image: said
-                await client.send(protocol.error(f"cannot render: {e}", req.id))
-                continue
-            await client.send(json.dumps(meta), png)
+            # progressive: the preview, then the full frame unless a newer request is waiting
+            # (it renders instead: a drag shows previews, its end the full frame)
+            steps = ["preview", "full"] if req.quality == "progressive" else [req.quality]
+            for quality in steps:
+                if quality == "full" and client.pending is not None:
+                    break
+                try:
+                    meta, png = await loop.run_in_executor(
+                        self.pool, self.render, dataclasses.replace(req, quality=quality))
+                except asyncio.CancelledError:
+                    raise
+                except dg.SdfError as e:
+                    text = "\n".join(d.render() for d in e.diagnostics)
+                    await client.send(protocol.error(text, req.id))
+                    break
+                except Exception as e:  # noqa: BLE001 - OpenCL, a scene with no image: said
+                    await client.send(protocol.error(f"cannot render: {e}", req.id))
+                    break
+                await client.send(json.dumps(meta), png)
 
     # ------------------------------------------------------------------ watching
     def _dirs(self) -> tuple:

@@ -1,7 +1,8 @@
 // sdflang serve: the preview page (docs/serve.md). Plain JS, no build step, no network but
 // this page's own server. Each change (a param, the camera, a new version of the scene) asks
-// for a quick preview frame, then, once it is shown, for the full frame; the server keeps
-// only the newest request waiting, so a drag always shows the newest position.
+// for a progressive frame: the server sends a quick preview, then the full frame unless a
+// newer request came meanwhile; it keeps only the newest request waiting, so a drag always
+// shows the newest position, and its end the full frame.
 "use strict";
 
 (function () {
@@ -19,7 +20,6 @@
   let nextId = 1;
   let version = 0;           // bumped by every change
   let shownVersion = -1;     // the version of the frame on display
-  let fullAsked = -1;        // the version whose full frame was asked for
   const asked = new Map();   // request id -> {version, quality, t0}
   const inputTime = new Map(); // version -> performance.now() of its input event
   let pendingMeta = null;    // the `frame` message whose PNG comes next
@@ -82,7 +82,7 @@
     if (inputTime.size > 200) inputTime.delete(inputTime.keys().next().value);
     if (!rafQueued) {
       rafQueued = true;
-      requestAnimationFrame(() => { rafQueued = false; request("preview"); });
+      requestAnimationFrame(() => { rafQueued = false; request("progressive"); });
     }
   }
 
@@ -92,15 +92,12 @@
     pendingMeta = null;
     if (!meta) return;
     const req = asked.get(meta.id);
-    asked.delete(meta.id);
+    if (meta.quality !== "preview") asked.delete(meta.id); // (a progressive id: its full next)
     if (meta.quality === "save") { download(blob); return; }
     const v = req ? req.version : -1;
     if (v < shownVersion) return; // an older state than the one on display
     if (!ownCamera && meta.camera) camera = meta.camera;
-    if (meta.quality === "preview") {
-      stats.lastPreviewMs = meta.ms;
-      if (v === version && fullAsked < v) { fullAsked = v; request("full"); }
-    }
+    if (meta.quality === "preview") stats.lastPreviewMs = meta.ms;
     const url = URL.createObjectURL(blob);
     const img = new Image();
     img.onload = () => {
@@ -283,7 +280,8 @@
           input.min = String(p.lo[i]);
           input.max = String(p.hi[i]);
           const span = p.hi[i] - p.lo[i];
-          input.step = span > 0 ? String(span / 1000) : "any";
+          // a round step near a thousandth of the range: values stay as a scene writes them
+          input.step = span > 0 ? String(10 ** Math.floor(Math.log10(span / 1000))) : "any";
           out = document.createElement("output");
         } else {
           input.type = "number";
