@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, cachedir, cli_bake, diagnostics as dg, files
+from . import __version__, atomic, cachedir, cli_bake, cli_cluster, diagnostics as dg, files
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -325,6 +325,7 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
               help="nothing on stderr but errors and warnings")
 @import_path_option
+@cli_cluster.cluster_options
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
            quiet):
     """Render SCENE to an image. SCENE may be a bake (BAKE.npz, from `sdflang bake`): its
@@ -346,6 +347,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     except image.ImageError as e:
         raise click.UsageError(str(e)) from None
     if cli_bake.is_bake(scene):  # a bake: its own settings, no params (cli_bake.py)
+        cli_cluster.not_for("a bake (it renders on this machine)")
         return cli_bake.render(scene, out, params, aovs, quiet, width=width, height=height,
                                aa=aa, backend=backend, device=device, view=view, engine=engine)
     s = _load(scene)
@@ -357,6 +359,7 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
     chosen = engine
     if engine == "auto" and backend == "opencl" and prebuild.first_compiled(s):
         chosen = "compiled"  # a machine's first scene; the interpreter is built next
+    do_render = cli_cluster.renderer(do_render)  # in bands on Dask with --workers/--scheduler
     try:
         r = do_render(s, width=width, height=height, aa=aa, params=params, backend=backend,
                       aov=bool(aovs), device=device, progress=progress, view=view,

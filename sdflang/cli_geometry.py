@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from . import diagnostics as dg
+from . import cli_cluster, diagnostics as dg
 from .console import Console, Phases, Progress
 from .cli import (_SceneFailed, _a_file_name, _imports, _load, _need_scene, _not_an_input,
                   _target, cli, import_path_option, parse_set)  # noqa: F401 - cli: the group
@@ -82,6 +82,9 @@ class Job:
         from .field import field_of
 
         with reported():
+            on_cluster = cli_cluster.field(self.scene, self.params, backend, device, engine)
+            if on_cluster is not None:  # --scheduler / --workers: evaluated on Dask
+                return on_cluster
             return field_of(self.scene, self.params, backend, device=device, engine=engine,
                             work=work)
 
@@ -190,6 +193,7 @@ def _mesh_formats() -> str:
 @click.option("--method", type=click.Choice(["mc", "dual"]), default="mc", show_default=True,
               help="marching cubes, or dual contouring (sharp edges and corners)")
 @geometry_options
+@cli_cluster.cluster_options
 def mesh(scene, output, method, voxel, resolution, bounds_text, sets, backend, device, engine,
          quiet):
     """Write a closed triangle mesh of the 3D SCENE's surface (marching cubes, or dual
@@ -248,6 +252,7 @@ def _on(field) -> str:
 @click.option("-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.svg",
               help="the SVG file to write  [default: SCENE's stem + .svg]")
 @geometry_options
+@cli_cluster.cluster_options
 def contour(scene, output, voxel, resolution, bounds_text, sets, backend, device, engine,
             quiet):
     """Write the closed outlines of the 2D SCENE as SVG (docs/geometry.md)."""
