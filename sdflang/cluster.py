@@ -30,6 +30,7 @@ vector width) as the reference.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import math
 import os
@@ -228,9 +229,10 @@ class Cluster:
         try:
             if scheduler is not None:
                 try:
+                    _probe(scheduler, timeout)
                     self.client = distributed.Client(scheduler, timeout=f"{timeout}s",
                                                      set_as_default=False)
-                except (OSError, TimeoutError, ValueError, TypeError) as e:
+                except Exception as e:  # noqa: BLE001 - whatever answered, it is no scheduler
                     raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: "
                                        f"{_reason(e)}") from None
             else:
@@ -332,7 +334,21 @@ def dask_setup(worker) -> None:
     client, which stops the workers; sdflang's modules loaded before the first task."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from . import render  # noqa: F401 - imported now rather than in the first task
+    importlib.import_module(__package__ + ".render")  # now rather than in the first task
+
+
+def _probe(address: str, timeout: float) -> None:
+    """One plain TCP connection to a tcp:// scheduler's address (ConnectionRefusedError at
+    once when nothing listens there: Dask's client would retry until its timeout)."""
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    scheme, where = parse_address(address)
+    if scheme != "tcp":
+        return
+    host, port = parse_host_port(where)
+    socket.create_connection((host, port), timeout=timeout).close()
 
 
 def _reason(e: BaseException) -> str:
@@ -385,14 +401,14 @@ def render_frames(cluster: Cluster, scene, frames: list, engine: str | None = No
     scene._need_root()
     engine = cluster_engine(scene, engine)
     bundle = bundle_of(scene)
-    calls, weights, checked = [], [], []
+    calls, weights, known = [], [], []
     for params in frames:
         values, st = checked(scene, params, overrides, view)
-        checked.append(values)
+        known.append(values)
         calls.append((bundle, _plain(params), dict(overrides), engine, device, None, aov, view))
         weights.append(st.width * st.height * st.aa ** 2)
     parts = cluster.map(render_task, calls, weights, progress)
-    return [_rendered(scene, v, overrides, view, [p]) for v, p in zip(checked, parts)]
+    return [_rendered(scene, v, overrides, view, [p]) for v, p in zip(known, parts)]
 
 
 BAND_PIXELS = 1 << 19  # about the samples of one band's task
@@ -403,7 +419,7 @@ def bands(height: int, width: int, aa: int, workers: int) -> list:
     """The row bands (y0, y1) a frame is cut in: at least two a worker (a dead worker's share
     is small, and the last tasks balance), about BAND_PIXELS samples each."""
     want = max(2 * workers, math.ceil(height * width * aa * aa / BAND_PIXELS))
-    step = max(BAND_ROWS, -(-height // want // BAND_ROWS) * BAND_ROWS)
+    step = max(BAND_ROWS, height // want // BAND_ROWS * BAND_ROWS)
     return [(y, min(height, y + step)) for y in range(0, height, step)]
 
 
