@@ -13,7 +13,8 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__, atomic, cachedir, cli_bake, cli_cluster, diagnostics as dg, files
+from . import (__version__, atomic, cachedir, cli_animate, cli_bake, cli_cluster,
+               diagnostics as dg, files)
 from .atomic import write_atomic
 from .console import Console, Progress
 from .frontend import load
@@ -322,14 +323,16 @@ SDFLANG_BACKGROUND_BUILD=0 turns it off, =1 turns it on under CI (off when $CI i
 @click.option("--engine", type=click.Choice(["auto", "compiled", "tape"]), default="auto",
               show_default=True, help="OpenCL: the scene's own compiled code, the shared tape "
               "interpreter, or by the scene's size")
+@cli_animate.options  # --frames, --animate, --ease, --fps
 @click.option("-q", "--quiet", is_flag=True, callback=lambda c, p, v: cachedir.quiet_notes(v),
               help="nothing on stderr but errors and warnings")
 @import_path_option
 @cli_cluster.cluster_options
 def render(scene, output, width, height, aa, sets, aov_list, backend, device, view, engine,
-           quiet):
-    """Render SCENE to an image. SCENE may be a bake (BAKE.npz, from `sdflang bake`): its
-    grid is rendered with the settings it was baked with."""
+           quiet, **animation):
+    """Render SCENE to an image, or with --frames and --animate to frames or a video
+    (docs/animation.md). SCENE may be a bake (BAKE.npz, from `sdflang bake`): its grid is
+    rendered with the settings it was baked with."""
     from . import image
     from .render import render as do_render
 
@@ -340,6 +343,11 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         if a not in image.AOVS:
             raise click.UsageError(f"--aov takes {','.join(image.AOVS)}, not `{a}`")
     _a_file_name(output)
+    if cli_animate.wanted(output, **animation):  # an animation: cli_animate.py
+        return cli_animate.render(scene, output, params, aovs, width=width, height=height,
+                                  aa=aa, backend=backend, device=device, view=view,
+                                  engine=engine, quiet=quiet, scene_meta=render_meta,
+                                  **animation)
     out = Path(output) if output is not None else Path(Path(scene).stem + ".png")
     _not_an_input(out, [(scene, "the scene")])
     try:
@@ -370,16 +378,21 @@ def render(scene, output, width, height, aa, sets, aov_list, backend, device, vi
         raise click.UsageError(str(e)) from None
     finally:
         progress.close()
-    meta = {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
-            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
-            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
-            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
-                                for k, v in s.param_values(params).items())}
-    write_rendered(out, r, aovs, meta, view, console, "engine")
+    write_rendered(out, r, aovs, render_meta(scene, s, r, params), view, console, "engine")
     if r.engine and engine == "auto":
         prebuild.start(s, scene, device, r.engine,  # what the next render will want
                        import_path=click.get_current_context().meta.get(IMPORT_PATH, ()))
     return 0
+
+
+def render_meta(scene: str, s, r, params) -> dict:
+    """The metadata of a rendered image (`r`: render.Rendered or animation.Frame) of the scene
+    `s` read from `scene` with `params`: the same for a frame of an animation."""
+    return {"scene": scene, "source_sha256": hashlib.sha256(s.source.text.encode()).hexdigest(),
+            "device": r.device, "engine": r.engine, "render_seconds": f"{r.seconds:.3f}",
+            "settings": ", ".join(f"{k}={v}" for k, v in sorted(r.settings.items())),
+            "params": ", ".join(f"{k}={','.join(f'{x:g}' for x in v)}"
+                                for k, v in s.param_values(params).items())}
 
 
 def write_rendered(out: Path, r, aovs, meta: dict, view: str, console, kind: str) -> None:

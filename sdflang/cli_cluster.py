@@ -103,3 +103,21 @@ def field(scene, params, backend, device, engine):
         return ClusterField(cluster(), scene, values, device=device, engine=engine)
     except ClusterError as e:
         raise click.UsageError(str(e)) from None
+
+
+def frames(scene, values: list, *, width, height, aa, backend, device, view, aov, engine):
+    """An animation's frames (`values`: the plan, animation.plan) on the cluster: animation.Frame
+    objects as the workers finish them, in any order (animation.Output.write stages them)."""
+    from .animation import Frame
+    from .cluster import ClusterError, iter_frames
+
+    _usable(backend, "render")
+    more = {"aa": aa} if view == "beauty" else {}  # a debug view at aa 1, as animation's
+    try:
+        c = cluster()
+        for k, r in iter_frames(c, scene, values, engine=engine, device=device, aov=aov,
+                                view=view, width=width, height=height, **more):
+            yield Frame(k, values[k], r.rgba, r.engine, r.seconds, r.device, r.settings,
+                        r.display, r.aov)
+    except ClusterError as e:
+        raise click.UsageError(str(e)) from None

@@ -259,27 +259,34 @@ class Cluster:
         """The workers the scheduler knows now (at least 1: the tasks wait for one)."""
         return max(1, len(self.client.scheduler_info(n_workers=-1).get("workers", {})))
 
-    def map(self, fn, calls: list, weights=None, progress=None) -> list:
-        """fn(*args) for each args of `calls`, on the workers, their results in order;
-        `progress(done, total)` after each (`weights`: each call's share, default 1). A
-        task's error is raised here (the others cancelled); so is Ctrl-C."""
+    def each(self, fn, calls: list, weights=None, progress=None):
+        """Yield (i, fn(*calls[i])) as the workers finish them, in any order; `progress(done,
+        total)` after each (`weights`: each call's share, default 1). A task's error is raised
+        here; then, as on Ctrl-C or when the caller stops early, the rest are cancelled."""
         distributed = _distributed()
         weights = weights or [1] * len(calls)
-        total = sum(weights)
+        total, done = sum(weights), 0
         futures = [self.client.submit(fn, *args, pure=False) for args in calls]
         at = {f.key: i for i, f in enumerate(futures)}
-        results: list = [None] * len(calls)
-        done = 0
+        finished = False
         try:
             for f in distributed.as_completed(futures, loop=self.client.loop):
                 i = at[f.key]
-                results[i] = f.result()
+                result = f.result()
                 done += weights[i]
                 if progress is not None:
                     progress(done, total)
-        except BaseException:
-            self.client.cancel(futures)
-            raise
+                yield i, result
+            finished = True
+        finally:
+            if not finished:
+                self.client.cancel(futures)
+
+    def map(self, fn, calls: list, weights=None, progress=None) -> list:
+        """fn(*args) for each args of `calls`, on the workers: their results in order (each)."""
+        results: list = [None] * len(calls)
+        for i, r in self.each(fn, calls, weights, progress):
+            results[i] = r
         return results
 
     def close(self) -> None:
@@ -391,13 +398,14 @@ def checked(scene, params, overrides, view):
     return values, st
 
 
-def render_frames(cluster: Cluster, scene, frames: list, engine: str | None = None,
-                  device: str | None = None, progress=None, aov: bool = False,
-                  view: str = "beauty", **overrides) -> list:
+def iter_frames(cluster: Cluster, scene, frames: list, engine: str | None = None,
+                device: str | None = None, progress=None, aov: bool = False,
+                view: str = "beauty", **overrides):
     """The frames of an animation (`frames`: one dict of param values each) rendered on the
-    cluster, a task per frame: a list of render.Rendered in the frames' order. `overrides`:
-    render settings (width, height, aa, ...); `progress(done, total)` in samples. SdfError for
-    a bad value (found on the client first); EngineError for an engine that cannot run it."""
+    cluster, a task per frame: (k, render.Rendered) as each comes back, in any order.
+    `overrides`: render settings (width, height, aa, ...); `progress(done, total)` in
+    samples. SdfError for a bad value and EngineError for an engine that cannot run the
+    scene, both found here before any task is sent."""
     scene._need_root()
     engine = cluster_engine(scene, engine)
     bundle = bundle_of(scene)
@@ -407,8 +415,19 @@ def render_frames(cluster: Cluster, scene, frames: list, engine: str | None = No
         known.append(values)
         calls.append((bundle, _plain(params), dict(overrides), engine, device, None, aov, view))
         weights.append(st.width * st.height * st.aa ** 2)
-    parts = cluster.map(render_task, calls, weights, progress)
-    return [_rendered(scene, v, overrides, view, [p]) for v, p in zip(known, parts)]
+    for k, part in cluster.each(render_task, calls, weights, progress):
+        yield k, _rendered(scene, known[k], overrides, view, [part])
+
+
+def render_frames(cluster: Cluster, scene, frames: list, engine: str | None = None,
+                  device: str | None = None, progress=None, aov: bool = False,
+                  view: str = "beauty", **overrides) -> list:
+    """iter_frames' frames as a list of render.Rendered in the frames' order."""
+    out: list = [None] * len(frames)
+    for k, r in iter_frames(cluster, scene, frames, engine, device, progress, aov, view,
+                            **overrides):
+        out[k] = r
+    return out
 
 
 BAND_PIXELS = 1 << 19  # about the samples of one band's task

@@ -104,6 +104,26 @@ def test_frames_on_the_cluster_are_the_serial_frames(dask, scene, tmp_path):
         assert (tmp_path / f"c{k}.png").read_bytes() == (tmp_path / f"s{k}.png").read_bytes()
 
 
+def test_an_animation_on_the_cluster_is_the_serial_animation(dask, scene_path, tmp_path,
+                                                             capsys):
+    anim = ["--frames", 5, "--animate", "r=0.6..1.4", "--width", 64, "--height", 36]
+    rc, _, err = cli(capsys, "render", scene_path, *anim, "--engine", "compiled", "-o",
+                     tmp_path / "s_####.png")
+    assert rc == 0, err
+    rc, _, err = cli(capsys, "render", scene_path, *anim, "--scheduler", _address(dask),
+                     "-o", tmp_path / "c_####.png")
+    assert rc == 0, err
+    for k in range(5):
+        assert _chunks(tmp_path / f"c_{k:04d}.png") == _chunks(tmp_path / f"s_{k:04d}.png")
+    rc, _, err = cli(capsys, "render", scene_path, *anim, "--scheduler", _address(dask),
+                     "-o", tmp_path / "c.gif")
+    assert rc == 0, err
+    rc, _, err = cli(capsys, "render", scene_path, *anim, "--engine", "compiled", "-o",
+                     tmp_path / "s.gif")
+    assert rc == 0, err
+    assert (tmp_path / "c.gif").read_bytes() == (tmp_path / "s.gif").read_bytes()
+
+
 def test_the_bands_of_one_frame_make_the_serial_frame(dask, scene_path, tmp_path, capsys):
     on, serial = tmp_path / "bands.png", tmp_path / "serial.png"
     rc, _, err = cli(capsys, "render", scene_path, "--width", 256, "--height", 144, "--aa", 2,
