@@ -195,8 +195,32 @@ def test_a_killed_worker_leaves_the_job_complete_and_identical(dask, scene):
                                    progress=progress)
     victim, done, total, had_work = killed[0]
     assert done < total and had_work  # killed mid-job, with frames of its own to render
+    dask.client.wait_for_workers(2, timeout=60)  # its nanny started another in its place
     assert pids[victim] not in dask.client.run(os.getpid).values()
     assert len(frames) == len(values)
     for v, f in zip(values, frames):
         ref = render(scene, width=96, height=54, aa=2, params=v, engine="compiled")
         assert np.array_equal(f.rgba, ref.rgba)
+
+
+def test_an_interrupted_job_leaves_no_output_and_no_work(dask, scene_path, tmp_path, capsys,
+                                                         monkeypatch):
+    made = []
+    real = cluster._rendered
+
+    def interrupted(*args, **kw):  # Ctrl-C once the second frame is back
+        made.append(1)
+        if len(made) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kw)
+
+    monkeypatch.setattr(cluster, "_rendered", interrupted)
+    rc, _, err = cli(capsys, "render", scene_path, "--frames", 12, "--animate", "r=0.6..1.4",
+                     "--width", 64, "--height", 36, "--scheduler", _address(dask),
+                     "-o", tmp_path / "f_####.png")
+    assert rc == 1 and "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
+    deadline = time.monotonic() + 10  # the frames not yet rendered were cancelled
+    while any(dask.client.processing().values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(dask.client.processing().values())
