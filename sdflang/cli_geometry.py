@@ -3,6 +3,7 @@ the options they share: the box, the cell size, params, back end and device."""
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -99,7 +100,10 @@ class reported:
     def __exit__(self, kind, e, tb):
         if isinstance(e, dg.SdfError):
             raise _SceneFailed(e.diagnostics) from None
-        if isinstance(e, (BackendUnavailable, DeviceError, EngineError)):
+        cluster = sys.modules.get(__package__ + ".cluster")  # imported by a cluster's job
+        known = (BackendUnavailable, DeviceError, EngineError) + (
+            (cluster.ClusterError,) if cluster is not None else ())
+        if isinstance(e, known):
             raise click.UsageError(str(e)) from None
         return False
 

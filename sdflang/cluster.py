@@ -272,7 +272,11 @@ class Cluster:
         try:
             for f in distributed.as_completed(futures, loop=self.client.loop):
                 i = at[f.key]
-                result = f.result()
+                try:
+                    result = f.result()
+                except (distributed.KilledWorker, distributed.comm.CommClosedError,
+                        OSError) as e:  # not the scene's: the cluster's
+                    raise ClusterError(f"the cluster failed: {_reason(e)}") from None
                 done += weights[i]
                 if progress is not None:
                     progress(done, total)
