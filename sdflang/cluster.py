@@ -48,7 +48,8 @@ from . import __version__, diagnostics as dg
 from .field import GRADIENT_POINTS, Field
 
 INSTALL = "pip install 'sdflang[cluster]'"
-CONNECT_TIMEOUT_S = 10.0  # how long a scheduler may take to answer (--scheduler)
+CONNECT_TIMEOUT_S = 10.0
+IN_FLIGHT = 4  # tasks submitted per worker at a time (Cluster.each)  # how long a scheduler may take to answer (--scheduler)
 
 
 class ClusterError(Exception):
@@ -148,18 +149,12 @@ def cluster_engine(scene, requested: str | None) -> str:
     """The engine every worker uses for `requested` (auto, compiled or tape): auto is the
     compiled engine unless the scene is too big to compile well (program.small_enough) or
     the tape cannot hold it either way: decided from the scene alone, so that every frame and
-    every band of a job runs on the same engine."""
-    from .opencl.program import TooDeep, engine_for, scene_tape, small_enough
+    every band of a job runs on the same engine: auto's own rule (program.engine_for) for
+    a job of unbounded work, which a cluster's is meant to be. EngineError for an engine
+    that cannot run the scene."""
+    from .opencl.program import engine_for
 
-    if requested not in (None, "auto"):
-        return engine_for(scene, requested)  # EngineError for one that cannot run it
-    if small_enough(scene):
-        return "compiled"
-    try:
-        scene_tape(scene)
-    except TooDeep:
-        return "compiled"
-    return "tape"
+    return engine_for(scene, requested, work=math.inf)
 
 
 # ---------------------------------------------------------------------------- worker tasks
@@ -261,30 +256,47 @@ class Cluster:
 
     def each(self, fn, calls: list, weights=None, progress=None):
         """Yield (i, fn(*calls[i])) as the workers finish them, in any order; `progress(done,
-        total)` after each (`weights`: each call's share, default 1). A task's error is raised
-        here; then, as on Ctrl-C or when the caller stops early, the rest are cancelled."""
+        total)` after each (`weights`: each call's share, default 1). At most IN_FLIGHT tasks
+        a worker are submitted at a time (a job of many frames holds a few frames' memory on
+        the workers and the scheduler, not all of them), each released once it is back. A
+        task's error is raised here; then, as on Ctrl-C or when the caller stops early, the
+        rest are cancelled."""
         distributed = _distributed()
         weights = weights or [1] * len(calls)
         total, done = sum(weights), 0
-        futures = [self.client.submit(fn, *args, pure=False) for args in calls]
-        at = {f.key: i for i, f in enumerate(futures)}
-        finished = False
+        window = IN_FLIGHT * self.workers
+        pending: dict = {}  # key -> (i, future): submitted, not yet back
+        queue = distributed.as_completed([], loop=self.client.loop)
+        nxt = 0
+
+        def submit():
+            nonlocal nxt
+            while nxt < len(calls) and len(pending) < window:
+                f = self.client.submit(fn, *calls[nxt], pure=False)
+                pending[f.key] = (nxt, f)
+                queue.add(f)
+                nxt += 1
+
         try:
-            for f in distributed.as_completed(futures, loop=self.client.loop):
-                i = at[f.key]
+            submit()
+            while pending:
+                f = next(queue)
+                i, _ = pending.pop(f.key)
                 try:
                     result = f.result()
                 except (distributed.KilledWorker, distributed.comm.CommClosedError,
                         OSError) as e:  # not the scene's: the cluster's
                     raise ClusterError(f"the cluster failed: {_reason(e)}") from None
+                f.release()
+                del f
+                submit()
                 done += weights[i]
                 if progress is not None:
                     progress(done, total)
                 yield i, result
-            finished = True
         finally:
-            if not finished:
-                self.client.cancel(futures)
+            if pending:
+                self.client.cancel([f for _, f in pending.values()])
 
     def map(self, fn, calls: list, weights=None, progress=None) -> list:
         """fn(*args) for each args of `calls`, on the workers: their results in order (each)."""

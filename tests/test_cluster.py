@@ -185,21 +185,21 @@ def test_a_killed_worker_leaves_the_job_complete_and_identical(dask, scene):
     killed = []
 
     def progress(done, total):
-        if not killed:  # the first frame is back: one worker is killed, the job goes on
+        if not killed:  # a frame is back: a worker rendering one is killed, the job goes on
             busy = [w for w, tasks in dask.client.processing().items() if tasks]
-            victim = busy[0] if busy else next(iter(pids))
-            os.kill(pids[victim], signal.SIGKILL)
-            killed.append((victim, done, total, bool(busy)))
+            if busy:
+                os.kill(pids[busy[0]], signal.SIGKILL)
+                killed.append((busy[0], done, total))
 
-    frames = cluster.render_frames(dask, scene, values, width=96, height=54, aa=2,
+    frames = cluster.render_frames(dask, scene, values, width=128, height=72, aa=2,
                                    progress=progress)
-    victim, done, total, had_work = killed[0]
-    assert done < total and had_work  # killed mid-job, with frames of its own to render
+    victim, done, total = killed[0]
+    assert done < total  # killed mid-job, with a frame of its own to render
     dask.client.wait_for_workers(2, timeout=60)  # its nanny started another in its place
     assert pids[victim] not in dask.client.run(os.getpid).values()
     assert len(frames) == len(values)
     for v, f in zip(values, frames):
-        ref = render(scene, width=96, height=54, aa=2, params=v, engine="compiled")
+        ref = render(scene, width=128, height=72, aa=2, params=v, engine="compiled")
         assert np.array_equal(f.rgba, ref.rgba)
 
 
