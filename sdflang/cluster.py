@@ -48,8 +48,8 @@ from . import __version__, diagnostics as dg
 from .field import GRADIENT_POINTS, Field
 
 INSTALL = "pip install 'sdflang[cluster]'"
-CONNECT_TIMEOUT_S = 10.0
-IN_FLIGHT = 4  # tasks submitted per worker at a time (Cluster.each)  # how long a scheduler may take to answer (--scheduler)
+CONNECT_TIMEOUT_S = 10.0  # how long a scheduler may take to answer (--scheduler)
+IN_FLIGHT = 4  # tasks submitted per worker at a time (Cluster.each)
 
 
 class ClusterError(Exception):
@@ -239,7 +239,9 @@ class Cluster:
                             n_workers=workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", dashboard_address=None,
                             silence_logs=logging.CRITICAL, worker_dashboard_address=None,
-                            preload=[__name__])
+                            preload=[__name__],
+                            # its HTTP server (health, metrics) too: loopback, any free port
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
                 except (OSError, RuntimeError, TimeoutError) as e:
                     raise ClusterError(f"cannot start {workers} local Dask workers: "
                                        f"{_reason(e)}") from None

@@ -208,6 +208,9 @@ class SdfError(Exception):
         self.warnings = list(warnings)
         super().__init__("\n".join(render(d) for d in self.diagnostics))
 
+    def __reduce__(self):  # pickled whole: a cluster's worker raises it to the client
+        return type(self), (self.diagnostics, self.warnings)
+
 
 # ---------------------------------------------------------------------------------------------
 # Rendering

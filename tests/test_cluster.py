@@ -224,3 +224,15 @@ def test_an_interrupted_job_leaves_no_output_and_no_work(dask, scene_path, tmp_p
     while any(dask.client.processing().values()) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(dask.client.processing().values())
+
+
+def test_a_workers_diagnostic_reaches_the_client_whole(dask, scene):
+    from sdflang import diagnostics as dg
+
+    bundle = cluster.bundle_of(scene)  # a value the client's own checks would have stopped
+    f = dask.client.submit(cluster.render_task, bundle, {"r": 9.0}, {"width": 8}, "compiled",
+                           None, None, False, "beauty")
+    with pytest.raises(dg.SdfError) as e:
+        f.result()
+    assert isinstance(e.value.diagnostics[0], dg.UsageErr)
+    assert "outside its range" in str(e.value)
