@@ -236,3 +236,41 @@ def test_a_workers_diagnostic_reaches_the_client_whole(dask, scene):
         f.result()
     assert isinstance(e.value.diagnostics[0], dg.UsageErr)
     assert "outside its range" in str(e.value)
+
+
+def test_ctrl_c_on_the_terminal_stops_a_local_cluster_job_cleanly(scene_path, tmp_path):
+    """A real SIGINT to the process group (as a terminal's Ctrl-C: the local workers get it
+    too) while frames are being staged: no output, no traceback, no process left."""
+    import subprocess
+    from pathlib import Path
+
+    work = tmp_path / "out"
+    work.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    args = ["render", scene_path, "--frames", 400, "--animate", "r=0.5..2", "--width", 160,
+            "--height", 90, "--workers", 2, "-o", "f.png"]
+    p = subprocess.Popen([sys.executable, "-m", "sdflang", *map(str, args)], cwd=work, env=env,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and p.poll() is None:
+            staging = list(work.glob(".f_0000.png.*.frames"))
+            if staging and len(os.listdir(staging[0])) >= 2:
+                break
+            time.sleep(0.02)
+        assert p.poll() is None, p.communicate()[1]
+        os.killpg(p.pid, signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    finally:
+        p.kill()
+    assert p.returncode == 1 and "interrupted" in err and "Traceback" not in err, err
+    assert os.listdir(work) == []
+    deadline = time.monotonic() + 10  # the workers went with it
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("a process of the job's group is still running")
