@@ -126,7 +126,7 @@ def scene_of(bundle: dict):
     from .frontend import load
 
     cachedir.quiet_notes(True)  # a worker's notes would go to its log only
-    tmp = Path(tempfile.mkdtemp(prefix="sdflang-bundle-"))
+    tmp = Path(tempfile.mkdtemp(prefix="sdflang-bundle-")).resolve()
     try:
         for rel, text in bundle["files"].items():
             path = tmp / rel
@@ -135,7 +135,7 @@ def scene_of(bundle: dict):
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8", newline="")
         scene = load(tmp / bundle["main"], name=bundle["name"], import_path=[tmp])
-        outside = [p for p in scene.files if Path(tmp).resolve() not in Path(p).parents]
+        outside = [p for p in scene.files if tmp not in Path(p).parents]
         if outside:
             raise dg.SdfError([dg.UsageErr(None, f"the scene read {outside[0]}, which is not "
                                            f"in the bundle sent to the worker")])
@@ -187,10 +187,15 @@ def _field(bundle: dict, values: dict, engine: str, device):
     return field
 
 
+FIELD_CALLS = ("distance", "color", "gradient", "lattice")
+
+
 def field_task(bundle: dict, values: dict, engine: str, device, what: str, data,
                h: float = 0.0, n: int = 0):
     """On a worker: the field's `what` (distance, color, gradient at the points `data`; or
     lattice: the bricks of n^dim points at origins `data`, step h) as a float32 array."""
+    if what not in FIELD_CALLS:
+        raise ValueError(f"a field task computes one of {', '.join(FIELD_CALLS)}, not {what!r}")
     field = _field(bundle, values, engine, device)
     if what == "lattice":
         return field.lattice(data, h, n)
@@ -230,6 +235,13 @@ class Cluster:
                 except Exception as e:  # noqa: BLE001 - whatever answered, it is no scheduler
                     raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: "
                                        f"{_reason(e)}") from None
+                try:  # a scheduler without workers would hold the job's tasks for ever
+                    self.client.wait_for_workers(1, timeout=timeout)
+                except Exception:  # noqa: BLE001 - TimeoutError, or the scheduler gone
+                    self.client.close()
+                    raise ClusterError(f"the Dask scheduler at {scheduler} has no workers "
+                                       f"(none came within {timeout:g} s): start some with "
+                                       f"`dask worker {scheduler}`") from None
             else:
                 if workers < 1:
                     raise ClusterError(f"--workers takes 1 or more, not {workers}")
