@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from . import animation, diagnostics as dg
+from . import animation, cli_cluster, diagnostics as dg
 from .console import Console
 
 
@@ -118,7 +118,7 @@ def render(scene_path: str, output, params, aovs, *, width, height, aa, backend,
             st = merged_settings(s, s.param_values(values[0]), width=width, height=height,
                                  aa=aa if view == "beauty" else 1)
             animation.check_even(st.width, st.height)
-        if backend == "opencl":
+        if backend == "opencl" and cli_cluster.requested() is None:
             from .live import Engines
 
             engines = Engines(s, device=device, engine=engine)
@@ -135,10 +135,16 @@ def render(scene_path: str, output, params, aovs, *, width, height, aa, backend,
 
         # the frames' source: this process (a cluster's results would come in here, as
         # Frames in any order: animation.Output.write)
-        source = animation.render_frames(s, frames, ends, params=params, width=width,
-                                         height=height, aa=aa, backend=backend, device=device,
-                                         view=view, aov=bool(aovs), engines=engines,
-                                         plan_values=values, progress=_Notes(console))
+        if cli_cluster.requested() is not None:  # --scheduler / --workers: cluster.py
+            source = cli_cluster.frames(s, values, width=width, height=height, aa=aa,
+                                        backend=backend, device=device, view=view,
+                                        aov=bool(aovs), engine=engine)
+        else:
+            source = animation.render_frames(s, frames, ends, params=params, width=width,
+                                             height=height, aa=aa, backend=backend,
+                                             device=device, view=view, aov=bool(aovs),
+                                             engines=engines, plan_values=values,
+                                             progress=_Notes(console))
         try:
             out.write(source, on_frame)
         finally:
