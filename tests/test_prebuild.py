@@ -41,6 +41,15 @@ def _compiled_marker(work):
     return work / "cache" / "compiled" / program.compiled_source(scene)[1][:40]
 
 
+@pytest.fixture(autouse=True)
+def niced(monkeypatch):
+    """The niceness increments prebuild.main asks for (not applied: main runs in the test's
+    own process here, which would stay niced for every later test of its pytest worker)."""
+    seen = []
+    monkeypatch.setattr(prebuild.os, "nice", lambda inc: seen.append(inc) or 0)
+    return seen
+
+
 @pytest.fixture
 def spawned(monkeypatch):
     """The commands the command line starts in the background (not run)."""
@@ -56,7 +65,7 @@ def _render(capsys, *extra):
     return err
 
 
-def test_a_render_on_the_tape_starts_one_detached_build(work, capsys, spawned):
+def test_a_render_on_the_tape_starts_one_detached_build(work, capsys, spawned, niced):
     assert "tape engine" in _render(capsys)
     assert len(spawned) == 1
     cmd, kw = spawned[0]
@@ -66,6 +75,7 @@ def test_a_render_on_the_tape_starts_one_detached_build(work, capsys, spawned):
     assert len(spawned) == 1
     # what the background process does: build, mark, drop the lock
     assert prebuild.main(cmd[3:]) == 0
+    assert niced == [10]  # the background process gives way to the user's own work
     assert not list((work / "cache" / "compiled").glob("*.building"))
     assert "compiled engine" in _render(capsys)  # the next render uses it
     assert len(spawned) == 1
