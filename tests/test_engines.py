@@ -30,21 +30,8 @@ for i in range({n}) {{
 }}"""
 
 
-@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
-def test_tape_distances_and_colours_agree_with_the_oracle(path, device):
-    scene = sdflang.load(path)
-    pts = sample_points(scene, 20_000).astype(np.float32).astype(np.float64)
-    d = scene.eval(pts, backend="opencl", engine="tape")
-    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
-    assert err.max() <= 1e-5, f"worst at {pts[err.argmax()]}"
-    # colours: the compiled engine computes the same float32 operations in the same order,
-    # so the two engines agree exactly wherever both are away from a colour jump
-    c_tape = scene.color(pts, backend="opencl", engine="tape")
-    c_comp = scene.color(pts, backend="opencl", engine="compiled")
-    same = np.all(np.abs(c_tape - c_comp) <= 1e-5, axis=1)
-    assert same.mean() > 0.999
-
-
+# the renders first: each example's whole compiled program is built for them, and the
+# colours below are evaluated on it (no field-only build of their own)
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_tape_renders_match_the_compiled_engine(path, device):
     # the compiled engine is held to the oracle's renders (test_opencl.py); the tape engine
@@ -61,6 +48,21 @@ def test_tape_renders_match_the_compiled_engine(path, device):
     assert np.mean(cos >= np.cos(np.radians(0.5))) > 0.999
     mse = np.mean((np.clip(a.rgba[..., :3], 0, 1) - np.clip(b.rgba[..., :3], 0, 1)) ** 2)
     assert mse == 0 or 10 * np.log10(1 / mse) >= 50
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_tape_distances_and_colours_agree_with_the_oracle(path, device):
+    scene = sdflang.load(path)
+    pts = sample_points(scene, 20_000).astype(np.float32).astype(np.float64)
+    d = scene.eval(pts, backend="opencl", engine="tape")
+    err = np.abs(d - scene.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5, f"worst at {pts[err.argmax()]}"
+    # colours: the compiled engine computes the same float32 operations in the same order,
+    # so the two engines agree exactly wherever both are away from a colour jump
+    c_tape = scene.color(pts, backend="opencl", engine="tape")
+    c_comp = scene.color(pts, backend="opencl", engine="compiled")
+    same = np.all(np.abs(c_tape - c_comp) <= 1e-5, axis=1)
+    assert same.mean() > 0.999
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -39,6 +39,36 @@ def sample_points(scene, n: int, seed: int = 0) -> np.ndarray:
     return np.concatenate([box, near, far])
 
 
+# the renders come first: each example's whole program (tracer and field kernels) is then
+# built once, and the distance and colour tests after them evaluate on it rather than
+# compiling a field-only program of their own (the suite's time: PoCL's cold builds)
+def _compare_renders(scene, w=160, h=90, aa=1, **kw):
+    kw.setdefault("engine", "compiled")  # the tape is held to the compiled engine (test_engines)
+    a = render(scene, width=w, height=h, aa=aa, backend="opencl", aov=True, **kw)
+    b = render(scene, width=w, height=h, aa=aa, backend="python", aov=True, **kw)
+    for img in (a.rgba, a.aov[..., 1:]):
+        assert np.all(np.isfinite(img))
+    hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
+    assert np.mean(hit_a != hit_b) <= 1e-3 + 1.5 / (w * h)
+    both = hit_a & hit_b
+    eps = a.settings.epsilon
+    ta, tb = a.aov[..., 0][both], b.aov[..., 0][both]
+    assert np.all(np.abs(ta - tb) <= 2 * eps * (1 + tb) + 1e-6)
+    cos = np.sum(a.aov[..., 1:4] * b.aov[..., 1:4], axis=-1)[both]
+    # within 1 degree; a few pixels may differ more where float32 central differences are
+    # coarse (the horizon's far floor): PoCL's builds of sqrt and fma differ by a rounding
+    off = cos < np.cos(np.radians(1.0))
+    assert np.mean(off) <= 1e-3 and np.all(cos >= np.cos(np.radians(10.0))), \
+        (int(off.sum()), float(np.degrees(np.arccos(np.clip(cos.min(), -1, 1)))))
+    mse = np.mean((np.clip(a.rgba[..., :3], 0, 1) - np.clip(b.rgba[..., :3], 0, 1)) ** 2)
+    assert mse == 0 or 10 * np.log10(1 / mse) >= 40
+
+
+@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
+def test_renders_agree_with_the_oracle(path, device):
+    _compare_renders(sdflang.load(path))
+
+
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
 def test_distances_agree_with_the_oracle(path, device):
     scene = sdflang.load(path)
@@ -72,33 +102,6 @@ def test_colours_agree_with_the_oracle(path, device):
     near = np.stack(around)
     ok = direct | np.any(np.all(np.abs(near - c_cl[None]) <= tol[None], axis=2), axis=0)
     assert ok.all(), f"{(~ok).sum()} points differ, e.g. {pts[~ok][:3]}"
-
-
-def _compare_renders(scene, w=160, h=90, aa=1, **kw):
-    kw.setdefault("engine", "compiled")  # the tape is held to the compiled engine (test_engines)
-    a = render(scene, width=w, height=h, aa=aa, backend="opencl", aov=True, **kw)
-    b = render(scene, width=w, height=h, aa=aa, backend="python", aov=True, **kw)
-    for img in (a.rgba, a.aov[..., 1:]):
-        assert np.all(np.isfinite(img))
-    hit_a, hit_b = a.rgba[..., 3] > 0.5, b.rgba[..., 3] > 0.5
-    assert np.mean(hit_a != hit_b) <= 1e-3 + 1.5 / (w * h)
-    both = hit_a & hit_b
-    eps = a.settings.epsilon
-    ta, tb = a.aov[..., 0][both], b.aov[..., 0][both]
-    assert np.all(np.abs(ta - tb) <= 2 * eps * (1 + tb) + 1e-6)
-    cos = np.sum(a.aov[..., 1:4] * b.aov[..., 1:4], axis=-1)[both]
-    # within 1 degree; a few pixels may differ more where float32 central differences are
-    # coarse (the horizon's far floor): PoCL's builds of sqrt and fma differ by a rounding
-    off = cos < np.cos(np.radians(1.0))
-    assert np.mean(off) <= 1e-3 and np.all(cos >= np.cos(np.radians(10.0))), \
-        (int(off.sum()), float(np.degrees(np.arccos(np.clip(cos.min(), -1, 1)))))
-    mse = np.mean((np.clip(a.rgba[..., :3], 0, 1) - np.clip(b.rgba[..., :3], 0, 1)) ** 2)
-    assert mse == 0 or 10 * np.log10(1 / mse) >= 40
-
-
-@pytest.mark.parametrize("path", SCENES, ids=lambda p: p.stem)
-def test_renders_agree_with_the_oracle(path, device):
-    _compare_renders(sdflang.load(path))
 
 
 def test_camera_inside_a_solid_gives_no_nan(device):
