@@ -131,8 +131,14 @@ class FileCtx:
 
 
 class Elaborator:
-    def __init__(self, roots: files.ImportRoots | None = None):
+    def __init__(self, roots: files.ImportRoots | None = None, overlay=None, values=None):
         self.roots = roots  # where imports may be read from (None: the first file's directory)
+        # resolved path -> text: files read from here instead of the disk (an editor's unsaved
+        # buffers); the import rules (a .sdf file under an allowed directory) still apply
+        self.overlay = overlay or {}
+        # when a dict: (file name, offset of the name) -> the value of each `let` (a param's
+        # ParamInfo) elaborated (what an editor shows on hover); the last one where a def runs it again
+        self.values = values
         self.nodes = Interner()
         self.errors: list = []
         self.warnings: list = []
@@ -244,13 +250,19 @@ class Elaborator:
                 shapes.append(v)
                 spans.append(e.span)
             case ast.Let(name=name, value=value):
-                scope.define(name, self.expr(value, scope, ctx), st.name_span)
+                v = self.expr(value, scope, ctx)
+                if self.values is not None and st.name_span is not None:
+                    self.values[(ctx.source.name, st.name_span.start)] = v
+                scope.define(name, v, st.name_span)
             case ast.Def(name=name):
                 scope.define(name, _Def(st, scope, ctx), st.name_span)
             case ast.Param():
                 if not top:
                     raise Bail(dg.SettingError(st.span, "a `param` must be at the top level of a file"))
-                scope.define(st.name, self.param(st, scope, ctx), st.name_span)
+                v = self.param(st, scope, ctx)
+                if self.values is not None and st.name_span is not None:
+                    self.values[(ctx.source.name, st.name_span.start)] = self.params[st.name]
+                scope.define(st.name, v, st.name_span)
             case ast.Import():
                 if not top:
                     raise Bail(dg.ImportErr(st.span, "an `import` must be at the top level of a file"))
@@ -352,14 +364,17 @@ class Elaborator:
         """The bytes of `path`, which the import `st` names, if the rules let it be read
         (files.py): a regular file (first, so that a device is called one), within the size
         cap, where imports may be read from."""
-        try:
-            files.check_file(path)
-        except files.Refused as e:
-            raise Bail(dg.ImportErr(st.span, f"cannot import `{st.path}`: {e.message}")) from None
+        if path not in self.overlay:
+            try:
+                files.check_file(path)
+            except files.Refused as e:
+                raise Bail(dg.ImportErr(st.span, f"cannot import `{st.path}`: {e.message}")) from None
         try:
             self.roots.check(path, st.path)
         except files.Refused as e:
             raise Bail(dg.ImportErr(st.span, e.message, help=e.help)) from None
+        if path in self.overlay:
+            return self.overlay[path].encode("utf-8", "surrogatepass")
         try:
             return files.read(path)
         except files.Refused as e:  # it changed since check_file

@@ -20,14 +20,16 @@ def is_path(src) -> bool:
                                             and src.endswith(".sdf"))
 
 
-def _source_of(src: str | bytes | os.PathLike, name: str | None):
+def _source_of(src: str | bytes | os.PathLike, name: str | None, overlay):
     if isinstance(src, (bytes, bytearray)):
         return decode(bytes(src), name or "<input>"), None
     if is_path(src):
         path = Path(src)
         try:
-            data = files.read(path)
             resolved = files.resolve(path)
+            if resolved in overlay:
+                return check_text(dg.Source(name or str(path), overlay[resolved])), resolved
+            data = files.read(path)
         except OSError as e:
             raise dg.SdfError([dg.InputError(None, f"cannot read {path}: {files.error_text(e)}")]) from None
         except files.Refused as e:
@@ -37,13 +39,14 @@ def _source_of(src: str | bytes | os.PathLike, name: str | None):
     return check_text(dg.Source(name or "<input>", str(src))), None
 
 
-def _front(source: dg.Source, path: Path | None, roots: files.ImportRoots) -> Scene:
+def _front(source: dg.Source, path: Path | None, roots: files.ImportRoots, overlay,
+           values) -> Scene:
     prog = parse(source, cached=path is not None)
-    return Elaborator(roots).program(prog, FileCtx(source, path))
+    return Elaborator(roots, overlay, values).program(prog, FileCtx(source, path))
 
 
 def load(src: str | bytes | os.PathLike, name: str | None = None, *,
-         import_path=()) -> Scene:
+         import_path=(), overlay=None, values=None) -> Scene:
     """Parse and elaborate a scene into a `Scene`.
 
     `src` is a path (an `os.PathLike`, or a str that ends in `.sdf` and has no newline), the
@@ -53,17 +56,23 @@ def load(src: str | bytes | os.PathLike, name: str | None = None, *,
     under that directory, under a directory of `import_path` (a list of paths) or of
     $SDFLANG_PATH. A scene file, and each import, is a regular file of at most 16 MiB. A
     path that cannot be read, and every error in the scene, raise `SdfError` carrying all
-    the diagnostics found (`e.diagnostics`)."""
+    the diagnostics found (`e.diagnostics`).
+
+    For an editor: `overlay` maps resolved paths to texts read instead of those files (its
+    unsaved buffers: the scene's own file, or an import), and a dict passed as `values` is
+    filled with the value each `let` takes, keyed by (file name, offset of its name), and each
+    `param`'s ParamInfo."""
     if isinstance(import_path, (str, os.PathLike)):
         import_path = [import_path]  # one directory
-    source, path = _source_of(src, name)
+    overlay = overlay or {}
+    source, path = _source_of(src, name, overlay)
     roots = files.ImportRoots.of(path, import_path)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
     # collector's passes over them cost a fifth of a big scene's time
     collecting = gc.isenabled()
     gc.disable()
     try:
-        return run_deep(_front, source, path, roots)
+        return run_deep(_front, source, path, roots, overlay, values)
     except TooDeep:
         raise dg.SdfError([dg.LimitError(dg.span_at(source, 0, 0),
                                          "the scene is nested too deeply to compile")]) from None
@@ -73,12 +82,12 @@ def load(src: str | bytes | os.PathLike, name: str | None = None, *,
 
 
 def check(src: str | bytes | os.PathLike, name: str | None = None, *,
-          import_path=()) -> list[dg.Diagnostic]:
-    """Every diagnostic of a scene, `src`, `name` and `import_path` as for `load`: a list of
+          import_path=(), overlay=None, values=None) -> list[dg.Diagnostic]:
+    """Every diagnostic of a scene, the arguments as for `load`: a list of
     `Diagnostic`, its errors, then its warnings (empty when the scene is fine); `str(d)` or
     `d.render()` gives the text the command line prints."""
     try:
-        scene = load(src, name, import_path=import_path)
+        scene = load(src, name, import_path=import_path, overlay=overlay, values=values)
     except dg.SdfError as e:
         return [*e.diagnostics, *e.warnings]
     return list(scene.warnings)
