@@ -501,8 +501,9 @@ from . import cli_watch  # noqa: E402 - registers watch
 del cli_geometry, cli_watch
 
 from . import cli_serve  # noqa: E402 - registers serve
+from . import cli_lsp  # noqa: E402 - registers lsp
 
-del cli_serve
+del cli_serve, cli_lsp
 
 
 def _save_npy(tmp: str, arr) -> None:

@@ -1,0 +1,1 @@
+"""The language server (`sdflang lsp`): diagnostics, hover, completion, navigation and formatting for editors."""
