@@ -1,4 +1,5 @@
-"""The wheel ships grammar/ and kernels/ and works outside the checkout (not editable)."""
+"""The wheel ships grammar/ and kernels/ and works outside the checkout (not editable); the sdist
+also has the editors' files (editors/), which the wheel leaves out."""
 from __future__ import annotations
 
 import os
@@ -7,6 +8,7 @@ import shutil
 import site
 import subprocess
 import sys
+import tarfile
 import venv
 import zipfile
 from pathlib import Path
@@ -40,6 +42,20 @@ def test_wheel_contains_the_preview_page(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     for name in ("index.html", "app.js", "style.css"):  # sdflang serve's page (docs/serve.md)
         assert f"sdflang/serve/page/{name}" in names
+
+
+def test_the_editors_are_in_the_sdist_not_the_wheel(wheel, tmp_path):
+    assert not any(n.split("/")[0] == "editors" for n in zipfile.ZipFile(wheel).namelist())
+    subprocess.run([sys.executable, "-m", "hatchling", "build", "-t", "sdist", "-d", str(tmp_path)],
+                   cwd=ROOT, check=True, capture_output=True)
+    (sdist,) = tmp_path.glob("sdflang-*.tar.gz")
+    with tarfile.open(sdist) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+    for name in ("editors/README.md", "editors/make_grammar.py", "editors/sdf.tmLanguage.json",
+                 "editors/vscode/package.json", "editors/vscode/extension.js",
+                 "editors/vscode/language-configuration.json",
+                 "editors/vscode/syntaxes/sdf.tmLanguage.json", "editors/vscode/README.md"):
+        assert name in names, name
 
 
 def test_installed_wheel_checks_an_example_from_elsewhere(wheel, tmp_path):
