@@ -166,10 +166,11 @@ TEXT = {".py", ".md", ".cl", ".lark", ".sdf", ".toml", ".txt", ""}
 
 def repo_files():
     for top in ("README.md", "pyproject.toml", "sdflang", "kernels", "grammar", "docs", "examples",
-                "tests", "bench", ".ci"):
+                "tests", "bench", "editors", ".ci"):
         path = ROOT / top
         for p in ([path] if path.is_file() else sorted(path.rglob("*"))):
-            if p.is_file() and p.suffix in TEXT and "__pycache__" not in p.parts:
+            # (not the packages `npm install` puts in the VS Code extension's folder)
+            if p.is_file() and p.suffix in TEXT and not {"__pycache__", "node_modules"} & set(p.parts):
                 yield p
 
 
