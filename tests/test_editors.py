@@ -192,7 +192,8 @@ def test_every_keyword_of_the_grammar_is_highlighted(tok):
 
 def test_every_operator_of_the_grammar_is_highlighted(tok):
     for symbol in (s for s in lark_strings() if not s.isidentifier()):
-        assert scope_of(tok, f"a {symbol} b", re.escape(symbol)) == make_grammar.SYMBOL_SCOPES[symbol], symbol
+        scope = scope_of(tok, f"a {symbol} b", re.escape(symbol))
+        assert scope == make_grammar.SYMBOL_SCOPES[symbol], symbol
 
 
 def builtins() -> dict[str, set[str]]:
@@ -211,7 +212,8 @@ def test_every_builtin_is_highlighted_by_its_kind(tok):
     for name, kinds in names.items():
         expected = make_grammar.KIND_SCOPES[min(kinds, key=order.index)]
         assert scope_of(tok, f"{name}(1);", alone(name)) == expected, name
-    assert scope_of(tok, "round(0.1) box(1);", alone("round")) == make_grammar.KIND_SCOPES["modifier"]
+    modifier = make_grammar.KIND_SCOPES["modifier"]
+    assert scope_of(tok, "round(0.1) box(1);", alone("round")) == modifier
 
 
 def test_every_enum_word_is_highlighted_where_it_is_an_argument(tok):
@@ -222,8 +224,9 @@ def test_every_enum_word_is_highlighted_where_it_is_an_argument(tok):
         for line in (f"{call}({param} = {word});", f"{call}(1, {word}, 2)", f"{call}({word}"):
             assert scope_of(tok, line, alone(word), last=True) == make_grammar.ENUM_SCOPE, line
         assert scope_of(tok, f"{call}({param} = {word});", alone(param)) == make_grammar.ARGUMENT
-    # not where it is not an argument: `sphere(1)` is the shape, `let x = 1` a name
-    assert scope_of(tok, "union { sphere(1); }", alone("sphere")) == make_grammar.KIND_SCOPES["shape3"]
+    # not where it is not an argument: `sphere(1)` is the shape, `x + 1` a name
+    shape = make_grammar.KIND_SCOPES["shape3"]
+    assert scope_of(tok, "union { sphere(1); }", alone("sphere")) == shape
     assert scope_of(tok, "render(march = sphere);", alone("sphere")) == make_grammar.ENUM_SCOPE
     assert scope_of(tok, "let y = x + 1;", alone("x")) is None
 
@@ -255,7 +258,8 @@ def test_lines_of_the_examples(tok):
     assert scope_of(tok, line, alone("shadows")) == make_grammar.ARGUMENT
     assert scope_of(tok, line, alone("soft")) == make_grammar.ENUM_SCOPE
     line = example_line(r"box\(.*round = ")
-    assert scope_of(tok, line, r"\bround(?= = )") == make_grammar.ARGUMENT  # the argument, not the modifier
+    # the argument, not the modifier
+    assert scope_of(tok, line, r"\bround(?= = )") == make_grammar.ARGUMENT
 
 
 def test_a_block_comment_spans_lines(tok):
