@@ -12,6 +12,7 @@ import functools
 import hashlib
 import os
 import re
+from collections.abc import Iterator
 
 import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
@@ -278,6 +279,27 @@ def _run(text: str, source: Source | None = None):
     """The AST of `text` (the Program; with spans in `source`); lark's UnexpectedInput for a
     syntax error, TooBig past a syntactic limit."""
     return lalr.parse(_tables(), text, _Builders(source).table())
+
+
+def lex(text: str) -> Iterator[tuple[str, int, int]]:
+    """The tokens of `text` as the parser's lexer reads them, whitespace and comments
+    (`WS`, `LINE_COMMENT`, `BLOCK_COMMENT`) too: (terminal name, start, end) in order, a keyword
+    under its own name (`LET`). It stops where the lexer finds no token (text that parses has
+    none)."""
+    tables = _tables()
+    retyped: dict = {}  # (terminal, text) -> the keyword's terminal, as lalr.parse keeps them
+    pos = 0
+    for m in tables.pattern.finditer(text):
+        if m.start() != pos:
+            return
+        typ = m.lastgroup
+        if typ in tables.retype:
+            key = typ, m.group()
+            if key not in retyped:
+                retyped[key] = tables.retype[typ].fullmatch(key[1]) or typ
+            typ = retyped[key]
+        yield typ, pos, m.end()
+        pos = m.end()
 
 
 # --------------------------------------------------------------------------- syntax errors
