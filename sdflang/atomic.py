@@ -119,11 +119,12 @@ def sweep(path) -> list[str]:
     return removed
 
 
-def write_atomic(path: Path, write) -> None:
+def write_atomic(path: Path, write, mode: int | None = None) -> None:
     """`write(tmp_path)` fills a temporary file beside `path` (same extension), which then
-    replaces `path` with the permissions a new file gets; on any failure the temporary file is
-    removed and an existing `path` is left as it was. An OSError (no space, no permission) is
-    raised as WriteError, naming `path`. Stale temporary files of `path` are removed first."""
+    replaces `path` with the permissions `mode` (default: those a new file gets); on any failure
+    the temporary file is removed and an existing `path` is left as it was. An OSError (no
+    space, no permission) is raised as WriteError, naming `path`. Stale temporary files of
+    `path` are removed first."""
     path = Path(path)
     sweep(path)
     tmp = None
@@ -134,7 +135,7 @@ def write_atomic(path: Path, write) -> None:
                                            suffix=path.suffix, dir=path.parent)
                 os.close(fd)
             write(tmp)
-            os.chmod(tmp, 0o666 & ~_umask())
+            os.chmod(tmp, (0o666 & ~_umask()) if mode is None else mode)
             os.replace(tmp, path)
         except WriteError:
             raise

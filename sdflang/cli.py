@@ -501,8 +501,9 @@ from . import cli_watch  # noqa: E402 - registers watch
 del cli_geometry, cli_watch
 
 from . import cli_serve  # noqa: E402 - registers serve
+from . import cli_fmt  # noqa: E402 - registers fmt
 
-del cli_serve
+del cli_serve, cli_fmt
 
 
 def _save_npy(tmp: str, arr) -> None:

@@ -1,11 +1,18 @@
-"""The formatter (sdflang/syntax/format.py): the formatted text parses to the same AST,
-formatting it again changes nothing, and its comments are the source's, in their order (found by
-the parser's lexer, so a `//` in a string is not one) — on every example, on programs generated
-from the grammar and from ASTs with comments put between random tokens, and on a golden file
-with every placement of a comment."""
+"""The formatter (sdflang/syntax/format.py) and `sdflang fmt`: the formatted text parses to the
+same AST, formatting it again changes nothing, and its comments are the source's, in their order
+(found by the parser's lexer, so a `//` in a string is not one) — on every example, on programs
+generated from the grammar and from ASTs with comments put between random tokens, and on a
+golden file with every placement of a comment; then the command line: in place, --check, --diff,
+stdin, and a file with a syntax error."""
 from __future__ import annotations
 
+import io
+import os
+import subprocess
+import sys
+
 import pytest
+from cli_helpers import cli
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -19,10 +26,10 @@ from sdflang.syntax.printer import to_text
 
 try:
     from .test_fuzz import bounded_programs
-    from .test_printer import EXAMPLES, GEN, STMT, parse_text
+    from .test_printer import EXAMPLES, GEN, ROOT, STMT, parse_text
 except ImportError:  # tests/ is not a package
     from test_fuzz import bounded_programs
-    from test_printer import EXAMPLES, GEN, STMT, parse_text
+    from test_printer import EXAMPLES, GEN, ROOT, STMT, parse_text
 
 
 def fmt(text: str) -> str:
@@ -223,3 +230,118 @@ def test_grammar_programs(texts):
 @given(with_comments(st.lists(STMT, max_size=4).map(tuple).map(ast.Program).map(to_text)))
 def test_generated_asts(texts):
     check_generated(*texts)
+
+
+# ------------------------------------------------------------------------- the command line
+UGLY = "let  a=1;   // one\nunion{sphere(a);}\n"
+PRETTY = "let a = 1; // one\nunion {\n  sphere(a);\n}\n"
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    """A tmp dir (the cwd) with ugly.sdf (UGLY), pretty.sdf (PRETTY) and bad.sdf (a syntax
+    error)."""
+    (tmp_path / "ugly.sdf").write_text(UGLY)
+    (tmp_path / "pretty.sdf").write_text(PRETTY)
+    (tmp_path / "bad.sdf").write_text("let a = 1;\nsphere(a\n")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def stdin(monkeypatch, data: bytes) -> None:
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data)))
+
+
+def test_in_place(work, capsys):
+    (work / "ugly.sdf").chmod(0o600)
+    before = os.stat(work / "pretty.sdf").st_mtime_ns
+    rc, out, err = cli(capsys, "fmt", "ugly.sdf", "pretty.sdf")
+    assert (rc, out, err) == (0, "", "ugly.sdf: reformatted\n")
+    assert (work / "ugly.sdf").read_text() == PRETTY
+    assert os.stat(work / "ugly.sdf").st_mode & 0o777 == 0o600, "the file keeps its permissions"
+    assert os.stat(work / "pretty.sdf").st_mtime_ns == before, "a formatted file is not written"
+    assert sorted(p.name for p in work.iterdir()) == ["bad.sdf", "pretty.sdf", "ugly.sdf"]
+
+
+def test_in_place_through_a_link(work, capsys):
+    (work / "link.sdf").symlink_to("ugly.sdf")
+    assert cli(capsys, "fmt", "link.sdf")[0] == 0
+    assert (work / "link.sdf").is_symlink() and (work / "ugly.sdf").read_text() == PRETTY
+
+
+def test_check(work, capsys):
+    assert cli(capsys, "fmt", "--check", "pretty.sdf") == (0, "", "")
+    rc, out, err = cli(capsys, "fmt", "--check", "pretty.sdf", "ugly.sdf")
+    assert (rc, out, err) == (1, "", "ugly.sdf: would be reformatted\n")
+    assert (work / "ugly.sdf").read_text() == UGLY
+
+
+def test_diff(work, capsys):
+    rc, out, err = cli(capsys, "fmt", "--diff", "ugly.sdf", "pretty.sdf")
+    assert (rc, err) == (0, "")
+    assert out == ("--- ugly.sdf\n+++ ugly.sdf\n@@ -1,2 +1,4 @@\n"
+                   "-let  a=1;   // one\n-union{sphere(a);}\n"
+                   "+let a = 1; // one\n+union {\n+  sphere(a);\n+}\n")
+    assert (work / "ugly.sdf").read_text() == UGLY
+    rc, out, _ = cli(capsys, "fmt", "--diff", "--check", "ugly.sdf")
+    assert rc == 1 and out.startswith("--- ugly.sdf\n")
+
+
+def test_diff_of_a_last_line_without_newline(work, capsys):
+    (work / "last.sdf").write_text("sphere;")
+    rc, out, _ = cli(capsys, "fmt", "--diff", "last.sdf")
+    assert out.endswith("-sphere;\n\\ No newline at end of file\n+sphere;\n")
+
+
+def test_stdin(work, capsys, monkeypatch):
+    stdin(monkeypatch, UGLY.encode())
+    assert cli(capsys, "fmt", "-") == (0, PRETTY, "")
+    stdin(monkeypatch, PRETTY.encode())
+    assert cli(capsys, "fmt", "-") == (0, PRETTY, "")
+    stdin(monkeypatch, UGLY.encode())
+    assert cli(capsys, "fmt", "--check", "-") == (1, "", "<stdin>: would be reformatted\n")
+    stdin(monkeypatch, UGLY.encode())
+    rc, out, _ = cli(capsys, "fmt", "--diff", "-")
+    assert rc == 0 and out.startswith("--- <stdin>\n+++ <stdin>\n")
+
+
+def test_syntax_error(work, capsys):
+    rc, out, err = cli(capsys, "fmt", "ugly.sdf", "bad.sdf")
+    assert (rc, out) == (1, "")
+    assert err == ("ugly.sdf: reformatted\n"
+                   "bad.sdf:2:7: error[E001]: this `(` is never closed\n"
+                   "  2 | sphere(a\n"
+                   "    |       ^\n"
+                   "    = help: add `)` to close it\n")
+    assert (work / "bad.sdf").read_text() == "let a = 1;\nsphere(a\n", "left as it was"
+    assert cli(capsys, "fmt", "--check", "bad.sdf")[0] == 1
+
+
+@pytest.mark.parametrize("args, words", [
+    (["fmt"], "missing argument"),
+    (["fmt", "missing.sdf"], "missing.sdf: no such file"),
+    (["fmt", "-", "-"], "`-` (stdin) may be given once"),
+], ids=lambda a: " ".join(a) if isinstance(a, list) else None)
+def test_usage_errors(work, capsys, args, words):
+    rc, out, err = cli(capsys, *args)
+    assert (rc, out) == (2, "")
+    assert err.startswith("sdflang: error[E030]: ") and words in err.lower()
+
+
+def test_a_read_only_file_is_a_usage_error(work, capsys, monkeypatch):
+    (work / "ugly.sdf").chmod(0o444)
+    access = os.access  # as a user other than root sees it
+    monkeypatch.setattr(os, "access", lambda p, mode: access(p, mode) and not (
+        os.path.basename(p) == "ugly.sdf" and mode & os.W_OK))
+    rc, _, err = cli(capsys, "fmt", "ugly.sdf", "pretty.sdf")
+    assert rc == 2 and "ugly.sdf: it is read-only" in err
+    assert (work / "ugly.sdf").read_text() == UGLY
+
+
+def test_the_command_as_a_user_runs_it(work):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONIOENCODING="utf-8")
+    p = subprocess.run([sys.executable, "-m", "sdflang", "fmt", "ugly.sdf", "bad.sdf"],
+                       cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1 and "Traceback" not in p.stdout + p.stderr
+    assert "bad.sdf:2:7: error[E001]: this `(` is never closed" in p.stderr
+    assert (work / "ugly.sdf").read_text() == PRETTY
