@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import subprocess
 import sys
 
@@ -165,6 +166,13 @@ def test_placements(src, out):
     if src.startswith("\ufeff"):
         src = src[1:]
     assert_formats(src)
+
+
+def test_the_example_of_the_docs():
+    doc = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
+    section = doc[doc.index("### Formatting"):]
+    before, after = re.findall(r"^```\n(.*?)^```", section, flags=re.M | re.S)[:2]
+    assert fmt(before) == after
 
 
 def test_without_comments_or_blank_lines_it_is_the_printer():
