@@ -1,2 +1,2 @@
 """The surface syntax: lark grammar -> AST (parser.py), AST node classes (ast.py), AST -> text
-(printer.py)."""
+(printer.py), text -> formatted text with its comments (format.py)."""

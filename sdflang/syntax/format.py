@@ -23,7 +23,7 @@ import re
 
 from .. import diagnostics as dg
 from ..deep import TooDeep, run_deep
-from . import printer, reader
+from . import ast, printer, reader
 from .parser import lex
 from .printer import INDENT
 
@@ -87,10 +87,10 @@ class _Formatter(printer.Printer):
         # text (None at the start of a block or of the file)
 
     # ------------------------------------------------------------------ the printer's hooks
-    def program(self, prog) -> str:
+    def program(self, prog: ast.Program) -> str:
         return "".join(self.stmt(s, 0) for s in prog.stmts) + self._lines(len(self.text), 0)
 
-    def stmt(self, s, ind: int) -> str:
+    def stmt(self, s: ast.Node, ind: int) -> str:
         end = self._end(s)
         before = self._lines(s.span.start, ind)
         gap = self._gap(s.span.start)
@@ -119,7 +119,7 @@ class _Formatter(printer.Printer):
         return "{" + head + "\n" + body + INDENT * ind + "}"
 
     # ------------------------------------------------------------------------- comments
-    def _end(self, s) -> int:
+    def _end(self, s: ast.Node) -> int:
         """Where the statement `s` ends in the text: after the `;` that may follow a block."""
         end = s.span.end
         i = bisect.bisect_left(self.starts, end)
