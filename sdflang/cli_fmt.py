@@ -13,7 +13,6 @@ import click
 from . import atomic, diagnostics as dg, files
 from .cli import STDIN, _report, cli
 from .console import Console
-from .syntax.format import format_text
 from .syntax.reader import decode
 
 _EPILOG = """\b
@@ -44,6 +43,8 @@ def fmt(paths, check, diff):
 
 def _format(path: str, check: bool, diff: bool) -> int:
     """Format one FILE as `fmt` is asked to; its exit status."""
+    from .syntax.format import format_text  # the parser: imported by the command that needs it
+
     console = Console()
     name = STDIN if path == "-" else path
     if path != "-" and (why := files.problem(path)) is not None:

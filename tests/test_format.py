@@ -346,6 +346,14 @@ def test_a_read_only_file_is_a_usage_error(work, capsys, monkeypatch):
     assert (work / "ugly.sdf").read_text() == UGLY
 
 
+def test_the_command_line_imports_the_parser_only_to_format():
+    # a scene parsed before is read from the cache without lark (syntax/reader.py)
+    code = "import sys, sdflang.cli; print('lark' in sys.modules)"
+    p = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                       capture_output=True, text=True, check=True, timeout=120)
+    assert p.stdout.strip() == "False"
+
+
 def test_the_command_as_a_user_runs_it(work):
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONIOENCODING="utf-8")
     p = subprocess.run([sys.executable, "-m", "sdflang", "fmt", "ugly.sdf", "bad.sdf"],
