@@ -10,7 +10,8 @@ from .. import diagnostics as dg
 from ..syntax.format import format_text
 from .positions import Lines
 
-_DID_YOU_MEAN = re.compile(r"help: did you mean `([^`\n]+)`\?")
+# the helps that propose a name: `did you mean `box`?`, `… with a similar name: `sphere``
+_DID_YOU_MEAN = re.compile(r"help: (?:did you mean|.*with a similar name:) `([^`\n]+)`")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 

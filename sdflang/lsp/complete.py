@@ -51,9 +51,9 @@ class Context:
     path_prefix: str = ""  # import: what is typed of the path
 
 
-def blanked(text: str) -> tuple[str, bool]:
-    """`text` with comments and strings replaced by spaces (newlines kept), and whether it
-    ends inside a string (an import's path being typed)."""
+def blanked(text: str, strings: bool = True) -> tuple[str, bool]:
+    """`text` with comments and (unless not `strings`) strings replaced by spaces, newlines
+    kept, and whether it ends inside a string (an import's path being typed)."""
     out, i, n = [], 0, len(text)
     in_string = False
     while i < n:
@@ -72,6 +72,10 @@ def blanked(text: str) -> tuple[str, bool]:
                 in_string = j == n
             else:
                 j += 1
+            if not strings:
+                out.append(text[i:j])
+                i = j
+                continue
         else:
             out.append(ch)
             i += 1

@@ -18,6 +18,7 @@ from pygls import uris
 
 from .. import diagnostics as dg
 from .. import frontend
+from .complete import blanked
 from .positions import Lines
 
 SOURCE = "sdflang"
@@ -41,6 +42,7 @@ def check(text: str, path: Path | None, overlay: dict) -> Checked:
     the working directory); `overlay` maps resolved paths to the texts of open documents."""
     values: dict = {}
     if path is not None and path.exists():
+        path = _resolved(path)
         name = str(path)
         found = frontend.check(path, name, overlay={**overlay, _resolved(path): text},
                                values=values)
@@ -49,8 +51,7 @@ def check(text: str, path: Path | None, overlay: dict) -> Checked:
         found = frontend.check(text, name, values=values)
     lines = Lines(text)
     out = [_converted(d, name, text, lines, path, overlay) for d in found]
-    read = {d.span.source.name for d in found if d.span is not None} - {name}
-    return Checked(out, found, values, tuple(sorted(read)))
+    return Checked(out, found, values, tuple(sorted(imported_files(text, path, overlay))))
 
 
 def _resolved(path: Path) -> Path:
@@ -89,30 +90,46 @@ def _converted(d: dg.Diagnostic, name: str, text: str, lines: Lines, path: Path 
             message=d.message)])
 
 
+MAX_IMPORTS = 500  # files followed from one document
+
+
+def _imports(text: str, base: Path) -> list[tuple[int, int, Path]]:
+    """(start, end, resolved path) of each import statement of `text` (comments blanked
+    first: an import in a comment is none)."""
+    clean, _ = blanked(text, strings=False)
+    return [(m.start(), m.end(), _resolved(base / m.group(1))) for m in _IMPORT.finditer(clean)]
+
+
+def _read(path: Path, overlay: dict) -> str:
+    text = overlay.get(path)
+    if text is None:
+        try:
+            text = path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+    return text
+
+
+def imported_files(text: str, path: Path | None, overlay: dict) -> set[str]:
+    """The files `text` imports, directly or through their own imports (resolved paths)."""
+    base = path.parent if path is not None else Path.cwd()
+    seen: set = set()
+    todo = [p for _, _, p in _imports(text, base)]
+    while todo and len(seen) < MAX_IMPORTS:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        todo += [q for _, _, q in _imports(_read(p, overlay), p.parent)]
+    return {str(p) for p in seen}
+
+
 def _import_leading_to(text: str, path: Path | None, target: Path, overlay: dict):
     """The span (start, end) of the first import of `text` whose file is `target` or imports
     it, directly or through its own imports; None if none is found."""
     base = path.parent if path is not None else Path.cwd()
-    target = Path(os.path.normpath(target))
-    for m in _IMPORT.finditer(text):
-        if _reaches(base / m.group(1), target, overlay, set()):
-            return m.start(), m.end()
+    target = str(_resolved(target))
+    for start, end, p in _imports(text, base):
+        if str(p) == target or target in imported_files(_read(p, overlay), p, overlay):
+            return start, end
     return None
-
-
-def _reaches(file: Path, target: Path, overlay: dict, seen: set) -> bool:
-    file = Path(os.path.normpath(file))
-    if file == target or _resolved(file) == _resolved(target):
-        return True
-    key = _resolved(file)
-    if key in seen or len(seen) > 200:
-        return False
-    seen.add(key)
-    text = overlay.get(key)
-    if text is None:
-        try:
-            text = file.read_text(encoding="utf-8", errors="replace")
-        except OSError:
-            return False
-    return any(_reaches(file.parent / m.group(1), target, overlay, seen)
-               for m in _IMPORT.finditer(text))

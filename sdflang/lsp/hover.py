@@ -26,8 +26,8 @@ def hover(view, offset: int, checked) -> tuple[str, tuple[int, int]] | None:
     start, end, name = word
     found = view.index.at(offset)
     defn = getattr(found, "definition", found)
-    if found is not None and defn is not None and hasattr(defn, "kind"):
-        return _definition(view, defn, checked), (start, end)
+    if defn is not None:
+        return _definition(view, defn.origin, checked), (start, end)
     arg = _argument_of(view.text, start, end)
     if arg is not None:
         callee, p = arg

@@ -1,21 +1,21 @@
-"""Names in the editor: each document's tolerant parse and index (names.py) kept for its
-newest text, and from them definitions, references and renames across files, the outline, the
-names in scope for completion, and semantic tokens."""
+"""Names in the editor: each document's tolerant parse and index (names.py) for its newest
+text, and from them definitions, references and renames across files, the outline, the names
+in scope for completion, and semantic tokens."""
 from __future__ import annotations
 
+import os
 import re
-from collections import OrderedDict
 from pathlib import Path
 
 from lsprotocol import types
 from pygls import uris
+from pygls.exceptions import JsonRpcException
 
 from .. import diagnostics as dg
 from ..syntax import ast
 from . import builtins_doc, names
-from .positions import Lines
+from .positions import Lines, units
 
-KEEP = 32  # views kept (one per open document and the files they import)
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 TOKEN_TYPES = ("variable", "parameter", "function", "property", "keyword", "type", "macro",
@@ -27,24 +27,26 @@ _DEF_TOKEN = {"let": "variable", "param": "parameter", "def": "function", "loop"
 _BUILTIN_TOKEN = {"shape3": "type", "shape2": "type", "operator": "keyword", "modifier": "function",
                   "texture": "type", "material": "type", "setting": "macro",
                   "function": "function", "constant": "variable"}
+_SYMBOL_KINDS = {"let": types.SymbolKind.Variable, "param": types.SymbolKind.Field,
+                 "def": types.SymbolKind.Function, "argument": types.SymbolKind.Variable,
+                 "loop": types.SymbolKind.Array, "import": types.SymbolKind.Module}
 
 
-class RenameRefused(Exception):
-    """A rename that cannot be done (its message is shown to the user)."""
+class RenameRefused(JsonRpcException):
+    """A rename that cannot be done: answered with the protocol's RequestFailed and its
+    reason, which the editor shows."""
+
+    CODE = -32803
 
 
 class View:
     """One text of one document: its source, tolerant AST, syntax errors and index."""
 
-    def __init__(self, uri: str, text: str):
+    def __init__(self, uri: str, text: str, index: names.Index):
         self.uri = uri
         self.text = text
-        path = _path(uri)
-        self.path = path
-        self.source = dg.Source(str(path) if path is not None else uri, text)
-        self.program, self.syntax_errors = names.parse_tolerant(self.source)
-        self.index = names.index(self.program, self.source, path)
-        self.lines = Lines(text)
+        self.index = index
+        self.source = index.source
 
     def word_at(self, offset: int):
         """(start, end, word) of the name at or just before `offset`, or None."""
@@ -61,8 +63,7 @@ class View:
         """def name -> ((parameter, default text or None), …) of the defs this file sees."""
         out = {}
         for d in self.index.definitions:
-            node = getattr(d, "target", None) or d
-            node = getattr(node, "node", None)
+            node = d.origin.node
             if isinstance(node, ast.Def):
                 out.setdefault(d.name, tuple(
                     (p.name, None if p.default is None else _expr_text(p.default))
@@ -77,34 +78,134 @@ def _expr_text(e) -> str:
     return " ".join(e.span.source.text[e.span.start:e.span.end].split())
 
 
-def _path(uri: str) -> Path | None:
+def uri_path(uri: str) -> Path | None:
     if not uri.startswith("file:"):
         return None
     p = uris.to_fs_path(uri)
     return Path(p) if p else None
 
 
+def _uri_of(name: str) -> str:
+    return uris.from_fs_path(name) if os.path.isabs(name) else name
+
+
 def location(span: dg.Span) -> types.Location:
-    return types.Location(uri=uris.from_fs_path(span.source.name) if Path(span.source.name).is_absolute()
-                          else span.source.name,
+    return types.Location(uri=_uri_of(span.source.name),
                           range=Lines(span.source.text).range(span.start, span.end))
 
 
 class Views:
-    """The views of the newest texts, and the queries that may cross files."""
+    """The documents' indexes (through one names.Workspace, whose parses are kept while a
+    file's text stays the same) and the queries that may cross files."""
 
     def __init__(self, text_of):
         self.text_of = text_of  # Path -> str | None: an open buffer's text, else the file's
-        self._views: OrderedDict = OrderedDict()
+        self.workspace = names.Workspace(text_of)
+        self._untitled: dict = {}  # uri -> View of a document without a file
 
     def view(self, uri: str, text: str) -> View:
-        key = (uri, text)
-        v = self._views.get(key)
-        if v is None:
-            v = View(uri, text)
-            self._views[key] = v
-            while len(self._views) > KEEP:
-                self._views.popitem(last=False)
-        else:
-            self._views.move_to_end(key)
+        path = uri_path(uri)
+        if path is not None:
+            idx = self.workspace.index(path)
+            if idx is not None and idx.source.text == text:
+                return View(uri, text, idx)
+        kept = self._untitled.get(uri)
+        if kept is not None and kept.text == text:
+            return kept
+        source = dg.Source(str(path) if path is not None else uri, text)
+        program, _ = names.parse_tolerant(source)
+        v = View(uri, text, names.index(program, source, path, read=self.text_of))
+        self._untitled = {uri: v}
         return v
+
+    def _hit(self, uri: str, text: str, offset: int):
+        return self.view(uri, text).index.at(offset)
+
+    def definition(self, uri: str, text: str, offset: int) -> list[types.Location] | None:
+        hit = self._hit(uri, text, offset)
+        defn = hit.definition if isinstance(hit, names.Reference) else hit
+        if defn is None:
+            return None
+        return [location(defn.origin.span)]
+
+    def references(self, uri, text, offset, declaration: bool, files) -> list[types.Location]:
+        hit = self._hit(uri, text, offset)
+        if hit is None or (isinstance(hit, names.Reference) and hit.definition is None):
+            return []
+        refs = self.workspace.references(hit, files)
+        out = [location(r.span) for r in refs]
+        if declaration:
+            origin = (hit.definition if isinstance(hit, names.Reference) else hit).origin
+            out.insert(0, location(origin.span))
+        return out
+
+    def prepare_rename(self, uri, text, offset) -> types.Range | None:
+        hit = self._hit(uri, text, offset)
+        if hit is None:
+            return None
+        if isinstance(hit, names.Reference) and hit.definition is None:
+            raise RenameRefused(f"`{hit.name}` is "
+                                f"{'a built-in' if hit.builtin else 'not defined'}: it cannot "
+                                "be renamed")
+        return Lines(text).range(hit.span.start, hit.span.end)
+
+    def rename(self, uri, text, offset, new_name: str, files) -> types.WorkspaceEdit | None:
+        hit = self._hit(uri, text, offset)
+        if hit is None:
+            return None
+        result = self.workspace.rename(hit, new_name, files)
+        if isinstance(result, str):
+            raise RenameRefused(result)
+        changes = {}
+        for doc, edits in result.items():
+            target = _uri_of(str(doc))
+            lines = Lines(edits[0][0].source.text) if edits else None
+            changes[target] = [types.TextEdit(range=lines.range(sp.start, sp.end), new_text=new)
+                               for sp, new in edits]
+        return types.WorkspaceEdit(changes=changes)
+
+    def symbols(self, uri, text) -> list[types.DocumentSymbol]:
+        v = self.view(uri, text)
+        lines = Lines(text)
+
+        def convert(s: names.Symbol) -> types.DocumentSymbol:
+            return types.DocumentSymbol(
+                name=s.name or "?", detail=s.detail, kind=_SYMBOL_KINDS.get(s.kind,
+                                                                           types.SymbolKind.Variable),
+                range=lines.range(s.span.start, s.span.end),
+                selection_range=lines.range(s.selection.start, s.selection.end),
+                children=[convert(c) for c in s.children] or None)
+        return [convert(s) for s in v.index.symbols()]
+
+    def semantic_tokens(self, uri, text) -> list[int]:
+        """The protocol's relative encoding of every definition and use of a name: its kind
+        (a let, a def, a param, a shape, a modifier …), a definition marked `declaration`, a
+        built-in `defaultLibrary`."""
+        idx = self.view(uri, text).index
+        found = []
+        for d in idx.definitions:
+            if d.kind != "import" and d.span.source is idx.source:
+                found.append((d.span.start, d.span.end, _DEF_TOKEN[d.kind], 1))
+        for r in (*idx.references, *idx.named_arguments):
+            if r.span.source is not idx.source:
+                continue
+            if r.definition is not None:
+                kind = r.definition.origin.kind
+                found.append((r.span.start, r.span.end, _DEF_TOKEN.get(kind, "variable"),
+                              2 if kind == "param" else 0))
+            elif r.builtin is not None:
+                kind = builtins_doc.kind(r.builtin)
+                found.append((r.span.start, r.span.end, _BUILTIN_TOKEN.get(kind, "function"), 4))
+        found.sort()
+        lines = Lines(text)
+        data, last_line, last_char, last_end = [], 0, 0, -1
+        for start, end, kind, mods in found:
+            if start < last_end:
+                continue  # one token per character
+            pos = lines.position(start)
+            length = units(text[start:end])
+            delta_line = pos.line - last_line
+            delta_char = pos.character - last_char if delta_line == 0 else pos.character
+            data += [delta_line, delta_char, length, TOKEN_TYPES.index(kind), mods]
+            last_line, last_char, last_end = pos.line, pos.character, end
+        return data

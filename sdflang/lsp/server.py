@@ -23,9 +23,11 @@ from pygls.lsp.server import LanguageServer
 
 from .. import __version__
 from . import actions, complete, diagnose, hover, navigate
+from .navigate import uri_path
 from .positions import Lines
 
 DEBOUNCE = 0.15  # seconds after the last change before a document is checked
+MAX_FILES = 2000
 
 
 class SdfServer(LanguageServer):
@@ -96,24 +98,39 @@ class SdfServer(LanguageServer):
         names = {str(path), os.path.normpath(str(path))}
         return [u for u, c in self.checked.items() if u != uri and names & set(c.files)]
 
+    def workspace_files(self) -> list[Path]:
+        """Where references and renames look: the .sdf files under the workspace's folders
+        (MAX_FILES at most) and the open documents."""
+        found: list[Path] = []
+        for folder in self.workspace.folders.values():
+            root = uri_path(folder.uri)
+            if root is None:
+                continue
+            for dirpath, dirnames, filenames in os.walk(root):
+                dirnames[:] = [d for d in dirnames if not d.startswith(".")
+                               and d != "node_modules"]
+                found += [Path(dirpath) / f for f in filenames if f.endswith(".sdf")]
+                if len(found) > MAX_FILES:
+                    break
+        found += [p for p in map(uri_path, self.workspace.text_documents) if p is not None]
+        return list(dict.fromkeys(found))
+
     def report(self, what: str) -> None:
         self.window_log_message(types.LogMessageParams(
             type=types.MessageType.Error,
             message=f"sdflang: internal error while {what}:\n{traceback.format_exc()}"))
 
 
-def uri_path(uri: str) -> Path | None:
-    path = uris.to_fs_path(uri)
-    return Path(path) if path and uri.startswith("file:") else None
-
-
 def guarded(what: str, empty=None):
-    """A feature handler that answers `empty` (and logs the error) instead of failing."""
+    """A feature handler that answers `empty` (and logs the error) instead of failing; an
+    answer that is an error on purpose (a refused rename) goes through."""
     def wrap(fn):
         @functools.wraps(fn)
         def handler(ls: SdfServer, params):
             try:
                 return fn(ls, params)
+            except navigate.RenameRefused:
+                raise
             except Exception:  # noqa: BLE001 - an internal error, not the user's
                 ls.report(what)
                 return empty
@@ -217,16 +234,11 @@ def on_prepare_rename(ls: SdfServer, params: types.PrepareRenameParams):
 
 
 @server.feature(types.TEXT_DOCUMENT_RENAME)
+@guarded("renaming")
 def on_rename(ls: SdfServer, params: types.RenameParams):
     doc, lines = _doc(ls, params)
-    try:
-        return ls.views.rename(doc.uri, doc.source, lines.offset(params.position),
-                               params.new_name, ls.workspace_files())
-    except navigate.RenameRefused:
-        raise  # pygls answers the request with its message
-    except Exception:  # noqa: BLE001
-        ls.report("renaming")
-        return None
+    return ls.views.rename(doc.uri, doc.source, lines.offset(params.position), params.new_name,
+                           ls.workspace_files())
 
 
 @server.feature(types.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
@@ -260,31 +272,18 @@ def on_semantic_tokens(ls: SdfServer, params: types.SemanticTokensParams):
     return types.SemanticTokens(data=ls.views.semantic_tokens(doc.uri, doc.source))
 
 
-def _workspace_files(ls: SdfServer) -> list[Path]:
-    """The .sdf files of the workspace's folders (where references and renames look), at most
-    2,000, and the open documents."""
-    found: list[Path] = []
-    for folder in ls.workspace.folders.values():
-        root = uri_path(folder.uri)
-        if root is None:
-            continue
-        for dirpath, dirnames, filenames in os.walk(root):
-            dirnames[:] = [d for d in dirnames if not d.startswith(".") and d != "node_modules"]
-            found += [Path(dirpath) / f for f in filenames if f.endswith(".sdf")]
-            if len(found) > 2000:
-                break
-    for uri in ls.workspace.text_documents:
-        p = uri_path(uri)
-        if p is not None:
-            found.append(p)
-    return list(dict.fromkeys(found))
+class _Refusals(logging.Filter):
+    """pygls logs every error answer with its traceback; a refused rename is no error."""
 
-
-SdfServer.workspace_files = _workspace_files
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not isinstance(exc, navigate.RenameRefused)
 
 
 def main() -> int:
     """Serve over stdin/stdout until the client says exit."""
     logging.basicConfig(level=logging.WARNING)
+    for name in ("pygls.protocol.json_rpc", "pygls.server"):
+        logging.getLogger(name).addFilter(_Refusals())
     server.start_io()
     return 0
