@@ -281,3 +281,15 @@ async def test_a_thousand_random_edits_are_answered_without_an_error(lsp, work):
     assert answered == 1000
     assert not lsp.errors_logged(), lsp.errors_logged()[0]
     print(f"worst answer {worst * 1000:.0f} ms")
+
+
+@pytest.mark.asyncio(loop_scope="function")
+async def test_the_recorded_transcript_is_what_the_server_says_now():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_lsp_transcript",
+                                                  ROOT / "docs" / "make_lsp_transcript.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    recorded = (ROOT / "docs" / "lsp-transcript.md").read_text(encoding="utf-8")
+    assert await mod.record() == recorded, "run python docs/make_lsp_transcript.py"

@@ -237,9 +237,11 @@ def _params_of(callee: str, defs: dict) -> list:
 
 
 def _argument_items(ctx: Context, defs: dict) -> list:
+    """The parameters not given yet: not by name, nor by position (the first `position`
+    parameters of the first form, or of the def, are the positional arguments before)."""
     out = []
     for i, (name, dflt, doc) in enumerate(_params_of(ctx.callee, defs)):
-        if name in ctx.given:
+        if name in ctx.given or i < ctx.position:
             continue
         value = dflt if dflt is not None else name.upper()
         out.append(_item(f"{name} =", types.CompletionItemKind.Property,
