@@ -1,0 +1,1 @@
+"""`sdflang lsp`: a Language Server Protocol server for `.sdf` scenes."""
