@@ -165,6 +165,15 @@ def test_named_arguments_and_members_are_not_uses_of_variables():
     assert ix.references_to(param) == [uses(ix, "size")[0], named]
 
 
+def test_an_enum_parameters_bare_words_are_not_uses():
+    text = ("let soft = 1;\nrender(shadows = soft);\nsmooth_union(0.3, kernel = cubic) { "
+            "sphere(soft); }\ndef mark(shadows) = shadows;\nsphere(mark(shadows = soft));\n")
+    ix = index_of(text)
+    assert [r.span.start for r in uses(ix, "soft")] == [text.index("sphere(soft)") + 7,
+                                                        text.rindex("soft")]
+    assert uses(ix, "cubic") == []
+
+
 def test_built_ins_settings_and_unknown_names():
     text = ("camera(eye = (0, 0, 5));\nsphere(pi * deg);\nlet xs = range(3);\n"
             "let m = len(xs) + round(1.5);\nround(0.1) box(1);\nzzz;\n"
@@ -426,10 +435,21 @@ def test_rename_across_files(tmp_path):
     ws2 = Workspace(lambda p: after.get(p))
     for p in paths:
         assert structure(ws2.index(p)) == structure(ws.index(p))
+    # renaming a parameter of an imported def renames the named arguments that name it
+    write(tmp_path, {"a.sdf": THREE["a.sdf"] + "part(s = 2);\n"})
+    s = ws.index(tmp_path / "lib/c.sdf").definitions[2]
+    edits = ws.rename(s, "size", paths)
+    after = apply(edits, {p.resolve(): p.read_text() for p in paths})
+    assert "part(size = 2)" in after[a.resolve()] and "sphere(size)" in after[
+        (tmp_path / "lib/c.sdf").resolve()]
     # a clash in an importing file is found there
     write(tmp_path, {"a.sdf": THREE["a.sdf"] + "let ground = 0;\n"})
     got = ws.rename(use, "ground", paths)
     assert isinstance(got, str) and "already defined" in got and "a.sdf" in got
+    # a definition from an index of an older text
+    write(tmp_path, {"lib/c.sdf": "\n\n" + THREE["lib/c.sdf"]})
+    got = ws.rename(use, "level", paths)
+    assert isinstance(got, str) and "no longer defined" in got
 
 
 # ------------------------------------------------------------------------- tolerant parsing

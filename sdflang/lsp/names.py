@@ -30,9 +30,10 @@ _generate, block_app, import_):
   imported files importing a third) is no error; an import that fails on a name already defined
   brings none of the names after it;
 - a name defined nowhere is a built-in (spec.py's entries, its functions — `range` and `len`
-  among them — and constants) or unknown. The name of an argument (`sphere(r = 1)`) and a member
-  (`.x`) are not uses of variables; the name of a named argument of a call of a def refers to
-  that def's parameter (`named_arguments`).
+  among them — and constants) or unknown. The name of an argument (`sphere(r = 1)`), a member
+  (`.x`) and a bare word given for an enum parameter of a built-in (`shadows = soft`, which
+  builtins.bind_call never looks up) are not uses of names; the name of a named argument of a
+  call of a def refers to that def's parameter (`named_arguments`).
 """
 from __future__ import annotations
 
@@ -335,6 +336,7 @@ def _stretch(text: str, pos: int, at: int, kind: str | None, depth: int | None):
     if k < -1:
         return pos, len(text), "", k
     start = pos if k < 0 else scan.ends[k]
+    previous = pos if k < 0 else max(pos, scan.before[k])  # where the statement before began
     stack = scan.stack
     held = []
     if k > 0:
@@ -344,7 +346,7 @@ def _stretch(text: str, pos: int, at: int, kind: str | None, depth: int | None):
                                  and not (stack and stack[-1][1] == "["))
     if begins and k >= 0:
         if _TRIVIA.match(text, start, at).end() == at:
-            start = max(pos, scan.before[k])
+            start = previous
         end = at
     elif depth is None and text[at:at + 1] in _OPENER and scan.opener(text[at]) is None:
         return at, at + 1, "", k
@@ -354,8 +356,8 @@ def _stretch(text: str, pos: int, at: int, kind: str | None, depth: int | None):
             line_end = text.find("\n", at)
             end = min(end, len(text) if line_end < 0 else line_end)
     closers = "".join(_CLOSER[ch] for _, ch in reversed(_unclosed(text, end, held)))
-    if closers and _room(text, start, end) < len(closers) and k >= 0:
-        start = max(pos, min(start, scan.before[k]))
+    if closers and _room(text, start, end) < len(closers):
+        start = min(start, previous)
     return start, end, closers, k
 
 
@@ -390,10 +392,14 @@ def _blank(text: str, start: int, end: int, closers: str = "") -> str:
     gap = "\n".join(" " * len(line) for line in text[start:end].split("\n"))
     if closers:
         chars = list(gap)
-        last = end == len(text)
-        slots = [i for i in range(len(chars) - 1, -1, -1) if last or chars[i] != "\n"]
-        for i, ch in zip(sorted(slots[:len(closers)]), closers):
-            chars[i] = ch
+        slots: list = []  # from the last
+        k = len(chars)
+        while k > 0 and len(slots) < len(closers):
+            k -= 1
+            if chars[k] != "\n" or end == len(text):
+                slots.append(k)
+        for k, ch in zip(reversed(slots), closers):
+            chars[k] = ch
         gap = "".join(chars)
     return text[:start] + gap + text[end:]
 
@@ -526,19 +532,15 @@ class Symbol:
 
 
 def _shown(e: ast.Node) -> str:
-    """An expression on one line: as the printer writes it where it is short, else its source
-    text; DETAIL_WIDTH characters at most."""
+    """A parsed expression on one line: as the printer writes it where it is short, else (not
+    to print all of a long one) as its source text begins; DETAIL_WIDTH characters at most."""
     span = e.span
-    text = None
-    if span is None or span.end - span.start <= 2 * DETAIL_WIDTH:
-        try:
-            text = printer.to_text(ast.Program((ast.ExprStmt(e),)))
-        except (ValueError, RecursionError):  # an AST that no text gives (not a parser's)
-            text = None
-        if text is not None and not isinstance(e, ast.BlockApp):
-            text = text.rstrip()[:-1]  # the statement's `;`
-    if text is None:
-        text = span.source.text[span.start: min(span.end, span.start + 2 * DETAIL_WIDTH)]
+    if span.end - span.start <= 2 * DETAIL_WIDTH:
+        text = printer.to_text(ast.Program((ast.ExprStmt(e),))).rstrip()
+        if not isinstance(e, ast.BlockApp):
+            text = text[:-1]  # the statement's `;`
+    else:
+        text = span.source.text[span.start:span.start + 2 * DETAIL_WIDTH]
     text = " ".join(text.split())
     return text if len(text) <= DETAIL_WIDTH else text[: DETAIL_WIDTH - 1] + "…"
 
@@ -1226,9 +1228,10 @@ class Workspace:
         its definition and every use (`references`, the named arguments that name a def's
         parameter included), by file (its path, or its source's name for a text without one);
         or, when it cannot be done, why: `new_name` is not a name, or is a keyword or a
-        built-in's; `target` is a built-in or unknown, or its file cannot be read; `new_name`
-        is already defined in a scope the name is defined or imported in (Scope.define's
-        error); or the renamed text's names would refer to other definitions than before."""
+        built-in's; `target` is a built-in or unknown, or its file cannot be read or no longer
+        defines it there; `new_name` is already defined in a scope the name is defined or
+        imported in (Scope.define's error); or the renamed text's names would refer to other
+        definitions than before."""
         if isinstance(target, Reference) and target.definition is None:
             what = "a built-in" if target.builtin else "not defined"
             return f"`{target.name}` is {what}: it cannot be renamed"
@@ -1245,6 +1248,9 @@ class Workspace:
             return {}
         session = self._session()
         indexes = self._affected(session, origin, paths)
+        if not indexes or not any(d.key == origin.key for d in indexes[0].definitions):
+            where = origin.file or origin.span.source.name
+            return f"`{origin.name}` is no longer defined there in {where}"
         for idx in indexes:
             clash = idx._clash(origin, new_name)
             if clash is not None:
@@ -1264,14 +1270,19 @@ class Workspace:
 
     def _affected(self, session: _Session, origin: Definition, paths) -> list[Index]:
         """The indexes of the files where `origin` is seen: its own, and for a top-level
-        definition every file of `paths` that brings it."""
+        definition (or a parameter of one, which named arguments name) every file of `paths`
+        that brings it. Empty where its own file cannot be read."""
         own = _own_index(session, origin)
         if own is None:
             return []
         out = [own]
-        if origin.top_level and origin.file is not None:
-            key = origin.key
-            seen = {origin.file}
+        owner = origin
+        if origin.kind == "argument":
+            owner = next(d for d in own.definitions
+                         if any(p.key == origin.key for p in d.parameters))
+        if owner.top_level and owner.file is not None:
+            key = owner.key
+            seen = {owner.file}
             for p in paths:
                 p = _real(p)
                 if p in seen:
