@@ -56,6 +56,9 @@ from ..syntax.guard import TooBig
 
 # ------------------------------------------------------------------------- tolerant parsing
 MAX_ROUNDS = 64  # parses of one stretch of text, each after one more part of it is blanked
+# and the text they may parse, as many times the stretch's length (a text broken everywhere
+# costs a bounded number of its parses)
+ROUND_LENGTHS = 8
 # the grammar's statement rules: the nodes the parser builds for them are recorded, so that the
 # statements complete before an error are kept from the parse that met it
 _STATEMENT_RULES = ("let_stmt", "param_stmt", "def_expr", "def_block", "for_stmt", "for_block",
@@ -136,14 +139,16 @@ def _rounds(source: Source, work: str, pos: int, failed=None) -> list:
     """The top-level statements of `work` from `pos` (a statement's start), however broken:
     parsed, and each time the parse stops at a syntax error the stretch `_stretch` finds
     around it blanked out and the text parsed again — MAX_ROUNDS parses at most, after which
-    the statements parsed so far are kept. `work` is `source`'s text, or a beginning of it, or
-    that with NULs and a byte-order mark as spaces: the same offsets. `failed`: the exception of
-    a parse of `work` from `pos` already made."""
+    the statements parsed so far are kept (also once the parses have gone over ROUND_LENGTHS
+    times the text from `pos`). `work` is `source`'s text, or a beginning of it, or that with
+    NULs and a byte-order mark as spaces: the same offsets. `failed`: the exception of a parse
+    of `work` from `pos` already made."""
     tables = parser._tables()
     built: list = []  # the statements the parse made
     builders = _recording(source, built)
     stmts: list = []
     last = None  # (pos, start, end, depth) of the stretch blanked last
+    budget = ROUND_LENGTHS * (len(work) - pos)
     for _ in range(MAX_ROUNDS):
         built.clear()
         exc, failed = failed, None
@@ -155,6 +160,9 @@ def _rounds(source: Source, work: str, pos: int, failed=None) -> list:
             else:
                 return stmts + list(prog.stmts)
         at, kind = _error_at(exc, len(work))
+        budget -= at - pos
+        if budget < 0:
+            break
         done = _complete(work, built, pos)
         if done:
             stmts += done
@@ -328,8 +336,8 @@ def _stretch(text: str, pos: int, at: int, kind: str | None, depth: int | None):
       statement before where nothing comes between (`let s = union { … } let`);
     - at a closing bracket that closes nothing: that bracket alone;
     - at a string never closed: up to the end of its line.
-    `closers` close, over its last blanks, the brackets open where it begins that nothing after
-    it closes; where it has too few blanks for them, it begins at the statement before."""
+    `closers` close, over its last blanks, the brackets open where it begins when nothing after
+    it closes them; where it has too few blanks for them, it begins at the statement before."""
     scan = _Brackets(text, pos)
     scan.advance(at)
     k = scan.blocks if depth is None else min(depth, scan.blocks)
@@ -370,18 +378,15 @@ def _room(text: str, start: int, end: int) -> int:
 
 
 def _unclosed(text: str, start: int, held: list) -> list:
-    """The brackets of `held` (open at `start`, outermost first) that nothing after `start`
-    closes."""
-    if not held:
-        return []
+    """`held` (the brackets open at `start`, outermost first) if nothing after `start` closes
+    any of them, else none: closers written at `start` for some only, below others that the
+    text closes later, would close them in the wrong order."""
     scan = _Brackets(text, start, held)
-    low = len(held)
-    while (m := scan._next()) is not None:
+    while held and (m := scan._next()) is not None:
         scan.step(m.start(), m.group())
-        low = min(low, len(scan.stack))
-        if not low:
+        if len(scan.stack) < len(held):
             return []
-    return held[:low]
+    return held
 
 
 def _blank(text: str, start: int, end: int, closers: str = "") -> str:
