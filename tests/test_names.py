@@ -20,9 +20,11 @@ from sdflang.syntax import ast, parser
 from sdflang.syntax.printer import to_text
 
 try:
+    from .fuzzing import Mutator
     from .test_fuzz import bounded_programs
     from .test_printer import STMT
 except ImportError:  # tests/ is not a package
+    from fuzzing import Mutator
     from test_fuzz import bounded_programs
     from test_printer import STMT
 
@@ -33,10 +35,27 @@ GEN = settings(deadline=None, database=None,
                                       HealthCheck.data_too_large])
 
 
-def index_of(text: str, path: Path | None = None, read=None) -> names.Index:
+def index_of(text: str, path: Path | None = None) -> names.Index:
     source = Source(str(path) if path else "<test>", text)
     prog, _ = parse_tolerant(source)
-    return names.index(prog, source, path, read)
+    return names.index(prog, source, path)
+
+
+def _parse_errors(source: Source) -> list:
+    """What parser.parse reports."""
+    try:
+        parser.parse(source)
+    except SdfError as e:
+        return e.diagnostics
+    return []
+
+
+def check_spans(prog: ast.Program, source: Source) -> None:
+    """Every statement's span lies in `source` and begins where its text does."""
+    text = source.text
+    for st in prog.stmts:
+        assert st.span.source is source and 0 <= st.span.start < st.span.end <= len(text)
+        assert st.span.line == text.count("\n", 0, st.span.start) + 1
 
 
 def uses(ix: names.Index, name: str) -> list[Reference]:
@@ -468,14 +487,6 @@ def test_a_half_typed_statement_leaves_the_others_defined():
     assert [target(r)[0] for r in uses(ix, "a") + uses(ix, "c")] == ["let"] * 3
 
 
-def _parse_errors(source: Source) -> list:
-    try:
-        parser.parse(source)
-    except SdfError as e:
-        return e.diagnostics
-    return []
-
-
 @pytest.mark.parametrize("text", [
     "", "   \n", "let", "let a", "let a =", "let a = 1", "def f(", "def f(a, b = ) = 1;",
     "sphere(1));\nbox(1);", "}\nlet a = 1;", "union { sphere(1); ",
@@ -498,14 +509,6 @@ def test_any_text_parses_and_indexes(text):
     ix.visible_at(len(text))
     for d in ix.definitions:
         d.detail, d.scope
-
-
-def check_spans(prog: ast.Program, source: Source) -> None:
-    """Every statement's span lies in `source` and begins where its text does."""
-    text = source.text
-    for st in prog.stmts:
-        assert st.span.source is source and 0 <= st.span.start < st.span.end <= len(text)
-        assert st.span.line == text.count("\n", 0, st.span.start) + 1
 
 
 def test_a_text_past_the_token_limit_gives_an_empty_program():
@@ -590,6 +593,25 @@ def test_the_parsers_diagnostics_on_broken_examples():
             prog, diagnostics = parse_tolerant(source)
             assert [d.render() for d in diagnostics] == [d.render() for d in
                                                           _parse_errors(source)]
+
+
+def test_mutants_of_the_fuzzers_corpus():
+    """tests/fuzzing.py's mutants (a fixed seed): parse_tolerant keeps the parser's diagnostics,
+    and the index and its questions never raise."""
+    mutator = Mutator("names")
+    for i in range(400):
+        what, data = mutator.make(i)
+        text = data.decode("utf-8", "replace")
+        source = Source("<mutant>", text)
+        prog, diagnostics = parse_tolerant(source)
+        assert [d.render() for d in diagnostics] == [d.render() for d in _parse_errors(source)], \
+            what
+        check_spans(prog, source)
+        ix = names.index(prog, source)
+        for offset in range(0, len(text) + 1, max(1, len(text) // 8)):
+            ix.at(offset)
+            ix.visible_at(offset)
+        ix.symbols()
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
@@ -712,7 +734,7 @@ CALLED = st.builds(lambda f, ps, body, args: [ast.Def(f, ps, body, None), ast.Ex
         ast.Arg(None, ast.Number(0.0))] * 2), _call("sphere", [ast.Arg(None, ast.Number(1.0))])))
 )], FUN, st.lists(st.builds(ast.Decl, VAR, LEAF | NUM), max_size=2).map(tuple), NUM,
     st.lists(st.builds(ast.Arg, st.none() | VAR, LEAF), max_size=1))
-SCOPED_PROGRAMS = st.builds(lambda lets, rest: lets + [st for part in rest for st in part],
+SCOPED_PROGRAMS = st.builds(lambda lets, rest: lets + [s for part in rest for s in part],
                             st.lists(st.builds(ast.Let, VAR, LEAF), min_size=1, max_size=3),
                             st.lists(SCOPED.map(lambda s: [s]) | CALLED, max_size=6))
 PROGRAMS = st.one_of(SCOPED_PROGRAMS, st.lists(STMT, max_size=5))
