@@ -136,6 +136,21 @@ async def test_an_error_in_an_imported_buffer_shows_at_the_import(lsp, work):
     lsp.close(main)
 
 
+async def test_a_path_the_uri_quotes_is_checked_with_its_open_imports(lsp, work):
+    # pygls keeps documents by the unquoted URI: `my%20dir` must still find `my dir`'s buffer
+    folder = work / "my dir %41"
+    folder.mkdir()
+    (folder / "lib.sdf").write_text("let rad = 1;\n")
+    (folder / "main.sdf").write_text('import "lib.sdf";\nsphere(rad);\n')
+    lib = lsp.open(folder / "lib.sdf", "let radius = 1;\n")  # unsaved: the disk has `rad`
+    assert "%20" in lib and list(await lsp.diagnostics(lib, timeout=5)) == []
+    main = lsp.open(folder / "main.sdf")
+    [d] = await lsp.diagnostics(main, timeout=5)
+    assert d.code == "E010" and "`rad`" in d.message
+    lsp.close(main)
+    lsp.close(lib)
+
+
 async def test_hover_shows_builtins_values_params_and_defs(lsp, work):
     uri = lsp.open(work / "main.sdf")
     await lsp.diagnostics(uri)

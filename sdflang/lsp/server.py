@@ -16,6 +16,7 @@ import os
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from urllib.parse import unquote
 
 from lsprotocol import types
 from pygls import uris
@@ -42,9 +43,26 @@ class SdfServer(LanguageServer):
         self.views = navigate.Views(self._text_of)
 
     # ------------------------------------------------------------------ documents
+    def document(self, uri: str):
+        """The open document of `uri`, or None. pygls keys its documents by the URI unquoted
+        (`my%20dir` as `my dir`), and editors quote theirs (VS Code even the `:` of a drive)."""
+        return self.workspace.text_documents.get(unquote(uri))
+
+    def document_at(self, path: Path):
+        """The open document of the file `path` (by its own path, or through symbolic links:
+        names.py reads files by their resolved paths), or None."""
+        doc = self.document(uris.from_fs_path(str(path)))
+        if doc is None:
+            real = os.path.realpath(path)
+            for d in self.workspace.text_documents.values():
+                p = uri_path(d.uri)
+                if p is not None and os.path.realpath(p) == real:
+                    return d
+        return doc
+
     def _text_of(self, path: Path) -> str | None:
         """The text of a file: the editor's buffer when it is open, else the disk's."""
-        doc = self.workspace.text_documents.get(uris.from_fs_path(str(path)))
+        doc = self.document_at(path)
         if doc is not None:
             return doc.source
         try:
@@ -54,8 +72,8 @@ class SdfServer(LanguageServer):
 
     def overlay(self) -> dict:
         out = {}
-        for uri, doc in self.workspace.text_documents.items():
-            path = uri_path(uri)
+        for doc in self.workspace.text_documents.values():
+            path = uri_path(doc.uri)  # (not the key: unquoted, a `%` in a path is lost)
             if path is not None and path.exists():
                 out[diagnose._resolved(path)] = doc.source
         return out
@@ -69,14 +87,14 @@ class SdfServer(LanguageServer):
     async def _check(self, uri: str, delay: float) -> None:
         try:
             await asyncio.sleep(delay)
-            doc = self.workspace.text_documents.get(uri)
+            doc = self.document(uri)
             if doc is None:
                 return
             version, text = doc.version, doc.source
             loop = asyncio.get_running_loop()
             result = await loop.run_in_executor(self.checker, diagnose.check, text,
                                                 uri_path(uri), self.overlay())
-            doc = self.workspace.text_documents.get(uri)
+            doc = self.document(uri)
             if doc is None or doc.version != version:
                 return  # changed meanwhile: its own check is scheduled
             self.checked[uri] = result
@@ -112,7 +130,8 @@ class SdfServer(LanguageServer):
                 found += [Path(dirpath) / f for f in filenames if f.endswith(".sdf")]
                 if len(found) > MAX_FILES:
                     break
-        found += [p for p in map(uri_path, self.workspace.text_documents) if p is not None]
+        found += [p for d in self.workspace.text_documents.values()
+                  if (p := uri_path(d.uri)) is not None]
         return list(dict.fromkeys(found))
 
     def report(self, what: str) -> None:
