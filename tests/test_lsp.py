@@ -202,6 +202,9 @@ async def test_completion_offers_what_fits_the_place(lsp, work):
     assert "size =" not in got and "round =" in got
     got = labels(await at_end("let v = (1, 2, 3).x"))
     assert "x" in got
+    for comment in ("sphere(1); // a sp", "/* a sp", "/* a */ /* sp"):  # nothing in a comment
+        assert labels(await at_end(comment)) == [], comment
+    assert "sphere" in labels(await at_end("/* a */ sp"))
     lsp.replace(uri, 'import "li')
     got = labels(await lsp.completion(uri, lsp.position(uri, len(lsp.docs[uri][1]))))
     assert "lib.sdf" in got

@@ -51,25 +51,28 @@ class Context:
     path_prefix: str = ""  # import: what is typed of the path
 
 
-def blanked(text: str, strings: bool = True) -> tuple[str, bool]:
+def blanked(text: str, strings: bool = True) -> tuple[str, str | None]:
     """`text` with comments and (unless not `strings`) strings replaced by spaces, newlines
-    kept, and whether it ends inside a string (an import's path being typed)."""
+    kept, and what it ends inside: "string" (an import's path being typed), "comment" or
+    None."""
     out, i, n = [], 0, len(text)
-    in_string = False
+    inside = None
     while i < n:
         ch = text[i]
         if ch == "/" and text.startswith("//", i):
             j = text.find("\n", i)
+            inside = "comment" if j < 0 else None
             j = n if j < 0 else j
         elif ch == "/" and text.startswith("/*", i):
             j = text.find("*/", i + 2)
+            inside = "comment" if j < 0 else None
             j = n if j < 0 else j + 2
         elif ch == '"':
             j = text.find('"', i + 1)
             nl = text.find("\n", i + 1)
             if j < 0 or (0 <= nl < j):
                 j = n if nl < 0 else nl
-                in_string = j == n
+                inside = "string" if j == n else None
             else:
                 j += 1
             if not strings:
@@ -82,13 +85,15 @@ def blanked(text: str, strings: bool = True) -> tuple[str, bool]:
             continue
         out.append("".join(c if c == "\n" else " " for c in text[i:j]))
         i = j
-    return "".join(out), in_string
+    return "".join(out), inside
 
 
 def context(text: str, offset: int) -> Context:
     prefix = text[:offset]
-    clean, in_string = blanked(prefix)
-    if in_string:
+    clean, inside = blanked(prefix)
+    if inside == "comment":
+        return Context("none", offset)  # (`sp` in a comment is no shape being typed)
+    if inside == "string":
         q = prefix.rfind('"')
         if re.search(r"\bimport\s*\Z", clean[:q]):
             return Context("import", q + 1, path_prefix=prefix[q + 1:])
