@@ -4,6 +4,7 @@ completion, definition/references/rename across an import, quick fixes, outline,
 semantic tokens, 1,000 random edits answered without an error, and shutdown."""
 from __future__ import annotations
 
+import asyncio
 import random
 import re
 import shutil
@@ -149,6 +150,31 @@ async def test_a_path_the_uri_quotes_is_checked_with_its_open_imports(lsp, work)
     assert d.code == "E010" and "`rad`" in d.message
     lsp.close(main)
     lsp.close(lib)
+
+
+async def republished(lsp, uri: str, count: int, timeout: float = 5) -> list:
+    """The diagnostics of `uri` published after the first `count` publications of them."""
+    deadline = time.monotonic() + timeout
+    while len(lsp.published.get(uri, ())) <= count and time.monotonic() < deadline:
+        await asyncio.sleep(0.02)
+    return lsp.published[uri][-1][1]
+
+
+async def test_importers_through_a_symbolic_link_are_checked_again(lsp, work):
+    real = work / "real"
+    real.mkdir()
+    (real / "lib.sdf").write_text("let rad = 1;\n")
+    (real / "main.sdf").write_text('import "lib.sdf";\nsphere(rad);\n')
+    (work / "linked").symlink_to(real)
+    main = lsp.open(work / "linked" / "main.sdf")
+    assert list(await lsp.diagnostics(main)) == []
+    lib = lsp.open(work / "linked" / "lib.sdf")
+    await lsp.diagnostics(lib)
+    lsp.replace(lib, "let radius = 1;\n")
+    [d] = await republished(lsp, main, 1)
+    assert d.code == "E010" and "`rad`" in d.message
+    lsp.close(lib)
+    lsp.close(main)
 
 
 async def test_hover_shows_builtins_values_params_and_defs(lsp, work):

@@ -109,12 +109,13 @@ class SdfServer(LanguageServer):
                 del self.pending[uri]
 
     def dependents(self, uri: str) -> list[str]:
-        """The other open documents whose last check read the file of `uri`."""
+        """The other open documents whose last check read the file of `uri` (the files a check
+        read are named by their resolved paths: a folder opened through a symbolic link)."""
         path = uri_path(uri)
         if path is None:
             return []
-        names = {str(path), os.path.normpath(str(path))}
-        return [u for u, c in self.checked.items() if u != uri and names & set(c.files)]
+        name = str(diagnose._resolved(path))
+        return [u for u, c in self.checked.items() if u != uri and name in c.files]
 
     def workspace_files(self) -> list[Path]:
         """Where references and renames look: the .sdf files under the workspace's folders
