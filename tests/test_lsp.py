@@ -177,6 +177,22 @@ async def test_importers_through_a_symbolic_link_are_checked_again(lsp, work):
     lsp.close(main)
 
 
+async def test_an_import_edited_during_the_importers_first_check_is_seen(lsp, work):
+    (work / "slowlib.sdf").write_text("let rad = 1;\n")
+    (work / "slow.sdf").write_text(  # a check of a tenth of a second
+        'import "slowlib.sdf";\nlet xs = [for i in range(30000) [i, i]];\nsphere(rad);\n')
+    lib = lsp.open(work / "slowlib.sdf")
+    await lsp.diagnostics(lib)
+    main = lsp.open(work / "slow.sdf")
+    await asyncio.sleep(0.02)  # its check under way, with the buffer as it was
+    lsp.replace(lib, "let radius = 1;\n")  # before any check said slow.sdf reads it
+    assert list(await lsp.diagnostics(main)) == []
+    [d] = await republished(lsp, main, 1)
+    assert d.code == "E010" and "`rad`" in d.message
+    lsp.close(lib)
+    lsp.close(main)
+
+
 async def test_hover_shows_builtins_values_params_and_defs(lsp, work):
     uri = lsp.open(work / "main.sdf")
     await lsp.diagnostics(uri)

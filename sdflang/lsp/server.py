@@ -92,14 +92,22 @@ class SdfServer(LanguageServer):
                 return
             version, text = doc.version, doc.source
             loop = asyncio.get_running_loop()
+            overlay = self.overlay()
             result = await loop.run_in_executor(self.checker, diagnose.check, text,
-                                                uri_path(uri), self.overlay())
+                                                uri_path(uri), overlay)
             doc = self.document(uri)
             if doc is None or doc.version != version:
                 return  # changed meanwhile: its own check is scheduled
             self.checked[uri] = result
             self.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
                 uri=uri, diagnostics=result.diagnostics, version=version))
+            now = self.overlay()
+            if (any(now.get(Path(f)) != overlay.get(Path(f)) for f in result.files)
+                    and self.pending.get(uri) is asyncio.current_task()):
+                # an import's buffer changed during the check, before `dependents` could know
+                # this document reads it (its first check, or a new import): once more
+                del self.pending[uri]  # (so that `schedule` does not cancel this task)
+                self.schedule(uri)
         except asyncio.CancelledError:
             pass
         except Exception:  # noqa: BLE001 - never lost silently, never fatal
