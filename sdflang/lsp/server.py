@@ -21,6 +21,7 @@ from urllib.parse import unquote
 from lsprotocol import types
 from pygls import uris
 from pygls.lsp.server import LanguageServer
+from pygls.protocol import LanguageServerProtocol, lsp_method
 
 from .. import __version__
 from . import actions, complete, diagnose, hover, navigate
@@ -31,11 +32,21 @@ DEBOUNCE = 0.15  # seconds after the last change before a document is checked
 MAX_FILES = 2000
 
 
+class _Protocol(LanguageServerProtocol):
+    @lsp_method(types.INITIALIZE)
+    def lsp_initialize(self, params: types.InitializeParams):
+        """pygls's initialize, but always in UTF-16, which positions.py counts (pygls would take
+        the client's first choice: UTF-8 for Neovim and Helix)."""
+        if params.capabilities.general is not None:
+            params.capabilities.general.position_encodings = None
+        return (yield from super().lsp_initialize(params))
+
+
 class SdfServer(LanguageServer):
     """The server's state: the last check of each open document, and its pending one."""
 
     def __init__(self):
-        super().__init__("sdflang", __version__,
+        super().__init__("sdflang", __version__, protocol_cls=_Protocol,
                          text_document_sync_kind=types.TextDocumentSyncKind.Incremental)
         self.checked: dict[str, diagnose.Checked] = {}
         self.pending: dict[str, asyncio.Task] = {}
