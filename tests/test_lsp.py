@@ -193,6 +193,20 @@ async def test_an_import_edited_during_the_importers_first_check_is_seen(lsp, wo
     lsp.close(main)
 
 
+async def test_an_edit_after_a_form_feed_lands_where_the_editor_put_it(lsp, work):
+    # str.splitlines ends lines at \f, \x85, U+2028 too; the editor's lines end at \n only
+    path = work / "feed.sdf"
+    text = "// a\fb\u2028c\x85d\nlet radius = 1;\nsphere(radius);\n"
+    path.write_text(text, newline="")
+    uri = lsp.open(path, text)
+    await lsp.diagnostics(uri)
+    at = text.index("radius)") + 6
+    lsp.edit(uri, at, at, "x")
+    [d] = await lsp.diagnostics(uri)
+    assert "`radiusx`" in d.message and d.range.start.line == 2
+    lsp.close(uri)
+
+
 async def test_hover_shows_builtins_values_params_and_defs(lsp, work):
     uri = lsp.open(work / "main.sdf")
     await lsp.diagnostics(uri)

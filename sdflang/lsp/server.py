@@ -22,6 +22,7 @@ from lsprotocol import types
 from pygls import uris
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol, lsp_method
+from pygls.workspace import TextDocument, Workspace
 
 from .. import __version__
 from . import actions, complete, diagnose, hover, navigate
@@ -32,14 +33,34 @@ DEBOUNCE = 0.15  # seconds after the last change before a document is checked
 MAX_FILES = 2000
 
 
+class _Document(TextDocument):
+    """pygls's document, its lines ending at `\n` only, as positions.py and the editors count
+    them: pygls applies an incremental change by the lines of `str.splitlines`, which also end
+    at a form feed, `\x85` or U+2028, and so put a change after one on the wrong line."""
+
+    @property
+    def lines(self):
+        lines = self.source.split("\n")
+        last = lines.pop()
+        return tuple([line + "\n" for line in lines] + ([last] if last else []))
+
+
+class _Workspace(Workspace):
+    def _create_text_document(self, doc_uri, source=None, version=None, language_id=None):
+        return _Document(doc_uri, source=source, version=version, language_id=language_id,
+                         sync_kind=self._sync_kind, position_codec=self._position_codec)
+
+
 class _Protocol(LanguageServerProtocol):
     @lsp_method(types.INITIALIZE)
     def lsp_initialize(self, params: types.InitializeParams):
         """pygls's initialize, but always in UTF-16, which positions.py counts (pygls would take
-        the client's first choice: UTF-8 for Neovim and Helix)."""
+        the client's first choice: UTF-8 for Neovim and Helix), and with _Document's lines."""
         if params.capabilities.general is not None:
             params.capabilities.general.position_encodings = None
-        return (yield from super().lsp_initialize(params))
+        result = yield from super().lsp_initialize(params)
+        self._workspace.__class__ = _Workspace  # (no document is open yet)
+        return result
 
 
 class SdfServer(LanguageServer):
