@@ -1,12 +1,11 @@
 """The front end as one call: text or file -> parsed, elaborated Scene (or SdfError)."""
 from __future__ import annotations
 
-import gc
 import os
 from pathlib import Path
 
 from . import diagnostics as dg
-from . import files
+from . import files, gcpause
 from .deep import TooDeep, run_deep
 from .elaborate import Elaborator, FileCtx
 from .scene import Scene
@@ -69,16 +68,12 @@ def load(src: str | bytes | os.PathLike, name: str | None = None, *,
     roots = files.ImportRoots.of(path, import_path)
     # elaboration makes millions of small objects and no cycles worth collecting: the cyclic
     # collector's passes over them cost a fifth of a big scene's time
-    collecting = gc.isenabled()
-    gc.disable()
     try:
-        return run_deep(_front, source, path, roots, overlay, values)
+        with gcpause.paused():
+            return run_deep(_front, source, path, roots, overlay, values)
     except TooDeep:
         raise dg.SdfError([dg.LimitError(dg.span_at(source, 0, 0),
                                          "the scene is nested too deeply to compile")]) from None
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def check(src: str | bytes | os.PathLike, name: str | None = None, *,

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import bisect
 import functools
-import gc
 import os
 import re
 from dataclasses import dataclass, field
@@ -49,7 +48,7 @@ from typing import Callable, Iterable
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput
 
 from .. import diagnostics as dg
-from .. import files, spec
+from .. import files, gcpause, spec
 from ..diagnostics import Source, Span
 from ..syntax import ast, guard, lalr, parser, printer
 from ..syntax.guard import TooBig
@@ -841,13 +840,10 @@ class _Session:
         would cost a third of the time."""
         self._stack.append(path)
         self._tainted.append(False)
-        collecting = gc.isenabled()
-        gc.disable()
         try:
-            result = _Indexer(program, source, path, self.index).build()
+            with gcpause.paused():
+                result = _Indexer(program, source, path, self.index).build()
         finally:
-            if collecting:
-                gc.enable()
             self._stack.pop()
             tainted = self._tainted.pop()
         if path is not None and not tainted:

@@ -12,10 +12,10 @@ anything else.
 from __future__ import annotations
 
 import dataclasses
-import gc
 import json
 
 from ..diagnostics import Source, Span
+from .. import gcpause
 from . import ast
 
 CLASSES = tuple(sorted((c for c in vars(ast).values() if isinstance(c, type)
@@ -65,15 +65,11 @@ def decode(data: bytes, source: Source) -> ast.Program:
     """The program `encode` made, its spans in `source`; ValueError if `data` is anything
     else (RecursionError if nested beyond Python's stack)."""
     tree = json.loads(data.decode("utf-8", "surrogatepass"))
-    enabled = gc.isenabled()
-    gc.disable()  # a tree of new objects, none of them garbage: no collection is worth it
     try:
-        prog = _Decoder(source).node(tree)
+        with gcpause.paused():  # a tree of new objects, none of them garbage
+            prog = _Decoder(source).node(tree)
     except (TypeError, IndexError, KeyError) as e:
         raise ValueError(f"not an entry: {e}") from None
-    finally:
-        if enabled:
-            gc.enable()
     if type(prog) is not ast.Program:
         raise ValueError("not a program")
     return prog

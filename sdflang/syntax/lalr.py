@@ -16,7 +16,6 @@ them is the same. The tokens are counted and the nesting of brackets followed he
 """
 from __future__ import annotations
 
-import gc
 
 from lark import Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedToken
@@ -25,6 +24,7 @@ from lark.parsers.lalr_analysis import Shift
 from lark.parsers.lalr_interactive_parser import InteractiveParser
 from lark.parsers.lalr_parser_state import ParseConf, ParserState
 
+from .. import gcpause
 from . import guard
 from .guard import DEPTH, TOKENS_HELP, TooBig
 
@@ -166,13 +166,8 @@ def parse(tables: Tables, text: str, builders: dict):
     have positions (None for an empty rule), children its values as lark gives them, with a
     token as its entry. Python's cyclic garbage collector is paused meanwhile: a parse makes no
     cycles, and the collector's passes over the growing tree would cost a third of its time."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gcpause.paused():
         return _parse(tables, text, builders)
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _parse(tables: Tables, text: str, builders: dict):
