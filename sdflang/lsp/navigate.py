@@ -101,21 +101,31 @@ class Views:
     def __init__(self, text_of):
         self.text_of = text_of  # Path -> str | None: an open buffer's text, else the file's
         self.workspace = names.Workspace(text_of)
-        self._untitled: dict = {}  # uri -> View of a document without a file
+        # uri -> (generation, View): a document's view is kept until any document changes (its
+        # index holds what its imports define); a request on the same text reuses it
+        self._kept: dict = {}
+        self.generation = 0
+
+    def changed(self) -> None:
+        """A document was opened, changed, saved or closed: the views are stale."""
+        self.generation += 1
+        self._kept.clear()
 
     def view(self, uri: str, text: str) -> View:
+        kept = self._kept.get(uri)
+        if kept is not None and kept[0] == self.generation and kept[1].text == text:
+            return kept[1]
         path = uri_path(uri)
+        v = None
         if path is not None:
             idx = self.workspace.index(path)
             if idx is not None and idx.source.text == text:
-                return View(uri, text, idx)
-        kept = self._untitled.get(uri)
-        if kept is not None and kept.text == text:
-            return kept
-        source = dg.Source(str(path) if path is not None else uri, text)
-        program, _ = names.parse_tolerant(source)
-        v = View(uri, text, names.index(program, source, path, read=self.text_of))
-        self._untitled = {uri: v}
+                v = View(uri, text, idx)
+        if v is None:
+            source = dg.Source(str(path) if path is not None else uri, text)
+            program, _ = names.parse_tolerant(source)
+            v = View(uri, text, names.index(program, source, path, read=self.text_of))
+        self._kept[uri] = (self.generation, v)
         return v
 
     def _hit(self, uri: str, text: str, offset: int):

@@ -203,6 +203,7 @@ server = SdfServer()
 
 @server.feature(types.TEXT_DOCUMENT_DID_OPEN)
 def did_open(ls: SdfServer, params: types.DidOpenTextDocumentParams):
+    ls.views.changed()
     ls.schedule(params.text_document.uri, 0)
     for uri in ls.dependents(params.text_document.uri):
         ls.schedule(uri)
@@ -211,6 +212,7 @@ def did_open(ls: SdfServer, params: types.DidOpenTextDocumentParams):
 @server.feature(types.TEXT_DOCUMENT_DID_CHANGE)
 def did_change(ls: SdfServer, params: types.DidChangeTextDocumentParams):
     uri = params.text_document.uri
+    ls.views.changed()
     ls.schedule(uri)
     for other in ls.dependents(uri):
         ls.schedule(other, 2 * DEBOUNCE)
@@ -218,6 +220,7 @@ def did_change(ls: SdfServer, params: types.DidChangeTextDocumentParams):
 
 @server.feature(types.TEXT_DOCUMENT_DID_SAVE)
 def did_save(ls: SdfServer, params: types.DidSaveTextDocumentParams):
+    ls.views.changed()
     for other in ls.dependents(params.text_document.uri):
         ls.schedule(other)
 
@@ -225,6 +228,7 @@ def did_save(ls: SdfServer, params: types.DidSaveTextDocumentParams):
 @server.feature(types.TEXT_DOCUMENT_DID_CLOSE)
 def did_close(ls: SdfServer, params: types.DidCloseTextDocumentParams):
     uri = params.text_document.uri
+    ls.views.changed()
     task = ls.pending.pop(uri, None)
     if task is not None:
         task.cancel()
