@@ -367,3 +367,25 @@ async def test_the_recorded_transcript_is_what_the_server_says_now():
     spec.loader.exec_module(mod)
     recorded = (ROOT / "docs" / "lsp-transcript.md").read_text(encoding="utf-8")
     assert await mod.record() == recorded, "run python docs/make_lsp_transcript.py"
+
+
+async def test_a_rename_waits_for_the_syntax_errors_where_the_name_is_seen(lsp, work):
+    path = work / "broken_rename.sdf"
+    path.write_text("let w = 1;\nsphere(w + );\nbox(w);\n")  # `sphere(w + )` is blanked
+    uri = lsp.open(path)
+    with pytest.raises(Exception, match="syntax error"):
+        await lsp.rename(uri, lsp.at(uri, "w"), "width")
+    lsp.replace(uri, "let w = 1;\nsphere(w);\nbox(w);\n")
+    edit = await lsp.rename(uri, lsp.at(uri, "w"), "width")
+    assert apply_edits(lsp.docs[uri][1], edit.changes[uri]).count("width") == 3
+    lsp.close(uri)
+
+
+async def test_a_word_in_a_comment_or_a_string_has_no_hover(lsp, work):
+    path = work / "words.sdf"
+    path.write_text('// a sphere here\nimport "sphere.sdf";\nsphere(1);\n')
+    uri = lsp.open(path)
+    assert await lsp.hover(uri, lsp.at(uri, "sphere", delta=1)) is None
+    assert await lsp.hover(uri, lsp.at(uri, "sphere", nth=1, delta=1)) is None
+    assert "sphere(r = 1)" in text_of(await lsp.hover(uri, lsp.at(uri, "sphere", nth=2, delta=1)))
+    lsp.close(uri)

@@ -7,9 +7,10 @@ from __future__ import annotations
 import re
 
 from .. import values as v
-from ..docgen import fmt_number
+from ..docgen import fmt_number, param_type
 from ..scene import ParamInfo
 from . import builtins_doc
+from .complete import blanked
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _CALL_ARG = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\s*\($")
@@ -28,6 +29,8 @@ def hover(view, offset: int, checked) -> tuple[str, tuple[int, int]] | None:
     defn = getattr(found, "definition", found)
     if defn is not None:
         return _definition(view, defn.origin, checked), (start, end)
+    if blanked(view.text[:end])[0][start] != view.text[start]:
+        return None  # a word of a comment or a string
     arg = _argument_of(view.text, start, end)
     if arg is not None:
         callee, p = arg
@@ -65,8 +68,6 @@ def _argument_of(text: str, start: int, end: int):
 
 
 def _param(callee: str, p) -> str:
-    from ..docgen import param_type
-
     dflt = builtins_doc.default_text(p)
     head = f"```sdf\n{callee}({p.name}{f' = {dflt}' if dflt is not None else ''})\n```"
     return f"{head}\nparameter of `{callee}`: {param_type(p)}"

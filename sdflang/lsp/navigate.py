@@ -166,6 +166,9 @@ class Views:
         result = self.workspace.rename(hit, new_name, files)
         if isinstance(result, str):
             raise RenameRefused(result)
+        broken = self._broken_where_seen(hit, files)
+        if broken is not None:
+            raise RenameRefused(broken)
         changes = {}
         for doc, edits in result.items():
             target = _uri_of(str(doc))
@@ -173,6 +176,34 @@ class Views:
             changes[target] = [types.TextEdit(range=lines.range(sp.start, sp.end), new_text=new)
                                for sp, new in edits]
         return types.WorkspaceEdit(changes=changes)
+
+    def _broken_where_seen(self, hit, files) -> str | None:
+        """Why a rename of what `hit` names is refused for a syntax error: a file where the
+        name is seen (its own, or one that imports it and mentions it) has one, and a use in
+        the statement the tolerant parse blanks there would be left as it is."""
+        origin = (hit.definition if isinstance(hit, names.Reference) else hit).origin
+        word = re.compile(r"\b" + re.escape(origin.name) + r"\b")
+        if origin.file is None:
+            source = origin.span.source
+            candidates = [(None, source, names.parse_tolerant(source)[1])]
+        else:
+            candidates = []
+            for p in dict.fromkeys([origin.file, *files]):
+                parsed = self.workspace.parse(p)
+                if parsed is not None and parsed[2]:
+                    candidates.append((p, parsed[0], parsed[2]))
+        for path, source, errors in candidates:
+            if not word.search(source.text):
+                continue
+            if path is not None and path != origin.file:
+                idx = self.workspace.index(path)
+                if idx is None or not any(d.origin.key == origin.key for d in idx.definitions):
+                    continue
+            first = errors[0].span
+            where = f"line {first.line}" if first is not None else "a syntax error"
+            return (f"{Path(source.name).name} has a syntax error ({where}): fix it first, or a "
+                    f"use of `{origin.name}` in it may be left as it is")
+        return None
 
     def symbols(self, uri, text) -> list[types.DocumentSymbol]:
         v = self.view(uri, text)
