@@ -318,9 +318,24 @@ async def test_formatting_keeps_comments_and_is_idempotent(lsp, work):
 
 
 async def test_semantic_tokens_mark_definitions_and_builtins(lsp, work):
+    from sdflang.lsp.navigate import TOKEN_MODIFIERS, TOKEN_TYPES
+
     uri = lsp.open(work / "main.sdf")
-    tokens = (await lsp.semantic_tokens(uri)).data
-    assert tokens and len(tokens) % 5 == 0
+    data = (await lsp.semantic_tokens(uri)).data
+    assert len(data) % 5 == 0
+    lines, line, char, found = MAIN.split("\n"), 0, 0, {}
+    for k in range(0, len(data), 5):  # the protocol's relative encoding, decoded
+        dl, dc, length, kind, mods = data[k:k + 5]
+        line, char = line + dl, (char + dc if dl == 0 else dc)
+        word = lines[line][char:char + length]
+        found.setdefault(word, []).append(
+            (TOKEN_TYPES[kind], {m for i, m in enumerate(TOKEN_MODIFIERS) if mods >> i & 1}))
+    assert found["size"] == [("variable", {"declaration"}), ("variable", set())]
+    assert found["sphere"] == [("type", {"defaultLibrary"})]
+    assert found["rotate"] == [("function", {"defaultLibrary"})]
+    assert found["ring"] == [("function", set())]
+    assert found["spin"] == [("parameter", {"readonly"})]
+    assert "lib" not in found and "import" not in found  # the path and keywords: the grammar's
     lsp.close(uri)
 
 
