@@ -42,9 +42,9 @@ def check(text: str, path: Path | None, overlay: dict) -> Checked:
     the working directory); `overlay` maps resolved paths to the texts of open documents."""
     values: dict = {}
     if path is not None and path.exists():
-        path = _resolved(path)
+        path = resolved(path)
         name = str(path)
-        found = frontend.check(path, name, overlay={**overlay, _resolved(path): text},
+        found = frontend.check(path, name, overlay={**overlay, resolved(path): text},
                                values=values)
     else:
         name = str(path) if path is not None else "<untitled>"
@@ -54,7 +54,9 @@ def check(text: str, path: Path | None, overlay: dict) -> Checked:
     return Checked(out, found, values, tuple(sorted(imported_files(text, path, overlay))))
 
 
-def _resolved(path: Path) -> Path:
+def resolved(path: Path) -> Path:
+    """`path` with its symbolic links resolved, as the front end names the files it reads (the
+    path itself where it does not exist)."""
     try:
         return Path(os.path.realpath(path, strict=True))
     except OSError:
@@ -97,7 +99,7 @@ def _imports(text: str, base: Path) -> list[tuple[int, int, Path]]:
     """(start, end, resolved path) of each import statement of `text` (comments blanked
     first: an import in a comment is none)."""
     clean, _ = blanked(text, strings=False)
-    return [(m.start(), m.end(), _resolved(base / m.group(1))) for m in _IMPORT.finditer(clean)]
+    return [(m.start(), m.end(), resolved(base / m.group(1))) for m in _IMPORT.finditer(clean)]
 
 
 def _read(path: Path, overlay: dict) -> str:
@@ -128,7 +130,7 @@ def _import_leading_to(text: str, path: Path | None, target: Path, overlay: dict
     """The span (start, end) of the first import of `text` whose file is `target` or imports
     it, directly or through its own imports; None if none is found."""
     base = path.parent if path is not None else Path.cwd()
-    target = str(_resolved(target))
+    target = str(resolved(target))
     for start, end, p in _imports(text, base):
         if str(p) == target or target in imported_files(_read(p, overlay), p, overlay):
             return start, end

@@ -107,7 +107,7 @@ class SdfServer(LanguageServer):
         for doc in self.workspace.text_documents.values():
             path = uri_path(doc.uri)  # (not the key: unquoted, a `%` in a path is lost)
             if path is not None and path.exists():
-                out[diagnose._resolved(path)] = doc.source
+                out[diagnose.resolved(path)] = doc.source
         return out
 
     def schedule(self, uri: str, delay: float = DEBOUNCE) -> None:
@@ -154,7 +154,7 @@ class SdfServer(LanguageServer):
         path = uri_path(uri)
         if path is None:
             return []
-        name = str(diagnose._resolved(path))
+        name = str(diagnose.resolved(path))
         return [u for u, c in self.checked.items() if u != uri and name in c.files]
 
     def workspace_files(self) -> list[Path]:
