@@ -78,6 +78,7 @@ def scene_paths(names: str) -> list[Path]:
 
 LARGE_N = (100, 1000, 5000, 20000)
 LARGE_SIZE = (640, 360)
+DENSE_N = (100, 1000, 5000, 20000)  # the dense scenes: small spheres in a fixed box
 
 
 def large_scene(n: int) -> str:
@@ -92,6 +93,23 @@ for i in range({n}) {{
   let q = rnd(i + 0.5);
   let s = q.x < 0.5 ? sphere(0.3 + 0.4 * q.y) : box(0.4 + 0.6 * q.y);
   translate((r.x * 80 - 40, r.y * 6 - 0.5, r.z * 80 - 40)) color(q) s;
+}}
+"""
+
+
+def dense_scene(n: int) -> str:
+    """n small spheres (radius 0.1 to 0.2) scattered uniformly by a sine hash of the index in a
+    fixed 20 x 4 x 20 box over a floor, the camera 20 units from the box's centre, no
+    shadows: the more objects, the more of them near every ray."""
+    return f"""// {n} small spheres in a 20 x 4 x 20 box over a floor
+camera(eye = (0, 7, 19.36), target = (0, 2, 0), fov = 45);
+render(shadows = none, ao = false);
+def rnd(i) = fract(sin((i, i + 0.37, i + 0.71) * (12.9898, 78.233, 37.719)) * 43758.5453);
+plane((0, 1, 0), 0);
+for i in range({n}) {{
+  let r = rnd(i);
+  translate((r.x * 20 - 10, r.y * 4 + 0.2, r.z * 20 - 10)) color((r.y, r.z, r.x))
+    sphere(0.1 + 0.1 * fract(r.x * 7.31));
 }}
 """
 
@@ -256,7 +274,8 @@ def print_row(row: dict) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", default="all", help="a,b,c, examples, all, large, or paths")
+    ap.add_argument("--scenes", default="all",
+                    help="a,b,c, examples, all, large, dense, or paths")
     ap.add_argument("--engines", default="auto", help="auto, compiled, tape, or a list")
     ap.add_argument("--width", type=int, default=1280)
     ap.add_argument("--height", type=int, default=720)
@@ -274,7 +293,7 @@ def main(argv=None) -> int:
     print(" ".join(f"{h:>{len(f.format(0.0))}}" for (_, f), h in zip(COLUMNS, HEADS)))
     rows = []
     engines = args.engines.split(",")
-    names = [n for n in args.scenes.split(",") if n != "large"]
+    names = [n for n in args.scenes.split(",") if n not in ("large", "dense")]
     for path in scene_paths(",".join(names)) if names else []:
         with_ref = not args.no_ref and path.parent == SHARED / "scenes"
         for engine in engines:
@@ -292,6 +311,15 @@ def main(argv=None) -> int:
             for engine in engines:
                 row = measure(Path(f"large-{n}.sdf"), w, h, args.reps, False, engine,
                               text=large_scene(n))
+                row["instances"] = n
+                rows.append(row)
+                print_row(row)
+    if "dense" in args.scenes.split(","):
+        w, h = LARGE_SIZE
+        for n in DENSE_N:
+            for engine in engines:
+                row = measure(Path(f"dense-{n}.sdf"), w, h, args.reps, False, engine,
+                              text=dense_scene(n))
                 row["instances"] = n
                 rows.append(row)
                 print_row(row)
