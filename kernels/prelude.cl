@@ -79,6 +79,20 @@ typedef uint8 VU;
 #endif
 #endif
 
+// the sum of a value's lanes
+FN float vsum(VT v) {
+#if LANES == 1
+    return v;
+#elif LANES == 16
+    float8 h = v.lo + v.hi;
+    float4 q = h.lo + h.hi;
+    return q.x + q.y + q.z + q.w;
+#else
+    float4 q = v.lo + v.hi;
+    return q.x + q.y + q.z + q.w;
+#endif
+}
+
 // min/max as comparisons: one instruction, no NaN bookkeeping (fmin/fmax keep it)
 FN VT vmin(VT a, VT b) { return VSEL(b, a, a < b); }
 FN VT vmax(VT a, VT b) { return VSEL(b, a, a > b); }

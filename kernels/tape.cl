@@ -20,7 +20,8 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     VT ER[TS], EG[TS], EB[TS], ES[TS], EH[TS];  // material of each distance (mat only)
     VT MR[TS], MG[TS], MB[TS], MS[TS], MH[TS];  // inherited materials (mat only)
     VT CR[TS], CG[TS], CB[TS];                  // texture colours (mat only)
-    int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0;
+    int RS[2 * TS];                             // where ORDER's children return to
+    int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0, rs = 0;
     VT best = (VT)(INFINITY);
     PX[0] = x; PY[0] = y; PZ[0] = z;
     MR[0] = (VT)(0.8f); MG[0] = (VT)(0.8f); MB[0] = (VT)(0.8f);
@@ -181,6 +182,23 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
         case OP_GROUP_END: { VT bd = BOXD(a); GROUP_FINISH(bd, 6) break; }
         case OP_RING: { VT bd = RINGD(a); GROUP_START(bd, 5) break; }
         case OP_RING_END: { VT bd = RINGD(a); GROUP_FINISH(bd, 5) break; }
+        // two groups of a union, the nearer first (its distance makes BEST small, so that
+        // more of the other is skipped): a[0..5] the first one's box, a[6..11] the second's,
+        // a[12] where the second one's code starts, a[13] what follows both; each one's code
+        // ends with RET
+        case OP_ORDER: {
+            VT d0 = BOXD(a), d1 = BOXD((a + 6));
+            RS[rs++] = (int)a[13];
+            if (vsum(d1 - d0) < 0.0f) {
+                RS[rs++] = pc + 15;
+                pc = (int)a[12];
+            } else {
+                RS[rs++] = (int)a[12];
+                pc += 15;
+            }
+            break;
+        }
+        case OP_RET: pc = RS[--rs]; break;
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
         case OP_SAVE_NEG: BS[sb++] = best; best = -D[sd - 1]; pc += 1; break;

@@ -87,6 +87,33 @@ def test_a_large_scene_agrees_with_the_oracle(engine, device):
     _compare_renders(sdflang.load(big_scene(300, "soft"), "big.sdf"), 64, 36, engine=engine)
 
 
+def test_the_tape_runs_the_nearer_of_two_groups_first_with_the_same_distances(device,
+                                                                               monkeypatch):
+    # a pair of bvh's groups is one ORDER instruction in the tape; the order it picks changes
+    # what is skipped, never the distance (a union's min): the tape of the tree's fixed order
+    # gives the same float32 distances bit for bit, and the same colours but at exact ties
+    from sdflang.opencl import tape
+
+    text = big_scene(300)
+    pairs = []
+    pair = tape._Encoder.pair
+    monkeypatch.setattr(tape._Encoder, "pair", lambda self, n: (pairs.append(n), pair(self, n)))
+    tape.encode(sdflang.load(text, "big.sdf").root, 3)
+    assert len(pairs) >= 2 * 50  # (the distance tape's and the material tape's)
+    pts = sample_points(sdflang.load(text, "big.sdf"), 20_000, seed=11)
+    d1 = sdflang.load(text, "big.sdf").eval(pts, backend="opencl", engine="tape")
+    c1 = sdflang.load(text, "big.sdf").color(pts, backend="opencl", engine="tape")
+    monkeypatch.setattr(tape._Encoder, "ordered", lambda self, n: False)
+    fixed = sdflang.load(text, "big2.sdf")
+    pairs.clear()
+    tape.encode(fixed.root, 3)
+    assert not pairs
+    d0 = fixed.eval(pts, backend="opencl", engine="tape")
+    c0 = fixed.color(pts, backend="opencl", engine="tape")
+    np.testing.assert_array_equal(d1, d0)
+    assert np.mean(np.all(c1 == c0, axis=1)) > 0.999
+
+
 CSG_GROUPS = """
 def dots(n) { for i in range(n) { translate(i * 0.7 - 3, 0.3 * sin(i), 0.4 * cos(2 * i)) sphere(0.3); } }
 plane((0, 1, 0), -1);

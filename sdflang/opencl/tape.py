@@ -36,7 +36,14 @@ A generic registry op (sdflang/registry.py) is one instruction, its name in capi
 by its operands (a point op with a post function also NAME_POST and the same operands, after
 its child); their cases in tape.cl are generated (`cases`).
 
-This mirrors codegen.py's thresholds exactly, so both engines skip the same groups. Values
+The thresholds are codegen.py's, so both engines compute the same distances; the tape also
+runs the nearer of a pair of groups first (ORDER), and so skips more:
+
+    ORDER box0 box1 start1 after   the two boxes' distances at the packet's points: the group
+                                   whose distances sum to less runs first; each group's code
+                                   ends with RET, which jumps to the other's start or to
+                                   `after` (a return stack of two entries per ORDER)
+ Values
 that depend on params are Syms in the template and are filled in per frame (`Tape.values`).
 """
 from __future__ import annotations
@@ -69,7 +76,7 @@ HAND = (
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
     "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "SAVE_ADD",
-    "SAVE_MUL", "RESTORE", "TMIN",
+    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "WAVES", "MATERIAL", "MATERIAL_POP",
     # the tracer's division of a node's value by its factor (bounds.divides): TDIV 1/L
@@ -195,7 +202,7 @@ class _Encoder:
         self.bound_memo = bound_memo
         self.dims = [dim]  # the dimension of the shapes being encoded (2 below extrude/revolve)
         self.skips: list[int] = []  # where GROUP's skip targets are
-        self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0}
+        self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0}
         self.undivided = False  # below a node the tracer divides (bounds.divides)
         self.top = dict(self.depth)
 
@@ -213,7 +220,7 @@ class _Encoder:
         self.depth[stack] += n
         if self.depth[stack] > self.top[stack]:
             self.top[stack] = self.depth[stack]
-            if self.top[stack] > DEPTH:
+            if self.top[stack] > (2 * DEPTH if stack == "r" else DEPTH):
                 raise TooDeep(stack)
 
     def has_bound(self, node: Node) -> bool:
@@ -244,6 +251,9 @@ class _Encoder:
             return
         if op in GROUPS:
             self.group(n, tau)
+            return
+        if op == "union" and self.ordered(n):
+            self.pair(n)
             return
         if op == "union" and any(map(self.has_bound, n.children)):
             self.emit("SAVE")
@@ -284,6 +294,36 @@ class _Encoder:
             return
         self.point_op(n, tau)
 
+    def ordered(self, n: Node) -> bool:
+        """Whether the union `n` is a pair of boxes (a node of bvh's tree), which ORDER runs
+        the nearer first."""
+        return len(n.children) == 2 and all(c.op == "bound" for c in n.children)
+
+    def pair(self, n: Node):
+        """SAVE ORDER box0 box1 start1 after, child 0 TMIN RET, child 1 TMIN RET, UNION
+        RESTORE: the children in the order ORDER picks (a union's distance is the same in
+        either; on a tie the material of the one run first). The TMIN after the second one
+        run is undone by RESTORE."""
+        self.emit("SAVE")
+        self.grow("b", 1)
+        boxes = [_box(c) for c in n.children]
+        self.emit("ORDER", *boxes[0], *boxes[1], 0.0, 0.0)
+        at = len(self.out) - 2
+        self.skips += [at, at + 1]
+        self.grow("r", 2)
+        for k, child in enumerate(n.children):
+            if k:
+                self.out[at] = float(len(self.out))
+            self.node(child, True)
+            self.emit("TMIN")
+            self.emit("RET")
+        self.grow("r", -2)
+        self.out[at + 1] = float(len(self.out))
+        self.emit("UNION")
+        self.grow("d", -1)
+        self.emit("RESTORE")
+        self.grow("b", -1)
+
     def hide(self, n: Node) -> bool:
         """Below an operation that changes distances, BEST must not be used: SAVE_INF."""
         return self.hide_from(*n.children)
@@ -308,12 +348,7 @@ class _Encoder:
                 y0, y1 = -1e30, 1e30
             shape, start, end = [ri, ro, y0, y1, float(flat)], "RING", "RING_END"
         else:
-            lo, hi = n.args
-            centre = [(x + y) / 2 for x, y in zip(lo, hi)]
-            half = [(y - x) / 2 for x, y in zip(lo, hi)]
-            if len(lo) == 2:  # a 2D group: a box infinitely deep in z is the rectangle's distance
-                centre, half = centre + [0.0], half + [1e30]
-            shape, start, end = centre + half, "GROUP", "GROUP_END"
+            shape, start, end = _box(n), "GROUP", "GROUP_END"
         flag = float(loose(n))
         self.emit(start, *shape, 0.0, flag)
         at = len(self.out) - 2  # the skip target, patched below
@@ -418,6 +453,17 @@ class _Encoder:
         else:
             self.emit("NOISE", a[0])
         self.grow("c", -1)
+
+
+def _box(n: Node) -> list:
+    """A `bound` node's box as the interpreter takes it: centre and half extents (a 2D one
+    infinitely deep in z, whose distance is the rectangle's)."""
+    lo, hi = n.args
+    centre = [(x + y) / 2 for x, y in zip(lo, hi)]
+    half = [(y - x) / 2 for x, y in zip(lo, hi)]
+    if len(lo) == 2:
+        centre, half = centre + [0.0], half + [1e30]
+    return centre + half
 
 
 def encode(root: Node, dim: int) -> Tape:
