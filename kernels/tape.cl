@@ -21,6 +21,8 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     VT MR[TS], MG[TS], MB[TS], MS[TS], MH[TS];  // inherited materials (mat only)
     VT CR[TS], CG[TS], CB[TS];                  // texture colours (mat only)
     int RS[2 * TS];                             // where ORDER's children return to
+    VT QD[2 * TS];                              // ORDER's box distances, for GROUP_PRE
+    int sq = 0;
     int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0, rs = 0;
     VT best = (VT)(INFINITY);
     PX[0] = x; PY[0] = y; PZ[0] = z;
@@ -179,6 +181,7 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     D[sd - 1] = a[N] != 0.0f ? op_bound_loose(D[sd - 1], bd, contract) : op_bound(D[sd - 1], bd); \
     pc += N + 2;
         case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
+        case OP_GROUP_PRE: { VT bd = QD[--sq]; GROUP_START(bd, 6) break; }  // ORDER's child
         case OP_GROUP_END: { VT bd = BOXD(a); GROUP_FINISH(bd, 6) break; }
         case OP_RING: { VT bd = RINGD(a); GROUP_START(bd, 5) break; }
         case OP_RING_END: { VT bd = RINGD(a); GROUP_FINISH(bd, 5) break; }
@@ -191,9 +194,11 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
             RS[rs++] = (int)a[13];
             if (vsum(d1 - d0) < 0.0f) {
                 RS[rs++] = pc + 15;
+                QD[sq++] = d0; QD[sq++] = d1;
                 pc = (int)a[12];
             } else {
                 RS[rs++] = (int)a[12];
+                QD[sq++] = d1; QD[sq++] = d0;
                 pc += 15;
             }
             break;

@@ -76,7 +76,7 @@ HAND = (
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
     "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "SAVE_ADD",
-    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET",
+    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET", "GROUP_PRE",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "WAVES", "MATERIAL", "MATERIAL_POP",
     # the tracer's division of a node's value by its factor (bounds.divides): TDIV 1/L
@@ -204,6 +204,7 @@ class _Encoder:
         self.skips: list[int] = []  # where GROUP's skip targets are
         self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0}
         self.undivided = False  # below a node the tracer divides (bounds.divides)
+        self.pre = False  # the next group is one of ORDER's (group)
         self.top = dict(self.depth)
 
     def emit(self, op: str, *operands):
@@ -314,6 +315,7 @@ class _Encoder:
         for k, child in enumerate(n.children):
             if k:
                 self.out[at] = float(len(self.out))
+            self.pre = True  # its GROUP takes the box distance ORDER computed
             self.node(child, True)
             self.emit("TMIN")
             self.emit("RET")
@@ -341,6 +343,10 @@ class _Encoder:
             self.grow("b", -1)
 
     def group(self, n: Node, tau: bool):
+        """GROUP … GROUP_END; GROUP_PRE in place of GROUP for a group ORDER runs (`pre`): its
+        box distance is the one ORDER computed, on ORDER's stack of them (each of ORDER's two
+        groups takes its own at its start, in the order they run)."""
+        pre, self.pre = self.pre, False
         if n.op == "ring_bound":
             ri, ro, y0, y1 = n.args
             flat = self.dims[-1] == 2  # a 2D ring (about the origin of the xy plane)
@@ -350,7 +356,7 @@ class _Encoder:
         else:
             shape, start, end = _box(n), "GROUP", "GROUP_END"
         flag = float(loose(n))
-        self.emit(start, *shape, 0.0, flag)
+        self.emit("GROUP_PRE" if pre else start, *shape, 0.0, flag)
         at = len(self.out) - 2  # the skip target, patched below
         self.skips.append(at)
         self.node(n.children[0], tau)
