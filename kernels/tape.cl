@@ -21,7 +21,7 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     VT MR[TS], MG[TS], MB[TS], MS[TS], MH[TS];  // inherited materials (mat only)
     VT CR[TS], CG[TS], CB[TS];                  // texture colours (mat only)
     int RS[2 * TS];                             // where ORDER's children return to
-    VT QD[2 * TS];                              // ORDER's box distances, for GROUP_PRE
+    VT QD[TS];                                  // ORDER's box distances, for GROUP_PRE
     int sq = 0;
     int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0, rs = 0;
     VT best = (VT)(INFINITY);
