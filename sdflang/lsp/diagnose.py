@@ -27,12 +27,11 @@ _IMPORT = re.compile(r'\bimport\s*"([^"\n]*)"')
 
 @dataclass
 class Checked:
-    """What one check of a document found: its protocol diagnostics, the front end's own (for
-    quick fixes), the value of each `let` and `param` (frontend.load's `values`) and the files
-    it read besides its own."""
+    """What one check of a document found: its protocol diagnostics, the value of each `let`
+    and `param` (frontend.load's `values`, for hover) and the files it imports, directly or
+    not (resolved paths: the documents to check again when one of them changes)."""
 
     diagnostics: list
-    found: list
     values: dict
     files: tuple
 
@@ -51,7 +50,7 @@ def check(text: str, path: Path | None, overlay: dict) -> Checked:
         found = frontend.check(text, name, values=values)
     lines = Lines(text)
     out = [_converted(d, name, text, lines, path, overlay) for d in found]
-    return Checked(out, found, values, tuple(sorted(imported_files(text, path, overlay))))
+    return Checked(out, values, tuple(sorted(imported_files(text, path, overlay))))
 
 
 def resolved(path: Path) -> Path:
