@@ -195,12 +195,12 @@ def evaluations_per_pixel(scene, width: int, height: int) -> float:
 
     count, depth, real = [0], [0], field.Field.distance
 
-    def counting(self, node, p):
+    def counting(self, node, p, *rest):  # (rest: the tracer's division, oracle/field.py)
         if depth[0] == 0:  # the scene's own calls, not the nodes' inner ones
             count[0] += len(p)
         depth[0] += 1
         try:
-            return real(self, node, p)
+            return real(self, node, p, *rest)
         finally:
             depth[0] -= 1
 
