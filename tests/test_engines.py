@@ -99,7 +99,7 @@ def test_the_tape_runs_the_nearer_of_two_groups_first_with_the_same_distances(de
     pair = tape._Encoder.pair
     monkeypatch.setattr(tape._Encoder, "pair", lambda self, n: (pairs.append(n), pair(self, n)))
     tape.encode(sdflang.load(text, "big.sdf").root, 3)
-    assert len(pairs) >= 2 * 50  # (the distance tape's and the material tape's)
+    assert len(pairs) >= 2 * 25  # (the distance tape's and the material tape's)
     pts = sample_points(sdflang.load(text, "big.sdf"), 20_000, seed=11)
     d1 = sdflang.load(text, "big.sdf").eval(pts, backend="opencl", engine="tape")
     c1 = sdflang.load(text, "big.sdf").color(pts, backend="opencl", engine="tape")

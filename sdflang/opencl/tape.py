@@ -61,6 +61,11 @@ from ..registry import COMBINATOR, POINT, PRIMITIVE
 from ..values import sop
 
 DEPTH = 32  # the interpreter's stack depth (kernels/tape.cl, TAPE_DEPTH)
+# groups below a pair of bvh's tree for ORDER to run the nearer one first: the pairs of the
+# lowest levels, whose groups lie close together, keep the tree's order (on the benchmark's
+# dense scene of 100 spheres, ordering every pair renders 16 % slower than ordering none, this
+# 6 %; from 1,000 spheres on it is the fastest of the three: bench/README.md, "Dense scenes")
+ORDER_MIN = 8
 
 # the instructions written by hand in kernels/tape.cl
 HAND = (
@@ -205,6 +210,7 @@ class _Encoder:
         self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0}
         self.undivided = False  # below a node the tracer divides (bounds.divides)
         self.pre = False  # the next group is one of ORDER's (group)
+        self.group_memo: dict = {}
         self.top = dict(self.depth)
 
     def emit(self, op: str, *operands):
@@ -296,9 +302,11 @@ class _Encoder:
         self.point_op(n, tau)
 
     def ordered(self, n: Node) -> bool:
-        """Whether the union `n` is a pair of boxes (a node of bvh's tree), which ORDER runs
-        the nearer first."""
-        return len(n.children) == 2 and all(c.op == "bound" for c in n.children)
+        """Whether the union `n` is a pair of boxes (a node of bvh's tree) with at least
+        ORDER_MIN groups below, which ORDER runs the nearer first (below that, the order
+        saves less than the instruction costs)."""
+        return (len(n.children) == 2 and all(c.op == "bound" for c in n.children)
+                and _groups(n, self.group_memo) >= ORDER_MIN)
 
     def pair(self, n: Node):
         """SAVE ORDER box0 box1 start1 after, child 0 TMIN RET, child 1 TMIN RET, UNION
@@ -459,6 +467,21 @@ class _Encoder:
         else:
             self.emit("NOISE", a[0])
         self.grow("c", -1)
+
+
+def _groups(n: Node, memo: dict) -> int:
+    """The `bound` groups in the tree of `n` (iteratively: scenes nest deeply)."""
+    stack, order = [n], []
+    while stack:
+        m = stack.pop()
+        if id(m) in memo:
+            continue
+        order.append(m)
+        stack.extend(c for c in m.children if id(c) not in memo)
+    for m in reversed(order):
+        if id(m) not in memo:
+            memo[id(m)] = (m.op == "bound") + sum(memo.get(id(c), 0) for c in m.children)
+    return memo[id(n)]
 
 
 def _box(n: Node) -> list:
