@@ -293,7 +293,7 @@ def main(argv=None) -> int:
     print(" ".join(f"{h:>{len(f.format(0.0))}}" for (_, f), h in zip(COLUMNS, HEADS)))
     rows = []
     engines = args.engines.split(",")
-    names = [n for n in args.scenes.split(",") if n not in ("large", "dense")]
+    names = [n for n in args.scenes.split(",") if n not in ("large", "dense")]  # (generated)
     for path in scene_paths(",".join(names)) if names else []:
         with_ref = not args.no_ref and path.parent == SHARED / "scenes"
         for engine in engines:
@@ -305,21 +305,13 @@ def main(argv=None) -> int:
                 row["fp_issue_fraction"] = round(ops / row["render_median_s"] / PEAK_FLOPS, 2)
             rows.append(row)
             print_row(row)
-    if "large" in args.scenes.split(","):
-        w, h = LARGE_SIZE
-        for n in LARGE_N:
+    generated = {"large": (LARGE_N, large_scene), "dense": (DENSE_N, dense_scene)}
+    for family in (f for f in generated if f in args.scenes.split(",")):
+        counts, make = generated[family]
+        for n in counts:
             for engine in engines:
-                row = measure(Path(f"large-{n}.sdf"), w, h, args.reps, False, engine,
-                              text=large_scene(n))
-                row["instances"] = n
-                rows.append(row)
-                print_row(row)
-    if "dense" in args.scenes.split(","):
-        w, h = LARGE_SIZE
-        for n in DENSE_N:
-            for engine in engines:
-                row = measure(Path(f"dense-{n}.sdf"), w, h, args.reps, False, engine,
-                              text=dense_scene(n))
+                row = measure(Path(f"{family}-{n}.sdf"), *LARGE_SIZE, args.reps, False, engine,
+                              text=make(n))
                 row["instances"] = n
                 rows.append(row)
                 print_row(row)
