@@ -555,9 +555,12 @@ def test_kill_during_render(sig, kill_dir, tmp_path):
         err = p.stderr.read().decode()
         p.stderr.close()
         now = out.read_bytes()
-        if during and rc != 0:
+        if during and rc != 0 and now == old:
             landed.append(point)
-            assert now == old, f"{signal.Signals(sig).name} at {point}: the old output changed"
+        elif during and rc != 0:  # the signal came after the output was renamed into place,
+            # before the process ended: the new output, whole (a loaded machine's timing)
+            assert _pixels(out) == whole, \
+                f"{signal.Signals(sig).name} at {point}: an output neither old nor whole\n{err}"
         else:  # the signal came too late: the render finished, and whole
             assert rc == 0 and _pixels(out) == whole, \
                 f"{point}: rc {rc}, an output neither old nor whole\n{err}"
