@@ -9,10 +9,11 @@
 #endif
 #define TS (TAPE_DEPTH + 1)
 
-// one scene evaluation at a packet of points: the distance, and with `mat` the material
-static __attribute__((noinline)) SDF_TARGET
-VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contract, VT *r,
-            VT *g, VT *b, VT *sp, VT *sh) {
+// one scene evaluation at a packet of points: the distance, and with `mat` the material (its
+// two callers below pass a constant `mat`, so that each has its own copy: the distance's
+// without the material stacks)
+FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contract, VT *r,
+               VT *g, VT *b, VT *sp, VT *sh) {
     VT PX[TS], PY[TS], PZ[TS];  // the point stack
     VT PW[TS];                  // a generic point op's w, for its post function
     VT D[TS];                   // the distance stack
@@ -22,7 +23,8 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
     VT CR[TS], CG[TS], CB[TS];                  // texture colours (mat only)
     int RS[2 * TS];                             // where ORDER's children return to
     VT QD[TS];                                  // ORDER's box distances, for GROUP_PRE
-    int sq = 0;
+    VT GB[TS];                                  // the box distances of the groups running
+    int sq = 0, sg = 0;
     int pp = 0, sd = 0, sb = 0, sm = 0, sc = 0, rs = 0;
     VT best = (VT)(INFINITY);
     PX[0] = x; PY[0] = y; PZ[0] = z;
@@ -77,18 +79,56 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
         pp++;                                                                              \
         PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_;                                          \
     }
+// a primitive's point: the current one, or with AT in its flags the translated one (the
+// translation's three operands come first)
+#define PRIM_POINT                                                                         \
+    VT qx = PX[pp], qy = PY[pp], qz = PZ[pp];                                              \
+    if (fl & F_AT) {                                                                       \
+        qx = qx - a[0]; qy = qy - a[1]; qz = qz - a[2];                                    \
+        a += 3;                                                                            \
+    }
+// a primitive's distance V (N operands): pushed, or with UNION or SMOOTH (operand k after
+// the N) in its flags taken into the top distance as that union with it on the right
+#define PRIM_DONE(V, N)                                                                    \
+    {                                                                                      \
+        VT d_ = (V);                                                                       \
+        if (fl & F_UNION) {                                                                \
+            if (mat) {                                                                     \
+                VI m = VM(D[sd - 1] <= d_);                                                \
+                ER[sd - 1] = VSEL(MR[sm], ER[sd - 1], m); EG[sd - 1] = VSEL(MG[sm], EG[sd - 1], m); \
+                EB[sd - 1] = VSEL(MB[sm], EB[sd - 1], m); ES[sd - 1] = VSEL(MS[sm], ES[sd - 1], m); \
+                EH[sd - 1] = VSEL(MH[sm], EH[sd - 1], m);                                  \
+            }                                                                              \
+            D[sd - 1] = op_union(D[sd - 1], d_);                                           \
+        } else if (fl & F_SMOOTH) {                                                        \
+            VT h;                                                                          \
+            D[sd - 1] = op_smooth_union(D[sd - 1], d_, a[N], &h);                         \
+            if (mat) {                                                                     \
+                ER[sd - 1] = MR[sm] + (ER[sd - 1] - MR[sm]) * h;                           \
+                EG[sd - 1] = MG[sm] + (EG[sd - 1] - MG[sm]) * h;                           \
+                EB[sd - 1] = MB[sm] + (EB[sd - 1] - MB[sm]) * h;                           \
+                ES[sd - 1] = MS[sm] + (ES[sd - 1] - MS[sm]) * h;                           \
+                EH[sd - 1] = MH[sm] + (EH[sd - 1] - MH[sm]) * h;                           \
+            }                                                                              \
+        } else {                                                                           \
+            PUSHD(d_);                                                                     \
+        }                                                                                  \
+        pc = (int)(a - T) + (N) + ((fl & F_SMOOTH) != 0);                                  \
+    }
     for (;;) {
-        const int op = (int)T[pc];
+        const int word = (int)T[pc];
+        const int op = word & (F_AT - 1), fl = word;  // the opcode and its flags
         global const float *restrict a = T + pc + 1;
         switch (op) {
         // ---- the registry's generic ops (primitives, combinators, point ops and their post
         // functions): their cases are generated by sdflang/opencl/tape.py from the rows, here
 // @GENERATED_CASES@
         // ---- primitives
-        case OP_PLANE:
-            PUSHD(PX[pp] * a[0] + PY[pp] * a[1] + PZ[pp] * a[2] - a[3]);
-            pc += 5;
+        case OP_PLANE: {
+            PRIM_POINT
+            PRIM_DONE(qx * a[0] + qy * a[1] + qz * a[2] - a[3], 4)
             break;
+        }
         case OP_POLYGON: {
             const int n = (int)a[0];
             PUSHD(sd_polygon_g(PX[pp], PY[pp], a + 2, n, a[1]));
@@ -169,22 +209,25 @@ VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contr
             break;
         // ---- groups
 // a group's start: its shape's distance bd, the skip target a[N], whether it is loose a[N+1]
+// (a group that runs keeps bd for its end)
 #define GROUP_START(bd, N)                                                                 \
     if (VANY(VM(bd < best) | VM(bd <= 0.0f)) || (contract && a[N + 1] != 0.0f)) {         \
+        GB[sg++] = bd;                                                                     \
         pc += N + 3;                                                                       \
     } else {                                                                               \
         PUSHD(bd);                                                                         \
         pc = (int)a[N];                                                                    \
     }
 // a group's end: its distance behind its shape's distance bd (the group's material)
-#define GROUP_FINISH(bd, N)                                                                \
+#define GROUP_FINISH(N)                                                                    \
+    VT bd = GB[--sg];                                                                      \
     D[sd - 1] = a[N] != 0.0f ? op_bound_loose(D[sd - 1], bd, contract) : op_bound(D[sd - 1], bd); \
     pc += N + 2;
         case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
         case OP_GROUP_PRE: { VT bd = QD[--sq]; GROUP_START(bd, 6) break; }  // ORDER's child
-        case OP_GROUP_END: { VT bd = BOXD(a); GROUP_FINISH(bd, 6) break; }
+        case OP_GROUP_END: { GROUP_FINISH(6) break; }
         case OP_RING: { VT bd = RINGD(a); GROUP_START(bd, 5) break; }
-        case OP_RING_END: { VT bd = RINGD(a); GROUP_FINISH(bd, 5) break; }
+        case OP_RING_END: { GROUP_FINISH(5) break; }
         // two groups of a union, the nearer first (its distance makes BEST small, so that
         // more of the other is skipped): a[0..5] the first one's box, a[6..11] the second's,
         // a[12] where the second one's code starts, a[13] what follows both; each one's code
@@ -267,6 +310,8 @@ done:
     return D[0];
 #undef PT
 #undef PUSHD
+#undef PRIM_POINT
+#undef PRIM_DONE
 #undef PICK
 #undef BLEND
 #undef NEWPOINT
@@ -277,22 +322,29 @@ done:
 #undef CSEL
 }
 
+static __attribute__((noinline)) SDF_TARGET
+VT tape_dist(VT x, VT y, VT z, global const float *restrict T, int contract) {
+    VT unused;
+    return tape_run(x, y, z, T, 0, contract, &unused, &unused, &unused, &unused, &unused);
+}
+static __attribute__((noinline)) SDF_TARGET
+VT tape_mat(VT x, VT y, VT z, global const float *restrict T, int contract, VT *r, VT *g,
+            VT *b, VT *sp, VT *sh) {
+    return tape_run(x, y, z, T, 1, contract, r, g, b, sp, sh);
+}
+
 #ifdef SCENE_3D
 FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
-    VT unused;
-    return tape_run(x, y, z, T, 0, U[U_CONTRACT] != 0.0f, &unused, &unused, &unused, &unused,
-                    &unused);
+    return tape_dist(x, y, z, T, U[U_CONTRACT] != 0.0f);
 }
 FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
-    return tape_run(x, y, z, T, 1, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
+    return tape_mat(x, y, z, T, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
 }
 #else
 FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
-    VT unused;
-    return tape_run(x, y, (VT)(0.0f), T, 0, U[U_CONTRACT] != 0.0f, &unused, &unused, &unused,
-                    &unused, &unused);
+    return tape_dist(x, y, (VT)(0.0f), T, U[U_CONTRACT] != 0.0f);
 }
 FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
-    return tape_run(x, y, (VT)(0.0f), T, 1, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
+    return tape_mat(x, y, (VT)(0.0f), T, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
 }
 #endif

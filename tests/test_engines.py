@@ -114,6 +114,59 @@ def test_the_tape_runs_the_nearer_of_two_groups_first_with_the_same_distances(de
     assert np.mean(np.all(c1 == c0, axis=1)) > 0.999
 
 
+
+def fused_scene(seed: int) -> str:
+    """Translated primitives (some coloured, one textured in their own frame) in unions,
+    smooth unions, a difference and an extrusion of translated 2D shapes."""
+    rng = np.random.default_rng(seed)
+    prims = ["sphere(0.4)", "box(0.6, round = 0.05)", "torus(0.4, 0.12)", "cylinder(0.3, 0.8)",
+             "capsule((0, -0.3, 0), (0.2, 0.4, 0.1), 0.2)", "octahedron(0.5)"]
+
+    def item():
+        v = ", ".join(f"{x:.2f}" for x in rng.uniform(-3, 3, 3))
+        p = prims[rng.integers(len(prims))]
+        c = rng.random()
+        wrap = (f"color({rng.random():.2f}, 0.5, 0.3) " if c < 0.4 else
+                "color(checker(0.3, (1, 0, 0), (0, 0, 1))) " if c < 0.55 else "")
+        return f"translate({v}) {wrap}{p};"
+
+    items = lambda n: " ".join(item() for _ in range(n))  # noqa: E731
+    return f"""
+plane((0, 1, 0), -2);
+{items(6)}
+smooth_union(0.3) {{ {items(5)} }}
+difference {{ translate(0, 1, 0) box(2.5); {items(3)} }}
+translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); translate((-1, 0)) rect((0.4, 0.6)); }}
+"""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monkeypatch):
+    # a translate of a primitive, and the union or smooth union that takes it, are flags of
+    # the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
+    # TRANSLATE, primitive, POP and UNION instructions, so the same values bit for bit
+    from sdflang.opencl import tape
+
+    text = fused_scene(seed)
+    fused = sdflang.load(text, "fused.sdf")
+    words = tape.encode(fused.root, 3).template
+    flagged = [w for w in words if w == int(w) and w >= tape.FLAGS["F_AT"]
+               and w < 8 * tape.FLAGS["F_AT"]]
+    assert len(flagged) >= 20
+    pts = sample_points(fused, 20_000, seed=seed)
+    d1 = fused.eval(pts, backend="opencl", engine="tape")
+    c1 = fused.color(pts, backend="opencl", engine="tape")
+    monkeypatch.setattr(tape._Encoder, "prim_below", lambda self, n: False)
+    monkeypatch.setattr(tape._Encoder, "combine", lambda self, code, *o: self.emit(code, *o))
+    plain = sdflang.load(text, "plain.sdf")
+    d0 = plain.eval(pts, backend="opencl", engine="tape")
+    c0 = plain.color(pts, backend="opencl", engine="tape")
+    assert len(tape.encode(plain.root, 3)) > len(words)
+    np.testing.assert_array_equal(d1, d0)
+    np.testing.assert_array_equal(c1, c0)
+    err = np.abs(d1 - fused.eval(pts)) / (1 + np.linalg.norm(pts, axis=1))
+    assert err.max() <= 1e-5
+
 CSG_GROUPS = """
 def dots(n) { for i in range(n) { translate(i * 0.7 - 3, 0.3 * sin(i), 0.4 * cos(2 * i)) sphere(0.3); } }
 plane((0, 1, 0), -1);

@@ -18,8 +18,8 @@ stack of the textures, and the best distance so far for skipping groups:
                                    pushes bd and jumps to `skip` (after the matching
                                    GROUP_END), else runs the group; GROUP_END cx cy cz hx hy
                                    hz loose takes the group's distance c to bvh's bound of c
-                                   and bd (bd computed again, so that a group keeps no stack
-                                   entry while it runs). `loose`: the group's distance is only
+                                   and bd (kept on a stack of the running groups' bd from
+                                   GROUP to GROUP_END). `loose`: the group's distance is only
                                    a bound, so the eval kernels (contract values) neither skip
                                    it nor raise it
     SAVE / SAVE_INF / RESTORE      keep BEST across a union fold (BEST = min(BEST, acc) after
@@ -43,8 +43,13 @@ runs the nearer of a pair of groups first (ORDER), and so skips more:
                                    whose distances sum to less runs first; each group's code
                                    ends with RET, which jumps to the other's start or to
                                    `after` (a return stack of two entries per ORDER)
- Values
-that depend on params are Syms in the template and are filled in per frame (`Tape.values`).
+
+A primitive's instruction also folds in what most often surrounds it, as flags added to its
+opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
+TRANSLATE, no POP), and the UNION or SMOOTH_UNION that takes its distance is F_UNION or
+F_SMOOTH (k after its operands): the same float32 operations in the same order, so the same
+distances and colours. Values that depend on params are Syms in the template and are filled
+in per frame (`Tape.values`).
 """
 from __future__ import annotations
 
@@ -103,9 +108,19 @@ OP = {name: i for i, name in enumerate(OPCODES)}
 assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) > 1})
 
 
+# a primitive instruction's flags, added to its opcode (below F_AT): AT, its point translated
+# by three operands before its own; UNION or SMOOTH, its distance taken into the top one as
+# that union (SMOOTH: the smooth union's k after its own operands) instead of pushed
+FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096}
+assert len(OPCODES) < FLAGS["F_AT"]
+# the primitives that take the flags: the generic ones and PLANE
+FLAGGED = frozenset(["plane", *(op.name for op in GENERIC if op.kind == PRIMITIVE)])
+
+
 def defines() -> str:
-    """The opcodes as C #defines (prepended to kernels/tape.cl)."""
-    return "\n".join(f"#define OP_{name} {i}" for i, name in enumerate(OPCODES))
+    """The opcodes and flags as C #defines (prepended to kernels/tape.cl)."""
+    return "\n".join([*(f"#define OP_{name} {i}" for i, name in enumerate(OPCODES)),
+                      *(f"#define {k} {v}" for k, v in FLAGS.items())])
 
 
 def _args(n: int) -> str:
@@ -116,9 +131,9 @@ def case(op) -> str:
     """The interpreter's case(s) of a generic op (registry.py's ABI)."""
     name, n = op.name.upper(), op.arity
     if op.kind == PRIMITIVE:
-        pt = "PT" if op.dims == (3,) else "PX[pp], PY[pp]"
-        return (f"        case OP_{name}: PUSHD({op.kernel}({pt}{_args(n)})); pc += {n + 1}; "
-                "break;")
+        pt = "qx, qy, qz" if op.dims == (3,) else "qx, qy"
+        return (f"        case OP_{name}: {{ PRIM_POINT PRIM_DONE({op.kernel}({pt}{_args(n)}), "
+                f"{n}) break; }}")
     if op.kind == COMBINATOR:
         pick = {"nearer": "PICK(VM(D[sd - 2] <= D[sd - 1])); ",
                 "farther": "PICK(VM(D[sd - 2] >= D[sd - 1])); "}.get(op.material, "")
@@ -207,21 +222,50 @@ class _Encoder:
         self.bound_memo = bound_memo
         self.dims = [dim]  # the dimension of the shapes being encoded (2 below extrude/revolve)
         self.skips: list[int] = []  # where GROUP's skip targets are
-        self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0}
+        self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0, "g": 0}
         self.undivided = False  # below a node the tracer divides (bounds.divides)
         self.pre = False  # the next group is one of ORDER's (group)
         self.group_memo: dict = {}
         self.top = dict(self.depth)
+        self.at = None  # the translation a translate hands to its primitive child (F_AT)
+        self.last_prim = None  # where the last instruction starts if it is a flagged primitive
 
     def emit(self, op: str, *operands):
-        out = self.out
-        out.append(float(OP[op]))
+        self.last_prim = None
+        self.out.append(float(OP[op]))
         for x in operands:
-            if isinstance(x, Sym):
-                self.syms.append((len(out), x))
-                out.append(0.0)
-            else:
-                out.append(x)
+            self.operand(x)
+
+    def operand(self, x):
+        if isinstance(x, Sym):
+            self.syms.append((len(self.out), x))
+            self.out.append(0.0)
+        else:
+            self.out.append(x)
+
+    def primitive(self, code: str, operands: list, flagged: bool):
+        """A primitive's instruction; a flagged one takes a pending translation (F_AT) and may
+        take the union that follows it (combine)."""
+        at, self.at = self.at, None
+        start = len(self.out)
+        if at is None:
+            self.emit(code, *operands)
+        else:
+            self.emit(code, *at, *operands)
+            self.out[start] += FLAGS["F_AT"]
+        self.last_prim = start if flagged else None
+
+    def combine(self, code: str, *operands):
+        """A boolean of the two top distances: a union or smooth union of a flagged primitive
+        just emitted is that primitive's flag (F_UNION, F_SMOOTH with k after its operands)."""
+        at = self.last_prim
+        if at is None or code not in ("UNION", "SMOOTH_UNION"):
+            self.emit(code, *operands)
+            return
+        self.out[at] += FLAGS["F_UNION" if code == "UNION" else "F_SMOOTH"]
+        for x in operands:
+            self.operand(x)
+        self.last_prim = None
 
     def grow(self, stack: str, n: int):
         self.depth[stack] += n
@@ -250,10 +294,10 @@ class _Encoder:
         row = OPS[op]
         if row.kind == PRIMITIVE:
             if row.generic:
-                self.emit(op.upper(), *row.operand_list(a))
+                self.primitive(op.upper(), row.operand_list(a), True)
             else:
                 code, operands = PRIMS[op]
-                self.emit(code, *operands(*a))
+                self.primitive(code, operands(*a), op in FLAGGED)
             self.grow("d", 1)
             return
         if op in GROUPS:
@@ -268,7 +312,7 @@ class _Encoder:
             for i, child in enumerate(n.children):
                 self.node(child, True)
                 if i:
-                    self.emit("UNION")
+                    self.combine("UNION")
                     self.grow("d", -1)
                 if i < len(n.children) - 1:
                     self.emit("TMIN")
@@ -295,7 +339,7 @@ class _Encoder:
                     if row.generic:
                         self.emit(op.upper(), *row.operand_list(a))
                     else:
-                        self.emit(COMBINE[op], *a)
+                        self.combine(COMBINE[op], *a)
                     self.grow("d", -1)
             self.unhide(hide)
             return
@@ -367,13 +411,26 @@ class _Encoder:
         self.emit("GROUP_PRE" if pre else start, *shape, 0.0, flag)
         at = len(self.out) - 2  # the skip target, patched below
         self.skips.append(at)
+        self.grow("g", 1)
         self.node(n.children[0], tau)
+        self.grow("g", -1)
         self.emit(end, *shape, flag)
         self.out[at] = float(len(self.out))
+
+    def prim_below(self, n: Node) -> bool:
+        """Whether n's code is a flagged primitive's instruction alone (in the distance tape a
+        material emits nothing)."""
+        while n.op == "material" and not self.material:
+            n = n.children[0]
+        return n.op in FLAGGED
 
     def point_op(self, n: Node, tau: bool):
         op, a = n.op, n.args
         child = n.children[0]
+        if op == "translate" and self.prim_below(child):  # the primitive translates its point
+            self.at = [*a[0], *([0.0] * (3 - len(a[0])))]
+            self.node(child, tau)
+            return
         tau = tau and passes(op, 0)
         moved = tau and op in SHIFTED and self.has_bound(child)  # BEST shifted for the child
         hide = False if tau else self.hide(n)
