@@ -87,8 +87,9 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         qx = qx - a[0]; qy = qy - a[1]; qz = qz - a[2];                                    \
         a += 3;                                                                            \
     }
-// a primitive's distance V (N operands): pushed, or with UNION or SMOOTH (operand k after
-// the N) in its flags taken into the top distance as that union with it on the right
+// a primitive's distance V (N operands): pushed, or with UNION, SMOOTH (operand k after the
+// N) or DIFF in its flags taken into the top distance as that union with it on the right, or
+// subtracted from it
 #define PRIM_DONE(V, N)                                                                    \
     {                                                                                      \
         VT d_ = (V);                                                                       \
@@ -110,6 +111,8 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
                 ES[sd - 1] = MS[sm] + (ES[sd - 1] - MS[sm]) * h;                           \
                 EH[sd - 1] = MH[sm] + (EH[sd - 1] - MH[sm]) * h;                           \
             }                                                                              \
+        } else if (fl & F_DIFF) {                                                          \
+            D[sd - 1] = op_difference(D[sd - 1], d_);                                      \
         } else {                                                                           \
             PUSHD(d_);                                                                     \
         }                                                                                  \

@@ -136,14 +136,15 @@ plane((0, 1, 0), -2);
 {items(6)}
 smooth_union(0.3) {{ {items(5)} }}
 difference {{ translate(0, 1, 0) box(2.5); {items(3)} }}
+difference {{ translate(3, 0, 0) box(1.2); translate(3, 0.5, 0) sphere(0.7); }}
 translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); translate((-1, 0)) rect((0.4, 0.6)); }}
 """
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monkeypatch):
-    # a translate of a primitive, and the union or smooth union that takes it, are flags of
-    # the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
+    # a translate of a primitive, and the union, smooth union or difference that takes it, are
+    # flags of the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
     # TRANSLATE, primitive, POP and UNION instructions, so the same values bit for bit
     from sdflang.opencl import tape
 
@@ -151,7 +152,7 @@ def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monk
     fused = sdflang.load(text, "fused.sdf")
     words = tape.encode(fused.root, 3).template
     flagged = [w for w in words if w == int(w) and w >= tape.FLAGS["F_AT"]
-               and w < 8 * tape.FLAGS["F_AT"]]
+               and w < 16 * tape.FLAGS["F_AT"]]
     assert len(flagged) >= 20
     pts = sample_points(fused, 20_000, seed=seed)
     d1 = fused.eval(pts, backend="opencl", engine="tape")

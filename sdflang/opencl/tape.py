@@ -46,8 +46,8 @@ runs the nearer of a pair of groups first (ORDER), and so skips more:
 
 A primitive's instruction also folds in what most often surrounds it, as flags added to its
 opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
-TRANSLATE, no POP), and the UNION or SMOOTH_UNION that takes its distance is F_UNION or
-F_SMOOTH (k after its operands): the same float32 operations in the same order, so the same
+TRANSLATE, no POP), and the UNION, SMOOTH_UNION or DIFFERENCE that takes its distance is
+F_UNION, F_SMOOTH (k after its operands) or F_DIFF: the same float32 operations in the same order, so the same
 distances and colours. Values that depend on params are Syms in the template and are filled
 in per frame (`Tape.values`).
 """
@@ -109,9 +109,12 @@ assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) >
 
 
 # a primitive instruction's flags, added to its opcode (below F_AT): AT, its point translated
-# by three operands before its own; UNION or SMOOTH, its distance taken into the top one as
-# that union (SMOOTH: the smooth union's k after its own operands) instead of pushed
-FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096}
+# by three operands before its own; UNION, SMOOTH or DIFF, its distance taken into the top one
+# as that union (SMOOTH: the smooth union's k after its own operands) or subtracted from it
+# (a difference), instead of pushed
+FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192}
+# the booleans a primitive's instruction takes as a flag
+FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
 assert len(OPCODES) < FLAGS["F_AT"]
 # the primitives that take the flags: the generic ones and PLANE
 FLAGGED = frozenset(["plane", *(op.name for op in GENERIC if op.kind == PRIMITIVE)])
@@ -256,13 +259,14 @@ class _Encoder:
         self.last_prim = start if flagged else None
 
     def combine(self, code: str, *operands):
-        """A boolean of the two top distances: a union or smooth union of a flagged primitive
-        just emitted is that primitive's flag (F_UNION, F_SMOOTH with k after its operands)."""
+        """A boolean of the two top distances: a union, smooth union or difference of a flagged
+        primitive just emitted is that primitive's flag (FOLDED; F_SMOOTH's k after its
+        operands)."""
         at = self.last_prim
-        if at is None or code not in ("UNION", "SMOOTH_UNION"):
+        if at is None or code not in FOLDED:
             self.emit(code, *operands)
             return
-        self.out[at] += FLAGS["F_UNION" if code == "UNION" else "F_SMOOTH"]
+        self.out[at] += FLAGS[FOLDED[code]]
         for x in operands:
             self.operand(x)
         self.last_prim = None
