@@ -79,20 +79,34 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         pp++;                                                                              \
         PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_;                                          \
     }
-// a primitive's point: the current one, or with AT in its flags the translated one (the
-// translation's three operands come first)
+// a primitive's point: the current one, with AT in its flags translated (the translation's
+// three operands come first), with ROT then rotated as by ROTATE (its nine operands next)
 #define PRIM_POINT                                                                         \
     VT qx = PX[pp], qy = PY[pp], qz = PZ[pp];                                              \
     if (fl & F_AT) {                                                                       \
         qx = qx - a[0]; qy = qy - a[1]; qz = qz - a[2];                                    \
         a += 3;                                                                            \
+    }                                                                                      \
+    if (fl & F_ROT) {                                                                      \
+        VT rx_ = a[0] * qx + a[3] * qy + a[6] * qz;                                        \
+        VT ry_ = a[1] * qx + a[4] * qy + a[7] * qz;                                        \
+        VT rz_ = a[2] * qx + a[5] * qy + a[8] * qz;                                        \
+        qx = rx_; qy = ry_; qz = rz_;                                                      \
+        a += 9;                                                                            \
     }
-// a primitive's distance V (N operands): pushed, or with UNION, SMOOTH (operand k after the
-// N) or DIFF in its flags taken into the top distance as that union with it on the right, or
-// subtracted from it
+// a primitive's distance V (N operands), with SUB or ONION in its flags less the operand
+// after the N (of its absolute value): pushed, or with UNION, SMOOTH (operand k last) or DIFF
+// taken into the top distance as that union with it on the right, or subtracted from it
 #define PRIM_DONE(V, N)                                                                    \
     {                                                                                      \
         VT d_ = (V);                                                                       \
+        if (fl & F_SUB) {                                                                  \
+            d_ = d_ - a[N];                                                                \
+            a++;                                                                           \
+        } else if (fl & F_ONION) {                                                         \
+            d_ = fabs(d_) - a[N];                                                          \
+            a++;                                                                           \
+        }                                                                                  \
         if (fl & F_UNION) {                                                                \
             if (mat) {                                                                     \
                 VI m = VM(D[sd - 1] <= d_);                                                \

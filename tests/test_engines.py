@@ -116,8 +116,9 @@ def test_the_tape_runs_the_nearer_of_two_groups_first_with_the_same_distances(de
 
 
 def fused_scene(seed: int) -> str:
-    """Translated primitives (some coloured, one textured in their own frame) in unions,
-    smooth unions, a difference and an extrusion of translated 2D shapes."""
+    """Translated primitives (some rotated, rounded, hollowed, coloured, textured in their
+    own frame) in unions, smooth unions, differences and an extrusion of translated 2D
+    shapes."""
     rng = np.random.default_rng(seed)
     prims = ["sphere(0.4)", "box(0.6, round = 0.05)", "torus(0.4, 0.12)", "cylinder(0.3, 0.8)",
              "capsule((0, -0.3, 0), (0.2, 0.4, 0.1), 0.2)", "octahedron(0.5)"]
@@ -128,6 +129,13 @@ def fused_scene(seed: int) -> str:
         c = rng.random()
         wrap = (f"color({rng.random():.2f}, 0.5, 0.3) " if c < 0.4 else
                 "color(checker(0.3, (1, 0, 0), (0, 0, 1))) " if c < 0.55 else "")
+        turn = rng.random()
+        if turn < 0.3:
+            wrap = f"rotate({rng.integers(-90, 90)}, {rng.integers(-90, 90)}, 10) {wrap}"
+        elif turn < 0.4:
+            wrap = f"{wrap}onion(0.04) "
+        elif turn < 0.5:
+            wrap = f"round(0.03) {wrap}"
         return f"translate({v}) {wrap}{p};"
 
     items = lambda n: " ".join(item() for _ in range(n))  # noqa: E731
@@ -135,6 +143,8 @@ def fused_scene(seed: int) -> str:
 plane((0, 1, 0), -2);
 {items(6)}
 smooth_union(0.3) {{ {items(5)} }}
+rotate(0, 30, 0) box(0.4);
+rotate(20, 0, 0) round(0.05) onion(0.02) sphere(0.6);
 difference {{ translate(0, 1, 0) box(2.5); {items(3)} }}
 difference {{ translate(3, 0, 0) box(1.2); translate(3, 0.5, 0) sphere(0.7); }}
 translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); translate((-1, 0)) rect((0.4, 0.6)); }}
@@ -143,8 +153,8 @@ translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); tra
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monkeypatch):
-    # a translate of a primitive, and the union, smooth union or difference that takes it, are
-    # flags of the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
+    # a translate or rotate of a primitive, a round or onion of it, and the union, smooth
+    # union or difference that takes it, are flags of the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
     # TRANSLATE, primitive, POP and UNION instructions, so the same values bit for bit
     from sdflang.opencl import tape
 
@@ -152,13 +162,14 @@ def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monk
     fused = sdflang.load(text, "fused.sdf")
     words = tape.encode(fused.root, 3).template
     flagged = [w for w in words if w == int(w) and w >= tape.FLAGS["F_AT"]
-               and w < 16 * tape.FLAGS["F_AT"]]
+               and w < 128 * tape.FLAGS["F_AT"]]
     assert len(flagged) >= 20
     pts = sample_points(fused, 20_000, seed=seed)
     d1 = fused.eval(pts, backend="opencl", engine="tape")
     c1 = fused.color(pts, backend="opencl", engine="tape")
     monkeypatch.setattr(tape._Encoder, "prim_below", lambda self, n: False)
-    monkeypatch.setattr(tape._Encoder, "combine", lambda self, code, *o: self.emit(code, *o))
+    for fold in ("combine", "post_op"):
+        monkeypatch.setattr(tape._Encoder, fold, lambda self, code, *o: self.emit(code, *o))
     plain = sdflang.load(text, "plain.sdf")
     d0 = plain.eval(pts, backend="opencl", engine="tape")
     c0 = plain.color(pts, backend="opencl", engine="tape")

@@ -109,8 +109,13 @@ def test_the_tape_dispatch_is_generated_for_every_generic_op():
     text = tape.cases(frozenset(OPS))
     for op in OPS.values():
         if op.generic:
-            assert f"case OP_{op.name.upper()}:" in text
-            assert f"pc += {op.arity + 1};" in text
+            own = tape.case(op)
+            assert own in text
+            assert f"case OP_{op.name.upper()}:" in own
+            # a primitive's case steps over its operands and its flags' (PRIM_DONE, N)
+            step = (f", {op.arity}) break;" if op.kind == "primitive" else
+                    f"pc += {op.arity + 1};")
+            assert step in own, op.name
 
 
 @pytest.mark.parametrize("name", sorted(SOURCES), ids=str)

@@ -46,8 +46,8 @@ runs the nearer of a pair of groups first (ORDER), and so skips more:
 
 A primitive's instruction also folds in what most often surrounds it, as flags added to its
 opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
-TRANSLATE, no POP), and the UNION, SMOOTH_UNION or DIFFERENCE that takes its distance is
-F_UNION, F_SMOOTH (k after its operands) or F_DIFF: the same float32 operations in the same order, so the same
+TRANSLATE, no POP), a rotate F_ROT, a round or an onion F_SUB or F_ONION, and the UNION,
+SMOOTH_UNION or DIFFERENCE that takes its distance F_UNION, F_SMOOTH (k last) or F_DIFF: the same float32 operations in the same order, so the same
 distances and colours. Values that depend on params are Syms in the template and are filled
 in per frame (`Tape.values`).
 """
@@ -109,12 +109,19 @@ assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) >
 
 
 # a primitive instruction's flags, added to its opcode (below F_AT): AT, its point translated
-# by three operands before its own; UNION, SMOOTH or DIFF, its distance taken into the top one
-# as that union (SMOOTH: the smooth union's k after its own operands) or subtracted from it
-# (a difference), instead of pushed
-FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192}
+# by three operands before its own; ROT, then rotated by nine (a rotate's matrix, as ROTATE);
+# SUB or ONION, its distance less one operand after its own, or its absolute value less it (a
+# round, an onion); UNION, SMOOTH or DIFF, the distance taken into the top one as that union
+# (SMOOTH: the smooth union's k last) or subtracted from it (a difference), instead of pushed
+FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT": 16384,
+         "F_SUB": 32768, "F_ONION": 65536}
 # the booleans a primitive's instruction takes as a flag
 FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
+# the operations on its distance it takes as a flag (one of them), before the boolean
+POSTS = {"SUB": "F_SUB", "ONION": "F_ONION"}
+# what lies between a folded point operation and its primitive (emitting no instruction of its
+# own but a post operation: POSTS)
+THROUGH = ("round", "onion")
 assert len(OPCODES) < FLAGS["F_AT"]
 # the primitives that take the flags: the generic ones and PLANE
 FLAGGED = frozenset(["plane", *(op.name for op in GENERIC if op.kind == PRIMITIVE)])
@@ -231,7 +238,9 @@ class _Encoder:
         self.group_memo: dict = {}
         self.top = dict(self.depth)
         self.at = None  # the translation a translate hands to its primitive child (F_AT)
+        self.rot = None  # the matrix a rotate hands to it (F_ROT)
         self.last_prim = None  # where the last instruction starts if it is a flagged primitive
+        self.posted = False  # whether that instruction has its post operation (POSTS)
 
     def emit(self, op: str, *operands):
         self.last_prim = None
@@ -249,14 +258,24 @@ class _Encoder:
     def primitive(self, code: str, operands: list, flagged: bool):
         """A primitive's instruction; a flagged one takes a pending translation (F_AT) and may
         take the union that follows it (combine)."""
-        at, self.at = self.at, None
+        at, rot, self.at, self.rot = self.at, self.rot, None, None
         start = len(self.out)
-        if at is None:
-            self.emit(code, *operands)
-        else:
-            self.emit(code, *at, *operands)
-            self.out[start] += FLAGS["F_AT"]
+        self.emit(code, *(at or ()), *(rot or ()), *operands)
+        self.out[start] += FLAGS["F_AT"] * (at is not None) + FLAGS["F_ROT"] * (rot is not None)
         self.last_prim = start if flagged else None
+        self.posted = False
+
+    def post_op(self, code: str, *operands):
+        """An operation on the top distance: the post operation of a flagged primitive just
+        emitted (POSTS), else its instruction."""
+        at = self.last_prim
+        if at is None or self.posted or code not in POSTS:
+            self.emit(code, *operands)
+            return
+        self.out[at] += FLAGS[POSTS[code]]
+        for x in operands:
+            self.operand(x)
+        self.posted = True
 
     def combine(self, code: str, *operands):
         """A boolean of the two top distances: a union, smooth union or difference of a flagged
@@ -422,17 +441,24 @@ class _Encoder:
         self.out[at] = float(len(self.out))
 
     def prim_below(self, n: Node) -> bool:
-        """Whether n's code is a flagged primitive's instruction alone (in the distance tape a
-        material emits nothing)."""
-        while n.op == "material" and not self.material:
+        """Whether n's code is a flagged primitive's instruction alone, with at most a post
+        operation (THROUGH; in the distance tape a material emits nothing)."""
+        while n.op in THROUGH or (n.op == "material" and not self.material):
             n = n.children[0]
         return n.op in FLAGGED
 
     def point_op(self, n: Node, tau: bool):
         op, a = n.op, n.args
         child = n.children[0]
-        if op == "translate" and self.prim_below(child):  # the primitive translates its point
+        # a translate, a rotate, or a translate of a rotate of a primitive: the primitive
+        # moves its point itself (F_AT, F_ROT)
+        if op == "translate" and (self.prim_below(child) or (
+                child.op == "rotate" and self.prim_below(child.children[0]))):
             self.at = [*a[0], *([0.0] * (3 - len(a[0])))]
+            self.node(child, tau)
+            return
+        if op == "rotate" and self.prim_below(child):
+            self.rot = _matrix(a[0])
             self.node(child, tau)
             return
         tau = tau and passes(op, 0)
@@ -449,10 +475,7 @@ class _Encoder:
         elif op == "translate":
             self.emit("TRANSLATE", *a[0], *([0.0] * (3 - len(a[0]))))
         elif op == "rotate":
-            m = list(a[0])
-            if len(m) == 4:  # 2D: about z
-                m = [m[0], m[1], 0.0, m[2], m[3], 0.0, 0.0, 0.0, 1.0]
-            self.emit("ROTATE", *m)
+            self.emit("ROTATE", *_matrix(a[0]))
         elif op == "scale":
             self.emit("SCALE", a[0], a[0], a[0])
             post = ("MUL", a[0])
@@ -500,7 +523,7 @@ class _Encoder:
         self.unhide(moved)
         self.dims.pop()
         if post:
-            self.emit(*post)
+            self.post_op(*post)
         if op == "material" and self.material:
             self.emit("MATERIAL_POP")
             self.grow("m", -1)
@@ -528,6 +551,12 @@ class _Encoder:
         else:
             self.emit("NOISE", a[0])
         self.grow("c", -1)
+
+
+def _matrix(m) -> list:
+    """A rotate's matrix as ROTATE takes it: 3×3 row-major (a 2D one about z)."""
+    m = list(m)
+    return [m[0], m[1], 0.0, m[2], m[3], 0.0, 0.0, 0.0, 1.0] if len(m) == 4 else m
 
 
 def _groups(n: Node, memo: dict) -> int:
