@@ -12,8 +12,8 @@
 // one scene evaluation at a packet of points: the distance, and with `mat` the material (its
 // two callers below pass a constant `mat`, so that each has its own copy: the distance's
 // without the material stacks)
-FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contract, VT *r,
-               VT *g, VT *b, VT *sp, VT *sh) {
+FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int contract, VI live,
+               VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     VT PX[TS], PY[TS], PZ[TS];  // the point stack
     VT PW[TS];                  // a generic point op's w, for its post function
     VT D[TS];                   // the distance stack
@@ -228,7 +228,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
 // a group's start: its shape's distance bd, the skip target a[N], whether it is loose a[N+1]
 // (a group that runs keeps bd for its end)
 #define GROUP_START(bd, N)                                                                 \
-    if (VANY(VM(bd < best) | VM(bd <= 0.0f)) || (contract && a[N + 1] != 0.0f)) {         \
+    if (VANY((VM(bd < best) | VM(bd <= 0.0f)) & live) || (contract && a[N + 1] != 0.0f)) { \
         GB[sg++] = bd;                                                                     \
         pc += N + 3;                                                                       \
     } else {                                                                               \
@@ -252,7 +252,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         case OP_ORDER: {
             VT d0 = BOXD(a), d1 = BOXD((a + 6));
             RS[rs++] = (int)a[13];
-            if (vsum(d1 - d0) < 0.0f) {
+            if (vsum(VSEL((VT)(0.0f), d1 - d0, live)) < 0.0f) {
                 RS[rs++] = pc + 15;
                 QD[sq++] = d0; QD[sq++] = d1;
                 pc = (int)a[12];
@@ -340,26 +340,32 @@ done:
 }
 
 static __attribute__((noinline)) SDF_TARGET
-VT tape_dist(VT x, VT y, VT z, global const float *restrict T, int contract) {
+VT tape_dist(VT x, VT y, VT z, global const float *restrict T, int contract, VI live) {
     VT unused;
-    return tape_run(x, y, z, T, 0, contract, &unused, &unused, &unused, &unused, &unused);
+    return tape_run(x, y, z, T, 0, contract, live, &unused, &unused, &unused, &unused, &unused);
 }
 static __attribute__((noinline)) SDF_TARGET
 VT tape_mat(VT x, VT y, VT z, global const float *restrict T, int contract, VT *r, VT *g,
             VT *b, VT *sp, VT *sh) {
-    return tape_run(x, y, z, T, 1, contract, r, g, b, sp, sh);
+    return tape_run(x, y, z, T, 1, contract, (VI)(-1), r, g, b, sp, sh);
 }
 
 #ifdef SCENE_3D
 FN VT scene_dist(VT x, VT y, VT z, SCENE_PARAMS) {
-    return tape_dist(x, y, z, T, U[U_CONTRACT] != 0.0f);
+    return tape_dist(x, y, z, T, U[U_CONTRACT] != 0.0f, (VI)(-1));
+}
+// the distance where only the lanes `live` need it (the tracer's active rays; trace.cl): a
+// group none of them reaches is skipped, and the others get its box distance, a lower bound
+#define SCENE_LIVE 1
+FN VT scene_dist_live(VT x, VT y, VT z, SCENE_PARAMS, VI live) {
+    return tape_dist(x, y, z, T, U[U_CONTRACT] != 0.0f, live);
 }
 FN VT scene_mat(VT x, VT y, VT z, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     return tape_mat(x, y, z, T, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);
 }
 #else
 FN VT scene_dist(VT x, VT y, SCENE_PARAMS) {
-    return tape_dist(x, y, (VT)(0.0f), T, U[U_CONTRACT] != 0.0f);
+    return tape_dist(x, y, (VT)(0.0f), T, U[U_CONTRACT] != 0.0f, (VI)(-1));
 }
 FN VT scene_mat(VT x, VT y, SCENE_PARAMS, VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     return tape_mat(x, y, (VT)(0.0f), T, U[U_CONTRACT] != 0.0f, r, g, b, sp, sh);

@@ -196,6 +196,15 @@ FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT
 
 // (normal_step, the normals' central-difference step, is field.cl's: the gradient's too)
 
+#ifndef SCENE_LIVE
+// the distance where only the lanes `live` need it: the scene's (the tape's skips the groups
+// that none of them reaches: tape.cl)
+FN VT scene_dist_live(VT x, VT y, VT z, SCENE_PARAMS, VI live) {
+    (void)live;
+    return scene_dist(x, y, z, SCENE_ARGS);
+}
+#endif
+
 // unit normal by the tetrahedral stencil; (0, 1, 0) where the gradient vanishes
 FN void normal_at(VT x, VT y, VT z, SCENE_PARAMS, VT *nx, VT *ny, VT *nz) {
     VT h = normal_step(x, y, z);
@@ -402,8 +411,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // the unbounding spheres of consecutive points overlap, else undo to a safe point, w = 1
 #define PRIMARY_STEP(k)                                                                    \
     if (VANY(act[k])) {                                                                    \
-        VT d = scene_dist(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k],         \
-                          SCENE_ARGS);                                                     \
+        VT d = scene_dist_live(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k],    \
+                               SCENE_ARGS, act[k]);                                        \
         steps[k] -= act[k];                                                                \
         VT r = fabs(d);                                                                    \
         VI fail = VM(w[k] > 1.0f) & VM(r + prev[k] < stp[k]);                              \
@@ -489,7 +498,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // costs about a fifth of a step in open space
 #define SHADOW_BODY(k, LX, LY, LZ, LD)                                                     \
         if (VANY(sact[k])) {                                                               \
-            VT d = scene_dist(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], SCENE_ARGS); \
+            VT d = scene_dist_live(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], \
+                                   SCENE_ARGS, sact[k]);                                   \
             VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
