@@ -198,6 +198,14 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             sd--; pc += 1;
             break;
         }
+        case OP_UNION_RESTORE: {  // an ORDER pair's end: UNION, then RESTORE
+            VI m = VM(D[sd - 2] <= D[sd - 1]);
+            PICK(m);
+            D[sd - 2] = op_union(D[sd - 2], D[sd - 1]);
+            sd--; pc += 1;
+            best = BS[--sb];
+            break;
+        }
         case OP_INTERSECTION: {
             VI m = VM(D[sd - 2] >= D[sd - 1]);
             PICK(m);
@@ -241,15 +249,35 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
     D[sd - 1] = a[N] != 0.0f ? op_bound_loose(D[sd - 1], bd, contract) : op_bound(D[sd - 1], bd); \
     pc += N + 2;
         case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
-        case OP_GROUP_PRE: { VT bd = QD[--sq]; GROUP_START(bd, 6) break; }  // ORDER's child
+        // ORDER's child: its box distance is ORDER's; skipped, it is the group's distance, taken
+        // into BEST, and the pair's next code follows (ORDER's return stack)
+        case OP_GROUP_PRE: {
+            VT bd = QD[--sq];
+            if (VANY((VM(bd < best) | VM(bd <= 0.0f)) & live) || (contract && a[7] != 0.0f)) {
+                GB[sg++] = bd;
+                pc += 9;
+            } else {
+                PUSHD(bd);
+                best = vmin(best, bd);
+                pc = RS[--rs];
+            }
+            break;
+        }
         case OP_GROUP_END: { GROUP_FINISH(6) break; }
+        case OP_GROUP_END_RET: {  // ORDER's child's end: its distance into BEST, then return
+            GROUP_FINISH(6)
+            best = vmin(best, D[sd - 1]);
+            pc = RS[--rs];
+            break;
+        }
         case OP_RING: { VT bd = RINGD(a); GROUP_START(bd, 5) break; }
         case OP_RING_END: { GROUP_FINISH(5) break; }
         // two groups of a union, the nearer first (its distance makes BEST small, so that
         // more of the other is skipped): a[0..5] the first one's box, a[6..11] the second's,
-        // a[12] where the second one's code starts, a[13] what follows both; each one's code
-        // ends with RET
+        // a[12] where the second one's code starts, a[13] what follows both (UNION_RESTORE);
+        // each one's code is GROUP_PRE … GROUP_END_RET. BEST is kept first (as SAVE)
         case OP_ORDER: {
+            BS[sb++] = best;
             VT d0 = BOXD(a), d1 = BOXD((a + 6));
             RS[rs++] = (int)a[13];
             if (vsum(VSEL((VT)(0.0f), d1 - d0, live)) < 0.0f) {

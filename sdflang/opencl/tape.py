@@ -39,10 +39,13 @@ its child); their cases in tape.cl are generated (`cases`).
 The thresholds are codegen.py's, so both engines compute the same distances; the tape also
 runs the nearer of a pair of groups first (ORDER), and so skips more:
 
-    ORDER box0 box1 start1 after   the two boxes' distances at the packet's points: the group
-                                   whose distances sum to less runs first; each group's code
-                                   ends with RET, which jumps to the other's start or to
-                                   `after` (a return stack of two entries per ORDER)
+    ORDER box0 box1 start1 after   SAVE, then the two boxes' distances at the packet's
+                                   points: the group whose distances sum to less runs first;
+                                   each group is GROUP_PRE … GROUP_END_RET, which (or
+                                   GROUP_PRE when it skips) takes the group's distance into
+                                   BEST (TMIN) and jumps to the other's start or to `after` (a
+                                   return stack of two entries per ORDER), where UNION_RESTORE
+                                   is UNION and RESTORE
 
 A primitive's instruction also folds in what most often surrounds it, as flags added to its
 opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
@@ -86,7 +89,8 @@ HAND = (
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
     "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "SAVE_ADD",
-    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET", "GROUP_PRE",
+    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET", "GROUP_PRE", "GROUP_END_RET",
+    "UNION_RESTORE",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "WAVES", "MATERIAL", "MATERIAL_POP",
     # the tracer's division of a node's value by its factor (bounds.divides): TDIV 1/L
@@ -373,14 +377,14 @@ class _Encoder:
         ORDER_MIN groups below, which ORDER runs the nearer first (below that, the order
         saves less than the instruction costs)."""
         return (len(n.children) == 2 and all(c.op == "bound" for c in n.children)
+                and (self.undivided or not any(map(divides, n.children)))
                 and _groups(n, self.group_memo) >= ORDER_MIN)
 
     def pair(self, n: Node):
-        """SAVE ORDER box0 box1 start1 after, child 0 TMIN RET, child 1 TMIN RET, UNION
-        RESTORE: the children in the order ORDER picks (a union's distance is the same in
-        either; on a tie the material of the one run first). The TMIN after the second one
-        run is undone by RESTORE."""
-        self.emit("SAVE")
+        """ORDER box0 box1 start1 after, child 0, child 1, UNION_RESTORE, each child GROUP_PRE
+        … GROUP_END_RET: SAVE, the children in the order ORDER picks (a union's distance is the
+        same in either; on a tie the material of the one run first), each followed by TMIN,
+        then UNION and RESTORE (which undoes the second one's TMIN)."""
         self.grow("b", 1)
         boxes = [_box(c) for c in n.children]
         self.emit("ORDER", *boxes[0], *boxes[1], 0.0, 0.0)
@@ -392,13 +396,10 @@ class _Encoder:
                 self.out[at] = float(len(self.out))
             self.pre = True  # its GROUP takes the box distance ORDER computed
             self.node(child, True)
-            self.emit("TMIN")
-            self.emit("RET")
         self.grow("r", -2)
         self.out[at + 1] = float(len(self.out))
-        self.emit("UNION")
+        self.emit("UNION_RESTORE")
         self.grow("d", -1)
-        self.emit("RESTORE")
         self.grow("b", -1)
 
     def hide(self, n: Node) -> bool:
@@ -429,7 +430,7 @@ class _Encoder:
                 y0, y1 = -1e30, 1e30
             shape, start, end = [ri, ro, y0, y1, float(flat)], "RING", "RING_END"
         else:
-            shape, start, end = _box(n), "GROUP", "GROUP_END"
+            shape, start, end = _box(n), "GROUP", "GROUP_END_RET" if pre else "GROUP_END"
         flag = float(loose(n))
         self.emit("GROUP_PRE" if pre else start, *shape, 0.0, flag)
         at = len(self.out) - 2  # the skip target, patched below
