@@ -135,6 +135,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
     for (;;) {
         const int word = (int)T[pc];
         const int op = word & (F_AT - 1), fl = word;  // the opcode and its flags
+        pp -= (word & F_POP) != 0;  // a POP folded into this instruction comes first
         global const float *restrict a = T + pc + 1;
         switch (op) {
         // ---- the registry's generic ops (primitives, combinators, point ops and their post

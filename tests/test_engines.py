@@ -145,6 +145,8 @@ plane((0, 1, 0), -2);
 smooth_union(0.3) {{ {items(5)} }}
 rotate(0, 30, 0) box(0.4);
 rotate(20, 0, 0) round(0.05) onion(0.02) sphere(0.6);
+translate(0, 3, 0) scale(0.7) union {{ sphere(0.5); translate(0.8, 0, 0) sphere(0.3); }}
+translate(-3, 1, 1) rotate(0, 0, 30) scale(1.5) box(0.3);
 difference {{ translate(0, 1, 0) box(2.5); {items(3)} }}
 difference {{ translate(3, 0, 0) box(1.2); translate(3, 0.5, 0) sphere(0.7); }}
 translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); translate((-1, 0)) rect((0.4, 0.6)); }}
@@ -154,7 +156,8 @@ translate(0, -1, 0) extrude(0.3) union {{ translate((0.5, 0.2)) circle(0.3); tra
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monkeypatch):
     # a translate or rotate of a primitive, a round or onion of it, and the union, smooth
-    # union or difference that takes it, are flags of the primitive's instruction (tape.FLAGS): the same float32 operations as the separate
+    # union or difference that takes it, are flags of the primitive's instruction, and a POP
+    # is a flag of the instruction after it (tape.FLAGS): the same float32 operations as the separate
     # TRANSLATE, primitive, POP and UNION instructions, so the same values bit for bit
     from sdflang.opencl import tape
 
@@ -162,14 +165,13 @@ def test_fused_primitives_give_the_same_distances_and_colours(seed, device, monk
     fused = sdflang.load(text, "fused.sdf")
     words = tape.encode(fused.root, 3).template
     flagged = [w for w in words if w == int(w) and w >= tape.FLAGS["F_AT"]
-               and w < 128 * tape.FLAGS["F_AT"]]
+               and w < 256 * tape.FLAGS["F_AT"]]
     assert len(flagged) >= 20
+    assert sum(1 for w in flagged if int(w) & tape.FLAGS["F_POP"]) >= 2
     pts = sample_points(fused, 20_000, seed=seed)
     d1 = fused.eval(pts, backend="opencl", engine="tape")
     c1 = fused.color(pts, backend="opencl", engine="tape")
-    monkeypatch.setattr(tape._Encoder, "prim_below", lambda self, n: False)
-    for fold in ("combine", "post_op"):
-        monkeypatch.setattr(tape._Encoder, fold, lambda self, code, *o: self.emit(code, *o))
+    monkeypatch.setattr(tape, "FOLDS", False)
     plain = sdflang.load(text, "plain.sdf")
     d0 = plain.eval(pts, backend="opencl", engine="tape")
     c0 = plain.color(pts, backend="opencl", engine="tape")

@@ -50,7 +50,8 @@ runs the nearer of a pair of groups first (ORDER), and so skips more:
 A primitive's instruction also folds in what most often surrounds it, as flags added to its
 opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
 TRANSLATE, no POP), a rotate F_ROT, a round or an onion F_SUB or F_ONION, and the UNION,
-SMOOTH_UNION or DIFFERENCE that takes its distance F_UNION, F_SMOOTH (k last) or F_DIFF: the same float32 operations in the same order, so the same
+SMOOTH_UNION or DIFFERENCE that takes its distance F_UNION, F_SMOOTH (k last) or F_DIFF; and
+any instruction after a POP takes it as F_POP: the same float32 operations in the same order, so the same
 distances and colours. Values that depend on params are Syms in the template and are filled
 in per frame (`Tape.values`).
 """
@@ -118,7 +119,9 @@ assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) >
 # round, an onion); UNION, SMOOTH or DIFF, the distance taken into the top one as that union
 # (SMOOTH: the smooth union's k last) or subtracted from it (a difference), instead of pushed
 FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT": 16384,
-         "F_SUB": 32768, "F_ONION": 65536}
+         "F_SUB": 32768, "F_ONION": 65536, "F_POP": 131072}
+# F_POP, on any instruction: a POP before it (the interpreter pops the point first)
+FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
 # the booleans a primitive's instruction takes as a flag
 FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
 # the operations on its distance it takes as a flag (one of them), before the boolean
@@ -245,12 +248,26 @@ class _Encoder:
         self.rot = None  # the matrix a rotate hands to it (F_ROT)
         self.last_prim = None  # where the last instruction starts if it is a flagged primitive
         self.posted = False  # whether that instruction has its post operation (POSTS)
+        self.last_pop = None  # where the last instruction is if it is a plain POP
 
-    def emit(self, op: str, *operands):
+    def emit(self, op: str, *operands) -> int:
+        """Appends an instruction; returns where its opcode is."""
         self.last_prim = None
-        self.out.append(float(OP[op]))
+        word = float(OP[op])
+        if FOLDS and self.last_pop == len(self.out) - 1:  # the POP just before: a flag
+            self.out.pop()
+            word += FLAGS["F_POP"]
+        start = len(self.out)
+        self.last_pop = start if op == "POP" and word == OP["POP"] else None  # a plain POP
+        self.out.append(word)
         for x in operands:
             self.operand(x)
+        return start
+
+    def here(self) -> int:
+        """Where the next instruction starts, as a jump target (which no POP folds past)."""
+        self.last_pop = None
+        return len(self.out)
 
     def operand(self, x):
         if isinstance(x, Sym):
@@ -263,8 +280,7 @@ class _Encoder:
         """A primitive's instruction; a flagged one takes a pending translation (F_AT) and may
         take the union that follows it (combine)."""
         at, rot, self.at, self.rot = self.at, self.rot, None, None
-        start = len(self.out)
-        self.emit(code, *(at or ()), *(rot or ()), *operands)
+        start = self.emit(code, *(at or ()), *(rot or ()), *operands)
         self.out[start] += FLAGS["F_AT"] * (at is not None) + FLAGS["F_ROT"] * (rot is not None)
         self.last_prim = start if flagged else None
         self.posted = False
@@ -273,7 +289,7 @@ class _Encoder:
         """An operation on the top distance: the post operation of a flagged primitive just
         emitted (POSTS), else its instruction."""
         at = self.last_prim
-        if at is None or self.posted or code not in POSTS:
+        if not FOLDS or at is None or self.posted or code not in POSTS:
             self.emit(code, *operands)
             return
         self.out[at] += FLAGS[POSTS[code]]
@@ -286,7 +302,7 @@ class _Encoder:
         primitive just emitted is that primitive's flag (FOLDED; F_SMOOTH's k after its
         operands)."""
         at = self.last_prim
-        if at is None or code not in FOLDED:
+        if not FOLDS or at is None or code not in FOLDED:
             self.emit(code, *operands)
             return
         self.out[at] += FLAGS[FOLDED[code]]
@@ -393,11 +409,11 @@ class _Encoder:
         self.grow("r", 2)
         for k, child in enumerate(n.children):
             if k:
-                self.out[at] = float(len(self.out))
+                self.out[at] = float(self.here())
             self.pre = True  # its GROUP takes the box distance ORDER computed
             self.node(child, True)
         self.grow("r", -2)
-        self.out[at + 1] = float(len(self.out))
+        self.out[at + 1] = float(self.here())
         self.emit("UNION_RESTORE")
         self.grow("d", -1)
         self.grow("b", -1)
@@ -439,14 +455,14 @@ class _Encoder:
         self.node(n.children[0], tau)
         self.grow("g", -1)
         self.emit(end, *shape, flag)
-        self.out[at] = float(len(self.out))
+        self.out[at] = float(self.here())
 
     def prim_below(self, n: Node) -> bool:
         """Whether n's code is a flagged primitive's instruction alone, with at most a post
         operation (THROUGH; in the distance tape a material emits nothing)."""
         while n.op in THROUGH or (n.op == "material" and not self.material):
             n = n.children[0]
-        return n.op in FLAGGED
+        return FOLDS and n.op in FLAGGED
 
     def point_op(self, n: Node, tau: bool):
         op, a = n.op, n.args
