@@ -288,27 +288,27 @@ class _Encoder:
     def post_op(self, code: str, *operands):
         """An operation on the top distance: the post operation of a flagged primitive just
         emitted (POSTS), else its instruction."""
-        at = self.last_prim
-        if not FOLDS or at is None or self.posted or code not in POSTS:
-            self.emit(code, *operands)
-            return
-        self.out[at] += FLAGS[POSTS[code]]
-        for x in operands:
-            self.operand(x)
-        self.posted = True
+        if self.fold(code, operands, POSTS, not self.posted):
+            self.posted = True
 
     def combine(self, code: str, *operands):
         """A boolean of the two top distances: a union, smooth union or difference of a flagged
         primitive just emitted is that primitive's flag (FOLDED; F_SMOOTH's k after its
         operands)."""
+        if self.fold(code, operands, FOLDED, True):
+            self.last_prim = None
+
+    def fold(self, code: str, operands, table: dict, free: bool) -> bool:
+        """Adds `code` to the flagged primitive just emitted as its flag in `table` (its
+        operands after the primitive's) where it can (`free`), else emits it; whether it did."""
         at = self.last_prim
-        if not FOLDS or at is None or code not in FOLDED:
+        if not FOLDS or at is None or not free or code not in table:
             self.emit(code, *operands)
-            return
-        self.out[at] += FLAGS[FOLDED[code]]
+            return False
+        self.out[at] += FLAGS[table[code]]
         for x in operands:
             self.operand(x)
-        self.last_prim = None
+        return True
 
     def grow(self, stack: str, n: int):
         self.depth[stack] += n
