@@ -292,7 +292,6 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             }
             break;
         }
-        case OP_RET: pc = RS[--rs]; break;
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
         case OP_SAVE_NEG: BS[sb++] = best; best = -D[sd - 1]; pc += 1; break;

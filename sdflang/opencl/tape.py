@@ -90,7 +90,7 @@ HAND = (
     "SMOOTH_DIFFERENCE",
     # groups and the best distance so far
     "GROUP", "GROUP_END", "RING", "RING_END", "SAVE", "SAVE_INF", "SAVE_NEG", "SAVE_ADD",
-    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "RET", "GROUP_PRE", "GROUP_END_RET",
+    "SAVE_MUL", "RESTORE", "TMIN", "ORDER", "GROUP_PRE", "GROUP_END_RET",
     "UNION_RESTORE",
     # materials (material tape only): textures push colours, MATERIAL pops one
     "RGB", "CHECKER", "STRIPES", "NOISE", "WAVES", "MATERIAL", "MATERIAL_POP",
