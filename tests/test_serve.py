@@ -237,7 +237,18 @@ def test_the_newest_request_is_always_answered(served):
     assert ids == sorted(ids) and ids[-1] == 6 and all(m["type"] == "frame" for m in got)
 
 
-def test_a_progressive_request_gets_its_preview_then_its_full_frame(served):
+def test_a_progressive_request_gets_its_preview_then_its_full_frame(served, monkeypatch):
+    # request 3 must be waiting when request 2's preview is done: 2's preview is held back
+    # a moment (a tiny preview renders in a millisecond, before the next message is read)
+    render = served.preview.render
+
+    def slow(req):
+        if req.id == 2 and req.quality == "preview":
+            time.sleep(0.5)
+        return render(req)
+
+    monkeypatch.setattr(served.preview, "render", slow)
+
     async def body(s, scene):
         await s.send({"type": "render", "id": 1, "params": {"r": 0.9}, "quality": "progressive"})
         one = [await s.next(), await s.next()]
