@@ -234,10 +234,14 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             sd--; pc += 2;
             break;
         // ---- groups
+// whether a group of shape distance bd runs: a live lane is inside its shape or nearer than
+// BEST, or it is loose (a[N + 1]) in the eval kernels
+#define GROUP_RUNS(bd, N)                                                                  \
+    (VANY((VM(bd < best) | VM(bd <= 0.0f)) & live) || (contract && a[N + 1] != 0.0f))
 // a group's start: its shape's distance bd, the skip target a[N], whether it is loose a[N+1]
 // (a group that runs keeps bd for its end)
 #define GROUP_START(bd, N)                                                                 \
-    if (VANY((VM(bd < best) | VM(bd <= 0.0f)) & live) || (contract && a[N + 1] != 0.0f)) { \
+    if (GROUP_RUNS(bd, N)) {                                                               \
         GB[sg++] = bd;                                                                     \
         pc += N + 3;                                                                       \
     } else {                                                                               \
@@ -254,7 +258,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         // into BEST, and the pair's next code follows (ORDER's return stack)
         case OP_GROUP_PRE: {
             VT bd = QD[--sq];
-            if (VANY((VM(bd < best) | VM(bd <= 0.0f)) & live) || (contract && a[7] != 0.0f)) {
+            if (GROUP_RUNS(bd, 6)) {
                 GB[sg++] = bd;
                 pc += 9;
             } else {
@@ -363,6 +367,7 @@ done:
 #undef BOXD
 #undef RINGD
 #undef GROUP_START
+#undef GROUP_RUNS
 #undef GROUP_FINISH
 #undef CSEL
 }

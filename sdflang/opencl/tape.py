@@ -51,8 +51,9 @@ A primitive's instruction also folds in what most often surrounds it, as flags a
 opcode (FLAGS): `translate(v) prim` is the primitive with F_AT and v before its operands (no
 TRANSLATE, no POP), a rotate F_ROT, a round or an onion F_SUB or F_ONION, and the UNION,
 SMOOTH_UNION or DIFFERENCE that takes its distance F_UNION, F_SMOOTH (k last) or F_DIFF; and
-any instruction after a POP takes it as F_POP: the same float32 operations in the same order, so the same
-distances and colours. Values that depend on params are Syms in the template and are filled
+any instruction after a POP takes it as F_POP: the same float32 operations in the same order,
+so the same distances and colours. (GROUP_PRE keeps GROUP's skip operand, unread: it returns
+through ORDER's stack.) Values that depend on params are Syms in the template and are filled
 in per frame (`Tape.values`).
 """
 from __future__ import annotations
