@@ -290,3 +290,27 @@ def test_tape_follows_params_without_rebuilding(device):
         err = np.abs(d - scene.eval(pts, params=values)) / (1 + np.linalg.norm(pts, axis=1))
         assert err.max() <= 1e-5, name
     assert device.builds == builds
+
+
+@pytest.mark.parametrize("engine", ["compiled", "tape"])
+def test_each_frame_is_written_into_arrays_of_its_own(engine, device):
+    # the render kernel writes a frame's pixels and AOVs straight into the arrays the frame
+    # returns (no copy afterwards): the next frame, of another scene, leaves them as they were,
+    # and the same frame rendered again has the same pixels
+    from sdflang.opencl import runtime
+    from sdflang.render import merged_settings
+
+    scene = sdflang.load(ROOT / "examples" / "primitives.sdf")
+    st = merged_settings(scene, width=48, height=30, aa=1)
+    first = runtime.render(scene, 48, 30, scene.param_values(), st, engine=engine)
+    kept = first.rgba.copy(), first.aov.copy()
+    other = sdflang.load(ROOT / "examples" / "chess.sdf")
+    second = runtime.render(other, 48, 30, other.param_values(),
+                            merged_settings(other, width=48, height=30, aa=1), engine=engine)
+    assert not np.shares_memory(first.rgba, second.rgba)
+    assert not np.array_equal(first.rgba, second.rgba)
+    np.testing.assert_array_equal(first.rgba, kept[0])
+    np.testing.assert_array_equal(first.aov, kept[1])
+    again = runtime.render(scene, 48, 30, scene.param_values(), st, engine=engine)
+    np.testing.assert_array_equal(again.rgba, kept[0])
+    assert first.rgba[..., 3].max() == 1.0 and np.isfinite(first.aov[..., 1:]).all()

@@ -148,8 +148,7 @@ class GridProgram(SceneProgram):
         self.rt = runtime.get_runtime(device)
         self.engine = "grid"
         self.lanes = lanes or self.rt.lanes
-        self.queue = self.rt.queue  # the runtime's queue and pixel buffers (SceneProgram's)
-        self._buffers = None
+        self.queue = self.rt.queue  # the runtime's queue (SceneProgram's)
         self._kernels = {}
         self._field_u = None
         self._tape = None

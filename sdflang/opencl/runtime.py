@@ -153,7 +153,6 @@ class Runtime:
     queue: object
     programs: dict = field(default_factory=dict)
     builds: int = 0
-    buffers: dict = field(default_factory=dict)
     _native_lanes: int | None = None  # the device's own packet width (lanes), asked once
     # programs built in this process, whose PoCL files are recorded after each launch
     # (poclcache): cache key -> the snapshot of PoCL's directories before (the build, then
@@ -163,15 +162,6 @@ class Runtime:
     # it, at its first launch only) and whether one has been since the last record
     launched: set = field(default_factory=set)
     unrecorded: bool = False
-
-    def buffer(self, role: str, nbytes: int):
-        """A device buffer kept for the next frame of the same size (a fresh one each frame
-        costs its page faults again)."""
-        buf = self.buffers.get(role)
-        if buf is None or buf.size != nbytes:
-            buf = _cl().Buffer(self.ctx, _cl().mem_flags.READ_WRITE, nbytes)
-            self.buffers[role] = buf
-        return buf
 
     @property
     def is_pocl_x86(self) -> bool:

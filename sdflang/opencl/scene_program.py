@@ -54,7 +54,6 @@ class SceneProgram:
         # beside renders on another engine: live.Engines) its own, so that a kernel's first
         # launch, when PoCL makes its machine code, does not hold up the other's frames
         self.queue = queue if queue is not None else self.rt.queue
-        self._buffers = None if queue is None else {}  # its own pixel buffers then
         # the kernels of the whole program (True) and those the field's kernels run in (False:
         # the field program's, or the whole program's)
         self._kernels = {}
@@ -179,17 +178,6 @@ class SceneProgram:
         return out
 
     # ------------------------------------------------------------------ the frame
-    def _buffer(self, role: str, nbytes: int):
-        """A pixel buffer: the runtime's shared one (Runtime.buffer), or on a program with its
-        own queue its own (renders on two queues at once never share one)."""
-        if self._buffers is None:
-            return self.rt.buffer(role, nbytes)
-        buf = self._buffers.get(role)
-        if buf is None or buf.size != nbytes:
-            cl = runtime._cl()
-            buf = self._buffers[role] = cl.Buffer(self.rt.ctx, cl.mem_flags.READ_WRITE, nbytes)
-        return buf
-
     def render(self, width: int, height: int, render_settings, progress=None,
                aov: bool = True, rows: tuple[int, int] | None = None) -> Frame:
         """Trace a W x H frame (one sample per pixel) in tiles; `progress(done, total)` is
@@ -215,8 +203,10 @@ class SceneProgram:
                                     row0=y0))
         rgba = np.empty((band, width, 4), dtype=np.float32)
         aovs = np.empty((band, width, 5) if aov else (1, 1, 5), dtype=np.float32)
-        rbuf = self._buffer("rgba", rgba.nbytes)
-        abuf = self._buffer("aov", aovs.nbytes)
+        # the kernel writes the arrays themselves (no copy of the frame afterwards)
+        mf = cl.mem_flags
+        rbuf = cl.Buffer(self.rt.ctx, mf.WRITE_ONLY | mf.USE_HOST_PTR, hostbuf=rgba)
+        abuf = cl.Buffer(self.rt.ctx, mf.WRITE_ONLY | mf.USE_HOST_PTR, hostbuf=aovs)
 
         def whole(pixels):  # rows for about this many pixels, in whole work-items
             return max(rows_step, -(-max(1, pixels // width) // rows_step) * rows_step)
@@ -251,9 +241,10 @@ class SceneProgram:
                     progress(done, width * band)
         finally:
             self.queue.finish()
-        cl.enqueue_copy(self.queue, rgba, rbuf)
-        if aov:
-            cl.enqueue_copy(self.queue, aovs, abuf)
+        for buf, host in [(rbuf, rgba)] + ([(abuf, aovs)] if aov else []):
+            mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0, host.shape,
+                                              host.dtype)
+            del mapped  # (unmapped: the array holds the pixels)
         self.queue.finish()
         self.rt.record()
         if y0 < top:
