@@ -267,6 +267,24 @@ void write_packet(global float *restrict rgba, global float *restrict aov, const
     VT alpha = VSEL((VT)(0.0f), (VT)(1.0f), hit);
     VT stp = VCONVF(steps);
     const VI inside = (lx < ox + tw) & (ly < oy + th) & (lx < W) & (ly < H);
+#if LANES == 16 && TX == 8 && TY == 2
+    // a whole packet without AOVs: its two rows of 8 pixels, RGBA interleaved by shuffles, as
+    // four stores of 16 floats (the common case; the lanes one by one below)
+    if (!want_aov && !VANY(~inside)) {
+        const uint16 rg = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+        const uint16 lo = (uint16)(0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23);
+        const uint16 hi = lo + 8;
+        global float *row = rgba + 4 * ((ly.s0 - (int)U[U_ROW0]) * W + lx.s0);
+        VT rg0 = shuffle2(r, g, rg), ba0 = shuffle2(b, alpha, rg);  // row 0's pixels
+        VT rg1 = shuffle2(r, g, rg + 8), ba1 = shuffle2(b, alpha, rg + 8);  // row 1's
+        vstore16(shuffle2(rg0, ba0, lo), 0, row);
+        vstore16(shuffle2(rg0, ba0, hi), 0, row + 16);
+        row += 4 * W;
+        vstore16(shuffle2(rg1, ba1, lo), 0, row);
+        vstore16(shuffle2(rg1, ba1, hi), 0, row + 16);
+        return;
+    }
+#endif
     float fr[LANES], fg[LANES], fb[LANES], fa[LANES], fd[LANES], fx[LANES], fy[LANES], fz[LANES], fs[LANES];
     int in[LANES], lx0[LANES], ly0[LANES];
     VSTOREN(r, fr); VSTOREN(g, fg); VSTOREN(b, fb); VSTOREN(alpha, fa);

@@ -313,4 +313,10 @@ def test_each_frame_is_written_into_arrays_of_its_own(engine, device):
     np.testing.assert_array_equal(first.aov, kept[1])
     again = runtime.render(scene, 48, 30, scene.param_values(), st, engine=engine)
     np.testing.assert_array_equal(again.rgba, kept[0])
+    # without AOVs a whole packet's pixels are written by four vector stores (write_packet);
+    # the same pixels as lane by lane (the packets at the right and bottom edges, 48 x 30,
+    # are partial)
+    bare = runtime.render(scene, 48, 30, scene.param_values(), st, engine=engine, aov=False)
+    assert bare.aov is None
+    np.testing.assert_array_equal(bare.rgba, kept[0])
     assert first.rgba[..., 3].max() == 1.0 and np.isfinite(first.aov[..., 1:]).all()
