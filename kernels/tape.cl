@@ -16,7 +16,8 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
                VT *r, VT *g, VT *b, VT *sp, VT *sh) {
     VT PX[TS], PY[TS], PZ[TS];  // the point stack
     VT PW[TS];                  // a generic point op's w, for its post function
-    VT D[TS];                   // the distance stack
+    // the distance stack: its top entry in `top` (a register), entry i below it in D[i + 1]
+    VT D[TS + 1], top = (VT)(INFINITY);
     VT BS[TS];                  // saved BEST values
     VT ER[TS], EG[TS], EB[TS], ES[TS], EH[TS];  // material of each distance (mat only)
     VT MR[TS], MG[TS], MB[TS], MS[TS], MH[TS];  // inherited materials (mat only)
@@ -34,7 +35,8 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
 #define PT PX[pp], PY[pp], PZ[pp]
 #define PUSHD(v)                                                                           \
     {                                                                                      \
-        D[sd] = (v);                                                                       \
+        D[sd] = top;                                                                       \
+        top = (v);                                                                         \
         if (mat) {                                                                         \
             ER[sd] = MR[sm]; EG[sd] = MG[sm]; EB[sd] = MB[sm];                             \
             ES[sd] = MS[sm]; EH[sd] = MH[sm];                                              \
@@ -109,15 +111,15 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         }                                                                                  \
         if (fl & F_UNION) {                                                                \
             if (mat) {                                                                     \
-                VI m = VM(D[sd - 1] <= d_);                                                \
+                VI m = VM(top <= d_);                                                      \
                 ER[sd - 1] = VSEL(MR[sm], ER[sd - 1], m); EG[sd - 1] = VSEL(MG[sm], EG[sd - 1], m); \
                 EB[sd - 1] = VSEL(MB[sm], EB[sd - 1], m); ES[sd - 1] = VSEL(MS[sm], ES[sd - 1], m); \
                 EH[sd - 1] = VSEL(MH[sm], EH[sd - 1], m);                                  \
             }                                                                              \
-            D[sd - 1] = op_union(D[sd - 1], d_);                                           \
+            top = op_union(top, d_);                                                       \
         } else if (fl & F_SMOOTH) {                                                        \
             VT h;                                                                          \
-            D[sd - 1] = op_smooth_union(D[sd - 1], d_, a[N], &h);                         \
+            top = op_smooth_union(top, d_, a[N], &h);                                      \
             if (mat) {                                                                     \
                 ER[sd - 1] = MR[sm] + (ER[sd - 1] - MR[sm]) * h;                           \
                 EG[sd - 1] = MG[sm] + (EG[sd - 1] - MG[sm]) * h;                           \
@@ -126,7 +128,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
                 EH[sd - 1] = MH[sm] + (EH[sd - 1] - MH[sm]) * h;                           \
             }                                                                              \
         } else if (fl & F_DIFF) {                                                          \
-            D[sd - 1] = op_difference(D[sd - 1], d_);                                      \
+            top = op_difference(top, d_);                                                  \
         } else {                                                                           \
             PUSHD(d_);                                                                     \
         }                                                                                  \
@@ -187,50 +189,50 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             break;
         case OP_POP: pp--; pc += 1; break;
         // ---- on the top distance
-        case OP_MUL: D[sd - 1] = D[sd - 1] * a[0]; pc += 2; break;
-        case OP_SUB: D[sd - 1] = D[sd - 1] - a[0]; pc += 2; break;
-        case OP_ONION: D[sd - 1] = fabs(D[sd - 1]) - a[0]; pc += 2; break;
-        case OP_EXTRUDE: D[sd - 1] = op_extrude(D[sd - 1], PZ[pp], a[0]); pc += 2; break;
+        case OP_MUL: top = top * a[0]; pc += 2; break;
+        case OP_SUB: top = top - a[0]; pc += 2; break;
+        case OP_ONION: top = fabs(top) - a[0]; pc += 2; break;
+        case OP_EXTRUDE: top = op_extrude(top, PZ[pp], a[0]); pc += 2; break;
         // ---- two distances -> one (a = the left, deeper one)
         case OP_UNION: {
-            VI m = VM(D[sd - 2] <= D[sd - 1]);
+            VI m = VM(D[sd - 1] <= top);
             PICK(m);
-            D[sd - 2] = op_union(D[sd - 2], D[sd - 1]);
+            top = op_union(D[sd - 1], top);
             sd--; pc += 1;
             break;
         }
         case OP_UNION_RESTORE: {  // an ORDER pair's end: UNION, then RESTORE
-            VI m = VM(D[sd - 2] <= D[sd - 1]);
+            VI m = VM(D[sd - 1] <= top);
             PICK(m);
-            D[sd - 2] = op_union(D[sd - 2], D[sd - 1]);
+            top = op_union(D[sd - 1], top);
             sd--; pc += 1;
             best = BS[--sb];
             break;
         }
         case OP_INTERSECTION: {
-            VI m = VM(D[sd - 2] >= D[sd - 1]);
+            VI m = VM(D[sd - 1] >= top);
             PICK(m);
-            D[sd - 2] = op_intersection(D[sd - 2], D[sd - 1]);
+            top = op_intersection(D[sd - 1], top);
             sd--; pc += 1;
             break;
         }
-        case OP_DIFFERENCE: D[sd - 2] = op_difference(D[sd - 2], D[sd - 1]); sd--; pc += 1; break;
+        case OP_DIFFERENCE: top = op_difference(D[sd - 1], top); sd--; pc += 1; break;
         case OP_SMOOTH_UNION: {
             VT h;
-            D[sd - 2] = op_smooth_union(D[sd - 2], D[sd - 1], a[0], &h);
+            top = op_smooth_union(D[sd - 1], top, a[0], &h);
             BLEND(h);
             sd--; pc += 2;
             break;
         }
         case OP_SMOOTH_INTERSECTION: {
             VT h;
-            D[sd - 2] = op_smooth_intersection(D[sd - 2], D[sd - 1], a[0], &h);
+            top = op_smooth_intersection(D[sd - 1], top, a[0], &h);
             BLEND(h);
             sd--; pc += 2;
             break;
         }
         case OP_SMOOTH_DIFFERENCE:
-            D[sd - 2] = op_smooth_difference(D[sd - 2], D[sd - 1], a[0]);
+            top = op_smooth_difference(D[sd - 1], top, a[0]);
             sd--; pc += 2;
             break;
         // ---- groups
@@ -251,7 +253,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
 // a group's end: its distance behind its shape's distance bd (the group's material)
 #define GROUP_FINISH(N)                                                                    \
     VT bd = GB[--sg];                                                                      \
-    D[sd - 1] = a[N] != 0.0f ? op_bound_loose(D[sd - 1], bd, contract) : op_bound(D[sd - 1], bd); \
+    top = a[N] != 0.0f ? op_bound_loose(top, bd, contract) : op_bound(top, bd);            \
     pc += N + 2;
         case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
         // ORDER's child: its box distance is ORDER's; skipped, it is the group's distance, taken
@@ -271,7 +273,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         case OP_GROUP_END: { GROUP_FINISH(6) break; }
         case OP_GROUP_END_RET: {  // ORDER's child's end: its distance into BEST, then return
             GROUP_FINISH(6)
-            best = vmin(best, D[sd - 1]);
+            best = vmin(best, top);
             pc = RS[--rs];
             break;
         }
@@ -298,11 +300,11 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         }
         case OP_SAVE: BS[sb++] = best; pc += 1; break;
         case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
-        case OP_SAVE_NEG: BS[sb++] = best; best = -D[sd - 1]; pc += 1; break;
+        case OP_SAVE_NEG: BS[sb++] = best; best = -top; pc += 1; break;
         case OP_SAVE_ADD: BS[sb++] = best; best = best + a[0]; pc += 2; break;
         case OP_SAVE_MUL: BS[sb++] = best; best = best * a[0]; pc += 2; break;
         case OP_RESTORE: best = BS[--sb]; pc += 1; break;
-        case OP_TMIN: best = vmin(best, D[sd - 1]); pc += 1; break;
+        case OP_TMIN: best = vmin(best, top); pc += 1; break;
         // ---- textures and materials
         case OP_RGB:
             CR[sc] = (VT)(a[0]); CG[sc] = (VT)(a[1]); CB[sc] = (VT)(a[2]);
@@ -347,7 +349,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             break;
         case OP_MATERIAL_POP: sm--; pc += 1; break;
         // ---- the tracer's value of a node of factor L: the contract's times 1/L
-        case OP_TDIV: if (!contract) D[sd - 1] = D[sd - 1] * a[0]; pc += 2; break;
+        case OP_TDIV: if (!contract) top = top * a[0]; pc += 2; break;
         default:  // OP_END
             goto done;
         }
@@ -356,7 +358,7 @@ done:
     if (mat) {
         *r = ER[0]; *g = EG[0]; *b = EB[0]; *sp = ES[0]; *sh = EH[0];
     }
-    return D[0];
+    return top;
 #undef PT
 #undef PUSHD
 #undef PRIM_POINT

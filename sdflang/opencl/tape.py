@@ -153,14 +153,14 @@ def case(op) -> str:
         return (f"        case OP_{name}: {{ PRIM_POINT PRIM_DONE({op.kernel}({pt}{_args(n)}), "
                 f"{n}) break; }}")
     if op.kind == COMBINATOR:
-        pick = {"nearer": "PICK(VM(D[sd - 2] <= D[sd - 1])); ",
-                "farther": "PICK(VM(D[sd - 2] >= D[sd - 1])); "}.get(op.material, "")
+        pick = {"nearer": "PICK(VM(D[sd - 1] <= top)); ",
+                "farther": "PICK(VM(D[sd - 1] >= top)); "}.get(op.material, "")
         if op.material == "blend":
-            return (f"        case OP_{name}: {{\n            VT h;\n            D[sd - 2] = "
-                    f"{op.kernel}(D[sd - 2], D[sd - 1]{_args(n)}, &h);\n"
+            return (f"        case OP_{name}: {{\n            VT h;\n            top = "
+                    f"{op.kernel}(D[sd - 1], top{_args(n)}, &h);\n"
                     f"            BLEND(h);\n            sd--; pc += {n + 1};\n"
                     "            break;\n        }")
-        return (f"        case OP_{name}: {pick}D[sd - 2] = {op.kernel}(D[sd - 2], D[sd - 1]"
+        return (f"        case OP_{name}: {pick}top = {op.kernel}(D[sd - 1], top"
                 f"{_args(n)}); sd--; pc += {n + 1}; break;")
     text = (f"        case OP_{name}: {{\n"
             "            VT nx_ = PX[pp], ny_ = PY[pp], nz_ = PZ[pp], w_ = (VT)(0.0f);\n"
@@ -168,7 +168,7 @@ def case(op) -> str:
             "            pp++; PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_; PW[pp] = w_;\n"
             f"            pc += {n + 1};\n            break;\n        }}")
     if op.post:
-        text += (f"\n        case OP_{name}_POST: D[sd - 1] = {op.post}(D[sd - 1], PW[pp]"
+        text += (f"\n        case OP_{name}_POST: top = {op.post}(top, PW[pp]"
                  f"{_args(n)}); pc += {n + 1}; break;")
     return text
 
