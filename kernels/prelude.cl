@@ -93,6 +93,14 @@ FN float vsum(VT v) {
 #endif
 }
 
+// floor as the compiler's own (one rounding instruction on x86; PoCL's library floor is a
+// truncation and a fix-up, seven): the same values
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_elementwise_floor)
+#define floor(x) __builtin_elementwise_floor(x)
+#endif
+#endif
+
 // min/max as comparisons: one instruction, no NaN bookkeeping (fmin/fmax keep it)
 FN VT vmin(VT a, VT b) { return VSEL(b, a, a < b); }
 FN VT vmax(VT a, VT b) { return VSEL(b, a, a > b); }
