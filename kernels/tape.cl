@@ -132,11 +132,15 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         } else {                                                                           \
             PUSHD(d_);                                                                     \
         }                                                                                  \
-        pc = (int)(a - T) + (N) + ((fl & F_SMOOTH) != 0);                                  \
+        pc = next;                                                                         \
     }
     for (;;) {
-        const int word = (int)T[pc];
+        // an instruction's first word: its opcode, flags and length as an int's bits
+        // (tape.py, LEN_SHIFT), so that the next instruction's place is one load and an add
+        // away: the interpreter's chain from one instruction to the next
+        const int word = as_int(T[pc]);
         const int op = word & (F_AT - 1), fl = word;  // the opcode and its flags
+        const int next = pc + (word >> LEN_SHIFT);
         pp -= (word & F_POP) != 0;  // a POP folded into this instruction comes first
         global const float *restrict a = T + pc + 1;
         switch (op) {
@@ -152,60 +156,60 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         case OP_POLYGON: {
             const int n = (int)a[0];
             PUSHD(sd_polygon_g(PX[pp], PY[pp], a + 2, n, a[1]));
-            pc += 3 + 2 * n;
+            pc = next;
             break;
         }
         // ---- point operations
-        case OP_TRANSLATE: NEWPOINT(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2]); pc += 4; break;
+        case OP_TRANSLATE: NEWPOINT(PX[pp] - a[0], PY[pp] - a[1], PZ[pp] - a[2]); pc = next; break;
         case OP_ROTATE:  // the child sees transpose(R) p, R row-major in a[0..8]
             NEWPOINT(a[0] * PX[pp] + a[3] * PY[pp] + a[6] * PZ[pp],
                      a[1] * PX[pp] + a[4] * PY[pp] + a[7] * PZ[pp],
                      a[2] * PX[pp] + a[5] * PY[pp] + a[8] * PZ[pp]);
-            pc += 10;
+            pc = next;
             break;
-        case OP_SCALE: NEWPOINT(PX[pp] / a[0], PY[pp] / a[1], PZ[pp] / a[2]); pc += 4; break;
+        case OP_SCALE: NEWPOINT(PX[pp] / a[0], PY[pp] / a[1], PZ[pp] / a[2]); pc = next; break;
         case OP_REPEAT:  // a period of 0 leaves the axis alone
             NEWPOINT(a[0] > 0.0f ? p_repeat(PX[pp], a[0]) : PX[pp],
                      a[1] > 0.0f ? p_repeat(PY[pp], a[1]) : PY[pp],
                      a[2] > 0.0f ? p_repeat(PZ[pp], a[2]) : PZ[pp]);
-            pc += 4;
+            pc = next;
             break;
         case OP_REPEAT_LIMITED:
             NEWPOINT(a[0] > 0.0f ? p_repeat_limited(PX[pp], a[0], a[3]) : PX[pp],
                      a[1] > 0.0f ? p_repeat_limited(PY[pp], a[1], a[4]) : PY[pp],
                      a[2] > 0.0f ? p_repeat_limited(PZ[pp], a[2], a[5]) : PZ[pp]);
-            pc += 7;
+            pc = next;
             break;
         case OP_REPEAT_POLAR: {  // a[1]: 1 around y (3D, the xz plane), 0 around z (2D)
             VT u = PX[pp], v = a[1] != 0.0f ? PZ[pp] : PY[pp];
             p_repeat_polar(&u, &v, a[0]);
             if (a[1] != 0.0f) NEWPOINT(u, PY[pp], v) else NEWPOINT(u, v, PZ[pp])
-            pc += 3;
+            pc = next;
             break;
         }
         case OP_REVOLVE:
             NEWPOINT(vlen2(PX[pp], PZ[pp]) - a[0], PY[pp], (VT)(0.0f));
-            pc += 2;
+            pc = next;
             break;
-        case OP_POP: pp--; pc += 1; break;
+        case OP_POP: pp--; pc = next; break;
         // ---- on the top distance
-        case OP_MUL: top = top * a[0]; pc += 2; break;
-        case OP_SUB: top = top - a[0]; pc += 2; break;
-        case OP_ONION: top = fabs(top) - a[0]; pc += 2; break;
-        case OP_EXTRUDE: top = op_extrude(top, PZ[pp], a[0]); pc += 2; break;
+        case OP_MUL: top = top * a[0]; pc = next; break;
+        case OP_SUB: top = top - a[0]; pc = next; break;
+        case OP_ONION: top = fabs(top) - a[0]; pc = next; break;
+        case OP_EXTRUDE: top = op_extrude(top, PZ[pp], a[0]); pc = next; break;
         // ---- two distances -> one (a = the left, deeper one)
         case OP_UNION: {
             VI m = VM(D[sd - 1] <= top);
             PICK(m);
             top = op_union(D[sd - 1], top);
-            sd--; pc += 1;
+            sd--; pc = next;
             break;
         }
         case OP_UNION_RESTORE: {  // an ORDER pair's end: UNION, then RESTORE
             VI m = VM(D[sd - 1] <= top);
             PICK(m);
             top = op_union(D[sd - 1], top);
-            sd--; pc += 1;
+            sd--; pc = next;
             best = BS[--sb];
             break;
         }
@@ -213,27 +217,27 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             VI m = VM(D[sd - 1] >= top);
             PICK(m);
             top = op_intersection(D[sd - 1], top);
-            sd--; pc += 1;
+            sd--; pc = next;
             break;
         }
-        case OP_DIFFERENCE: top = op_difference(D[sd - 1], top); sd--; pc += 1; break;
+        case OP_DIFFERENCE: top = op_difference(D[sd - 1], top); sd--; pc = next; break;
         case OP_SMOOTH_UNION: {
             VT h;
             top = op_smooth_union(D[sd - 1], top, a[0], &h);
             BLEND(h);
-            sd--; pc += 2;
+            sd--; pc = next;
             break;
         }
         case OP_SMOOTH_INTERSECTION: {
             VT h;
             top = op_smooth_intersection(D[sd - 1], top, a[0], &h);
             BLEND(h);
-            sd--; pc += 2;
+            sd--; pc = next;
             break;
         }
         case OP_SMOOTH_DIFFERENCE:
             top = op_smooth_difference(D[sd - 1], top, a[0]);
-            sd--; pc += 2;
+            sd--; pc = next;
             break;
         // ---- groups
 // whether a group of shape distance bd runs: a live lane is inside its shape or nearer than
@@ -245,7 +249,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
 #define GROUP_START(bd, N)                                                                 \
     if (GROUP_RUNS(bd, N)) {                                                               \
         GB[sg++] = bd;                                                                     \
-        pc += N + 3;                                                                       \
+        pc = next;                                                                         \
     } else {                                                                               \
         PUSHD(bd);                                                                         \
         pc = (int)a[N];                                                                    \
@@ -254,7 +258,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
 #define GROUP_FINISH(N)                                                                    \
     VT bd = GB[--sg];                                                                      \
     top = a[N] != 0.0f ? op_bound_loose(top, bd, contract) : op_bound(top, bd);            \
-    pc += N + 2;
+    pc = next;
         case OP_GROUP: { VT bd = BOXD(a); GROUP_START(bd, 6) break; }
         // ORDER's child: its box distance is ORDER's; skipped, it is the group's distance, taken
         // into BEST, and the pair's next code follows (ORDER's return stack)
@@ -262,7 +266,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             VT bd = QD[--sq];
             if (GROUP_RUNS(bd, 6)) {
                 GB[sg++] = bd;
-                pc += 9;
+                pc = next;
             } else {
                 PUSHD(bd);
                 best = vmin(best, bd);
@@ -288,37 +292,37 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             VT d0 = BOXD(a), d1 = BOXD((a + 6));
             RS[rs++] = (int)a[13];
             if (vsum(VSEL((VT)(0.0f), d1 - d0, live)) < 0.0f) {
-                RS[rs++] = pc + 15;
+                RS[rs++] = next;
                 QD[sq++] = d0; QD[sq++] = d1;
                 pc = (int)a[12];
             } else {
                 RS[rs++] = (int)a[12];
                 QD[sq++] = d1; QD[sq++] = d0;
-                pc += 15;
+                pc = next;
             }
             break;
         }
-        case OP_SAVE: BS[sb++] = best; pc += 1; break;
-        case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc += 1; break;
-        case OP_SAVE_NEG: BS[sb++] = best; best = -top; pc += 1; break;
-        case OP_SAVE_ADD: BS[sb++] = best; best = best + a[0]; pc += 2; break;
-        case OP_SAVE_MUL: BS[sb++] = best; best = best * a[0]; pc += 2; break;
-        case OP_RESTORE: best = BS[--sb]; pc += 1; break;
-        case OP_TMIN: best = vmin(best, top); pc += 1; break;
+        case OP_SAVE: BS[sb++] = best; pc = next; break;
+        case OP_SAVE_INF: BS[sb++] = best; best = (VT)(INFINITY); pc = next; break;
+        case OP_SAVE_NEG: BS[sb++] = best; best = -top; pc = next; break;
+        case OP_SAVE_ADD: BS[sb++] = best; best = best + a[0]; pc = next; break;
+        case OP_SAVE_MUL: BS[sb++] = best; best = best * a[0]; pc = next; break;
+        case OP_RESTORE: best = BS[--sb]; pc = next; break;
+        case OP_TMIN: best = vmin(best, top); pc = next; break;
         // ---- textures and materials
         case OP_RGB:
             CR[sc] = (VT)(a[0]); CG[sc] = (VT)(a[1]); CB[sc] = (VT)(a[2]);
-            sc++; pc += 4;
+            sc++; pc = next;
             break;
         case OP_CHECKER: {
             CSEL(tx_checker(PT, a[0]));
-            sc--; pc += 2;
+            sc--; pc = next;
             break;
         }
         case OP_STRIPES: {
             const int axis = (int)a[0];
             CSEL(tx_stripes(axis == 0 ? PX[pp] : axis == 1 ? PY[pp] : PZ[pp], a[1]));
-            sc--; pc += 3;
+            sc--; pc = next;
             break;
         }
         case OP_NOISE: {
@@ -326,7 +330,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             CR[sc - 2] = CR[sc - 2] + (CR[sc - 1] - CR[sc - 2]) * n;
             CG[sc - 2] = CG[sc - 2] + (CG[sc - 1] - CG[sc - 2]) * n;
             CB[sc - 2] = CB[sc - 2] + (CB[sc - 1] - CB[sc - 2]) * n;
-            sc--; pc += 2;
+            sc--; pc = next;
             break;
         }
         case OP_WAVES: {
@@ -338,18 +342,18 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
             CR[sc - 2] = CR[sc - 2] + (CR[sc - 1] - CR[sc - 2]) * n;
             CG[sc - 2] = CG[sc - 2] + (CG[sc - 1] - CG[sc - 2]) * n;
             CB[sc - 2] = CB[sc - 2] + (CB[sc - 1] - CB[sc - 2]) * n;
-            sc--; pc += 2;
+            sc--; pc = next;
             break;
         }
         case OP_MATERIAL:
             sm++;
             MR[sm] = CR[sc - 1]; MG[sm] = CG[sc - 1]; MB[sm] = CB[sc - 1];
             MS[sm] = (VT)(a[0]); MH[sm] = (VT)(a[1]);
-            sc--; pc += 3;
+            sc--; pc = next;
             break;
-        case OP_MATERIAL_POP: sm--; pc += 1; break;
+        case OP_MATERIAL_POP: sm--; pc = next; break;
         // ---- the tracer's value of a node of factor L: the contract's times 1/L
-        case OP_TDIV: if (!contract) top = top * a[0]; pc += 2; break;
+        case OP_TDIV: if (!contract) top = top * a[0]; pc = next; break;
         default:  // OP_END
             goto done;
         }

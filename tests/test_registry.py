@@ -112,10 +112,14 @@ def test_the_tape_dispatch_is_generated_for_every_generic_op():
             own = tape.case(op)
             assert own in text
             assert f"case OP_{op.name.upper()}:" in own
-            # a primitive's case steps over its operands and its flags' (PRIM_DONE, N)
-            step = (f", {op.arity}) break;" if op.kind == "primitive" else
-                    f"pc += {op.arity + 1};")
-            assert step in own, op.name
+            # a primitive's case takes its flags' operands after its own N (PRIM_DONE, N); any
+            # case reads its own operands, no more, and goes on to the next instruction (whose
+            # place the encoder's length gives: tape.LEN_SHIFT)
+            if op.kind == "primitive":
+                assert f", {op.arity}) break;" in own, op.name
+            else:
+                assert "pc = next;" in own and f"a[{op.arity}]" not in own, op.name
+                assert op.arity == 0 or f"a[{op.arity - 1}]" in own, op.name
 
 
 @pytest.mark.parametrize("name", sorted(SOURCES), ids=str)

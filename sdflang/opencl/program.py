@@ -22,7 +22,7 @@ from .codegen import SCENE_BASE, Emitted, emit_scene
 from .hostfill import fill_source
 from .layout import LIGHT_STRIDE, describe, defines as layout_defines, pack
 from ..library import family_ops, kernel_files
-from .tape import DEPTH, Tape, TooDeep, cases, defines, encode, library_ops
+from .tape import DEPTH, Tape, TooDeep, TooLong, cases, defines, encode, library_ops
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 FIELD = "field.cl"  # the kernels at points and on lattices
@@ -97,6 +97,8 @@ def engine_for(scene, requested: str | None = None, work: float | None = None,
     if requested == "tape":
         try:
             scene_tape(scene)
+        except TooLong as e:
+            raise EngineError(f"{e}: use --engine compiled") from None
         except TooDeep as e:
             raise EngineError(f"the scene nests deeper than the tape interpreter's stacks "
                               f"({DEPTH}, {e}): use --engine compiled") from None

@@ -122,6 +122,12 @@ assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) >
 FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT": 16384,
          "F_SUB": 32768, "F_ONION": 65536, "F_POP": 131072}
 # F_POP, on any instruction: a POP before it (the interpreter pops the point first)
+# In the buffer the kernel reads, an instruction's first word is an int's bits (the float32 of
+# the same bits): the opcode and flags, and the instruction's length in words from LEN_SHIFT
+# up, which the interpreter adds to find the next one (kernels/tape.cl); the template keeps the
+# opcode and flags as a float (`Tape.values` writes the words)
+LEN_SHIFT = 18
+MAX_LEN = (1 << (31 - LEN_SHIFT)) - 1  # the longest instruction (a polygon of 4,094 vertices)
 FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
 # the booleans a primitive's instruction takes as a flag
 FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
@@ -138,7 +144,8 @@ FLAGGED = frozenset(["plane", *(op.name for op in GENERIC if op.kind == PRIMITIV
 def defines() -> str:
     """The opcodes and flags as C #defines (prepended to kernels/tape.cl)."""
     return "\n".join([*(f"#define OP_{name} {i}" for i, name in enumerate(OPCODES)),
-                      *(f"#define {k} {v}" for k, v in FLAGS.items())])
+                      *(f"#define {k} {v}" for k, v in FLAGS.items()),
+                      f"#define LEN_SHIFT {LEN_SHIFT}"])
 
 
 def _args(n: int) -> str:
@@ -158,18 +165,18 @@ def case(op) -> str:
         if op.material == "blend":
             return (f"        case OP_{name}: {{\n            VT h;\n            top = "
                     f"{op.kernel}(D[sd - 1], top{_args(n)}, &h);\n"
-                    f"            BLEND(h);\n            sd--; pc += {n + 1};\n"
+                    f"            BLEND(h);\n            sd--; pc = next;\n"
                     "            break;\n        }")
         return (f"        case OP_{name}: {pick}top = {op.kernel}(D[sd - 1], top"
-                f"{_args(n)}); sd--; pc += {n + 1}; break;")
+                f"{_args(n)}); sd--; pc = next; break;")
     text = (f"        case OP_{name}: {{\n"
             "            VT nx_ = PX[pp], ny_ = PY[pp], nz_ = PZ[pp], w_ = (VT)(0.0f);\n"
             f"            {op.kernel}(&nx_, &ny_, &nz_, &w_{_args(n)});\n"
             "            pp++; PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_; PW[pp] = w_;\n"
-            f"            pc += {n + 1};\n            break;\n        }}")
+            f"            pc = next;\n            break;\n        }}")
     if op.post:
         text += (f"\n        case OP_{name}_POST: top = {op.post}(top, PW[pp]"
-                 f"{_args(n)}); pc += {n + 1}; break;")
+                 f"{_args(n)}); pc = next; break;")
     return text
 
 
@@ -214,18 +221,29 @@ class TooDeep(Exception):
     """The scene needs deeper stacks than the interpreter has (use the compiled engine)."""
 
 
+class TooLong(TooDeep):
+    """An instruction of the scene is longer than MAX_LEN words (use the compiled engine)."""
+
+
 @dataclass
 class Tape:
     template: np.ndarray  # float64, the constant entries (0 where a Sym goes)
     syms: tuple  # (index, Sym) of the param-dependent entries
     dim: int
+    starts: np.ndarray  # where each instruction's first word is
+    lengths: np.ndarray  # and its length in words
 
     def values(self, params: dict) -> np.ndarray:
+        """The buffer for the kernel: float32 operands, and each instruction's first word as
+        the bits of opcode + flags + length << LEN_SHIFT."""
         out = self.template.copy()
         memo: dict = {}
         for i, s in self.syms:
             out[i] = float(eval_sym(s, params, memo))
-        return out.astype(np.float32)
+        out = out.astype(np.float32)
+        words = self.template[self.starts].astype(np.int32) | (self.lengths << LEN_SHIFT)
+        out.view(np.int32)[self.starts] = words
+        return out
 
     def __len__(self) -> int:
         return len(self.template)
@@ -240,6 +258,7 @@ class _Encoder:
         self.bound_memo = bound_memo
         self.dims = [dim]  # the dimension of the shapes being encoded (2 below extrude/revolve)
         self.skips: list[int] = []  # where GROUP's skip targets are
+        self.starts: list[int] = []  # where each instruction starts
         self.depth = {"p": 0, "d": 0, "b": 0, "m": 0, "c": 0, "r": 0, "g": 0}
         self.undivided = False  # below a node the tracer divides (bounds.divides)
         self.pre = False  # the next group is one of ORDER's (group)
@@ -257,8 +276,10 @@ class _Encoder:
         word = float(OP[op])
         if FOLDS and self.last_pop == len(self.out) - 1:  # the POP just before: a flag
             self.out.pop()
+            self.starts.pop()
             word += FLAGS["F_POP"]
         start = len(self.out)
+        self.starts.append(start)
         self.last_pop = start if op == "POP" and word == OP["POP"] else None  # a plain POP
         self.out.append(word)
         for x in operands:
@@ -608,6 +629,7 @@ def encode(root: Node, dim: int) -> Tape:
     body: list = [0.0, 0.0]
     syms: list = []
     memo: dict = {}
+    starts, lengths = [], []
     for k, material in enumerate((False, True)):
         e = _Encoder(dim, material, memo)
         e.node(root, False)
@@ -617,5 +639,11 @@ def encode(root: Node, dim: int) -> Tape:
         for at in e.skips:  # skip targets are relative to their own tape until here
             e.out[at] += off
         syms.extend((i + off, x) for i, x in e.syms)
+        starts.extend(i + off for i in e.starts)
+        lengths.extend(np.diff([*e.starts, len(e.out)]).tolist())
         body.extend(e.out)
-    return Tape(np.array(body, dtype=np.float64), tuple(syms), dim)
+    if max(lengths) > MAX_LEN:
+        raise TooLong(f"an instruction of {max(lengths)} words, longer than the tape "
+                      f"interpreter's {MAX_LEN}")
+    return Tape(np.array(body, dtype=np.float64), tuple(syms), dim,
+                np.array(starts, dtype=np.int64), np.array(lengths, dtype=np.int32))
