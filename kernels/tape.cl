@@ -252,7 +252,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         pc = next;                                                                         \
     } else {                                                                               \
         PUSHD(bd);                                                                         \
-        pc = (int)a[N];                                                                    \
+        pc = as_int(a[N]);                                                                 \
     }
 // a group's end: its distance behind its shape's distance bd (the group's material)
 #define GROUP_FINISH(N)                                                                    \
@@ -290,13 +290,13 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         case OP_ORDER: {
             BS[sb++] = best;
             VT d0 = BOXD(a), d1 = BOXD((a + 6));
-            RS[rs++] = (int)a[13];
+            RS[rs++] = as_int(a[13]);
             if (vsum(VSEL((VT)(0.0f), d1 - d0, live)) < 0.0f) {
                 RS[rs++] = next;
                 QD[sq++] = d0; QD[sq++] = d1;
-                pc = (int)a[12];
+                pc = as_int(a[12]);
             } else {
-                RS[rs++] = (int)a[12];
+                RS[rs++] = as_int(a[12]);
                 QD[sq++] = d1; QD[sq++] = d0;
                 pc = next;
             }

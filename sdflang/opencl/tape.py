@@ -125,7 +125,8 @@ FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT
 # In the buffer the kernel reads, an instruction's first word is an int's bits (the float32 of
 # the same bits): the opcode and flags, and the instruction's length in words from LEN_SHIFT
 # up, which the interpreter adds to find the next one (kernels/tape.cl); the template keeps the
-# opcode and flags as a float (`Tape.values` writes the words)
+# opcode and flags as a float (`Tape.values` writes the words); so are the jump targets
+# (GROUP's skip, ORDER's two)
 LEN_SHIFT = 18
 MAX_LEN = (1 << (31 - LEN_SHIFT)) - 1  # the longest instruction (a polygon of 4,094 vertices)
 FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
@@ -232,6 +233,7 @@ class Tape:
     dim: int
     starts: np.ndarray  # where each instruction's first word is
     lengths: np.ndarray  # and its length in words
+    jumps: np.ndarray  # where the jump targets are (GROUP's skip, ORDER's two), ints' bits too
 
     def values(self, params: dict) -> np.ndarray:
         """The buffer for the kernel: float32 operands, and each instruction's first word as
@@ -243,6 +245,7 @@ class Tape:
         out = out.astype(np.float32)
         words = self.template[self.starts].astype(np.int32) | (self.lengths << LEN_SHIFT)
         out.view(np.int32)[self.starts] = words
+        out.view(np.int32)[self.jumps] = self.template[self.jumps].astype(np.int32)
         return out
 
     def __len__(self) -> int:
@@ -629,7 +632,7 @@ def encode(root: Node, dim: int) -> Tape:
     body: list = [0.0, 0.0]
     syms: list = []
     memo: dict = {}
-    starts, lengths = [], []
+    starts, lengths, jumps = [], [], []
     for k, material in enumerate((False, True)):
         e = _Encoder(dim, material, memo)
         e.node(root, False)
@@ -638,6 +641,7 @@ def encode(root: Node, dim: int) -> Tape:
         body[k] = float(off)
         for at in e.skips:  # skip targets are relative to their own tape until here
             e.out[at] += off
+        jumps.extend(at + off for at in e.skips)
         syms.extend((i + off, x) for i, x in e.syms)
         starts.extend(i + off for i in e.starts)
         lengths.extend(np.diff([*e.starts, len(e.out)]).tolist())
@@ -646,4 +650,5 @@ def encode(root: Node, dim: int) -> Tape:
         raise TooLong(f"an instruction of {max(lengths)} words, longer than the tape "
                       f"interpreter's {MAX_LEN}")
     return Tape(np.array(body, dtype=np.float64), tuple(syms), dim,
-                np.array(starts, dtype=np.int64), np.array(lengths, dtype=np.int32))
+                np.array(starts, dtype=np.int64), np.array(lengths, dtype=np.int32),
+                np.array(jumps, dtype=np.int64))
