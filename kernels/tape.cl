@@ -140,7 +140,7 @@ FN VT tape_run(VT x, VT y, VT z, global const float *restrict T, int mat, int co
         // away: the interpreter's chain from one instruction to the next
         const int word = as_int(T[pc]);
         const int op = word & (F_AT - 1), fl = word;  // the opcode and its flags
-        const int next = pc + (word >> LEN_SHIFT);
+        const int next = pc + (int)((uint)word >> LEN_SHIFT);
         pp -= (word & F_POP) != 0;  // a POP folded into this instruction comes first
         global const float *restrict a = T + pc + 1;
         switch (op) {

@@ -2,6 +2,8 @@
 the two engines against each other, large scenes, and how `auto` picks."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -274,6 +276,26 @@ def test_a_scene_too_deep_for_the_tape_falls_back_or_is_refused(device, tmp_path
     assert cli_main(["render", str(f), "--engine", "tape", "-o", str(tmp_path / "x.png"),
                      "--width", "8", "--height", "8"]) == 2
     assert "deeper" in capsys.readouterr().err
+    # an instruction's length is in its first word's bits above the flags: a polygon of the
+    # most vertices the language takes is one instruction of 8,195 words; one longer than
+    # the field holds would be refused (here with the field made short)
+    from sdflang.opencl import tape
+
+    n = 4096
+    ring = ", ".join(f"({math.cos(k * 2 * math.pi / n):.5f}, {math.sin(k * 2 * math.pi / n):.5f})"
+                     for k in range(n))
+    big = sdflang.load(f"polygon([{ring}]);", "big.sdf")
+    assert max(tape.encode(big.root, 2).lengths) == 3 + 2 * n
+    pts = np.random.default_rng(3).uniform(-1.5, 1.5, (5000, 2))
+    d = big.eval(pts, backend="opencl", engine="tape")
+    assert np.abs(d - big.eval(pts)).max() <= 1e-5
+    monkeypatch.setattr(tape, "MAX_LEN", 3 + 2 * n - 1)
+    long = sdflang.load(f"polygon([{ring}]);", "long.sdf")
+    with pytest.raises(tape.TooLong):
+        tape.encode(long.root, 2)
+    assert program.engine_for(long) == "compiled"
+    with pytest.raises(program.EngineError, match="longer than the tape interpreter's"):
+        program.engine_for(long, "tape")
 
 
 def test_tape_follows_params_without_rebuilding(device):

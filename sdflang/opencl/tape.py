@@ -128,7 +128,7 @@ FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT
 # opcode and flags as a float (`Tape.values` writes the words); so are the jump targets
 # (GROUP's skip, ORDER's two)
 LEN_SHIFT = 18
-MAX_LEN = (1 << (31 - LEN_SHIFT)) - 1  # the longest instruction (a polygon of 4,094 vertices)
+MAX_LEN = (1 << (32 - LEN_SHIFT)) - 1  # the longest instruction (the bits above the flags)
 FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
 # the booleans a primitive's instruction takes as a flag
 FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
@@ -243,8 +243,9 @@ class Tape:
         for i, s in self.syms:
             out[i] = float(eval_sym(s, params, memo))
         out = out.astype(np.float32)
-        words = self.template[self.starts].astype(np.int32) | (self.lengths << LEN_SHIFT)
-        out.view(np.int32)[self.starts] = words
+        words = (self.template[self.starts].astype(np.uint32)
+                 | (self.lengths.astype(np.uint32) << np.uint32(LEN_SHIFT)))
+        out.view(np.uint32)[self.starts] = words
         out.view(np.int32)[self.jumps] = self.template[self.jumps].astype(np.int32)
         return out
 
