@@ -93,10 +93,11 @@ FN float vsum(VT v) {
 #endif
 }
 
-// floor as the compiler's own (one rounding instruction on x86; PoCL's library floor is a
-// truncation and a fix-up, seven): the same values
+// floor as the compiler's own (one rounding instruction on x86; PoCL's library floor, a macro
+// of its own, is a truncation and a fix-up, seven): the same values
 #if defined(__has_builtin)
 #if __has_builtin(__builtin_elementwise_floor)
+#undef floor
 #define floor(x) __builtin_elementwise_floor(x)
 #endif
 #endif

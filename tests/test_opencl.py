@@ -244,9 +244,13 @@ def test_a_program_is_built_from_its_source_once_then_loaded_as_a_binary(device,
 def test_standalone_compile_output_runs_on_a_plain_host(device, tmp_path):
     import pyopencl as cl
 
+    import warnings
+
     scene = sdflang.load(ROOT / "examples" / "primitives.sdf")
     src = scene.opencl_source()
-    prg = cl.Program(device.ctx, src).build()
+    with warnings.catch_warnings():  # the file a user compiles builds without a warning
+        warnings.simplefilter("error", cl.CompilerWarning)
+        prg = cl.Program(device.ctx, src).build()
     from sdflang.opencl.program import uniforms
 
     u = uniforms(scene, scene.param_values(), scene.settings.render)
