@@ -10,8 +10,8 @@ operands; in the buffer the kernel reads, its first word is an int's bits, with 
 its length (LEN_SHIFT), and so are the jump targets. The interpreter is a stack machine over
 16-lane values: a point stack (a point operation pushes the point its child sees, POP
 restores it), a distance stack (a primitive pushes, an operator pops two and pushes one;
-its top entry is kept in a register), in the material tape a stack of inherited materials and the colour
-stack of the textures, and the best distance so far for skipping groups:
+its top entry is kept in a register), in the material tape a stack of inherited materials
+and the colour stack of the textures, and the best distance so far for skipping groups:
 
     RING ri ro y0 y1 flat skip loose, RING_END ri ro y0 y1 flat loose: the same for a
                                    ring_bound (flat: a 2D one, about the origin of xy)
