@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -124,14 +125,15 @@ assert len(OP) == len(OPCODES), sorted({c for c in OPCODES if OPCODES.count(c) >
 FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT": 16384,
          "F_SUB": 32768, "F_ONION": 65536, "F_POP": 131072}
 # F_POP, on any instruction: a POP before it (the interpreter pops the point first)
-# In the buffer the kernel reads, an instruction's first word is an int's bits (the float32 of
-# the same bits): the opcode and flags, and the instruction's length in words from LEN_SHIFT
-# up, which the interpreter adds to find the next one (kernels/tape.cl); the template keeps the
-# opcode and flags as a float (`Tape.values` writes the words); so are the jump targets
-# (GROUP's skip, ORDER's two)
+FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
+# In the buffer the kernel reads, an instruction's first word is an int's bits (stored as the
+# float32 of the same bits): its opcode and flags, and from LEN_SHIFT up its length in words,
+# which the interpreter adds to find the next instruction (kernels/tape.cl). The jump targets
+# (GROUP's skip, ORDER's two) are ints' bits too. The template keeps both as floats;
+# `Tape.values` writes the bits.
 LEN_SHIFT = 18
 MAX_LEN = (1 << (32 - LEN_SHIFT)) - 1  # the longest instruction (the bits above the flags)
-FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
+assert max(FLAGS.values()) < 1 << LEN_SHIFT
 # the booleans a primitive's instruction takes as a flag
 FOLDED = {"UNION": "F_UNION", "SMOOTH_UNION": "F_SMOOTH", "DIFFERENCE": "F_DIFF"}
 # the operations on its distance it takes as a flag (one of them), before the boolean
@@ -237,18 +239,25 @@ class Tape:
     lengths: np.ndarray  # and its length in words
     jumps: np.ndarray  # where the jump targets are (GROUP's skip, ORDER's two), ints' bits too
 
+    @cached_property
+    def _bits(self) -> tuple:
+        """The instructions' first words (opcode + flags + length << LEN_SHIFT) and the jump
+        targets, as the uint32 bits the kernel reads (the same for every frame)."""
+        words = (self.template[self.starts].astype(np.uint32)
+                 | (self.lengths.astype(np.uint32) << np.uint32(LEN_SHIFT)))
+        return words, self.template[self.jumps].astype(np.uint32)
+
     def values(self, params: dict) -> np.ndarray:
-        """The buffer for the kernel: float32 operands, and each instruction's first word as
-        the bits of opcode + flags + length << LEN_SHIFT."""
+        """The buffer for the kernel: float32 operands, and the instructions' first words and
+        the jump targets as ints' bits (_bits)."""
         out = self.template.copy()
         memo: dict = {}
         for i, s in self.syms:
             out[i] = float(eval_sym(s, params, memo))
         out = out.astype(np.float32)
-        words = (self.template[self.starts].astype(np.uint32)
-                 | (self.lengths.astype(np.uint32) << np.uint32(LEN_SHIFT)))
+        words, jumps = self._bits
         out.view(np.uint32)[self.starts] = words
-        out.view(np.int32)[self.jumps] = self.template[self.jumps].astype(np.int32)
+        out.view(np.uint32)[self.jumps] = jumps
         return out
 
     def __len__(self) -> int:
