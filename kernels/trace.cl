@@ -205,13 +205,30 @@ FN VT scene_dist_live(VT x, VT y, VT z, SCENE_PARAMS, VI live) {
 }
 #endif
 
+// the distances d[i] at the n points (x[i], y[i], z[i]), every lane: with the tape's wide
+// interpreter (U_WIDE) PACKETS of them at a time in one run, the rest one by one
+FN void scene_dists(const VT *x, const VT *y, const VT *z, SCENE_PARAMS, int n, VT *d) {
+    int i = 0;
+#ifdef SCENE_WIDE
+    if (U[U_WIDE] != 0.0f) {
+        VI all[PACKETS];
+        for (int k = 0; k < PACKETS; k++) all[k] = (VI)(-1);
+        for (; i + PACKETS <= n; i += PACKETS)
+            scene_dist_wide(x + i, y + i, z + i, SCENE_ARGS, all, d + i);
+    }
+#endif
+    for (; i < n; i++) d[i] = scene_dist(x[i], y[i], z[i], SCENE_ARGS);
+}
+
 // unit normal by the tetrahedral stencil; (0, 1, 0) where the gradient vanishes
 FN void normal_at(VT x, VT y, VT z, SCENE_PARAMS, VT *nx, VT *ny, VT *nz) {
     VT h = normal_step(x, y, z);
-    VT a = scene_dist(x + h, y - h, z - h, SCENE_ARGS);
-    VT b = scene_dist(x - h, y - h, z + h, SCENE_ARGS);
-    VT c = scene_dist(x - h, y + h, z - h, SCENE_ARGS);
-    VT d = scene_dist(x + h, y + h, z + h, SCENE_ARGS);
+    // the stencil's four points, (+ - -) (- - +) (- + -) (+ + +)
+    const VT ox[4] = {x + h, x - h, x - h, x + h}, oy[4] = {y - h, y - h, y + h, y + h};
+    const VT oz[4] = {z - h, z + h, z - h, z + h};
+    VT e[4];
+    scene_dists(ox, oy, oz, SCENE_ARGS, 4, e);
+    VT a = e[0], b = e[1], c = e[2], d = e[3];
     VT gx = a - b - c + d, gy = c + d - a - b, gz = b + d - a - c;
     VT len = vlen3(gx, gy, gz);
     VI zero = VM(len == 0.0f);
@@ -237,10 +254,15 @@ void surface(SCENE_PARAMS, VT dx, VT dy, VT dz, VT t, VI hit, VT *px, VT *py, VT
         // Quilez's multi-tap occlusion: how far the field falls short of h along the normal
         VT occ = (VT)(0.0f);
         float w = 1.0f;
+        VT ax[AO_TAPS], ay[AO_TAPS], az[AO_TAPS], ad[AO_TAPS];
         for (int i = 0; i < AO_TAPS; i++) {
             float h = 0.01f + 0.12f * (float)i / 4.0f;
-            VT d = scene_dist(*px + *nx * h, *py + *ny * h, *pz + *nz * h, SCENE_ARGS);
-            occ += (h - d) * w;
+            ax[i] = *px + *nx * h; ay[i] = *py + *ny * h; az[i] = *pz + *nz * h;
+        }
+        scene_dists(ax, ay, az, SCENE_ARGS, AO_TAPS, ad);
+        for (int i = 0; i < AO_TAPS; i++) {
+            float h = 0.01f + 0.12f * (float)i / 4.0f;
+            occ += (h - ad[i]) * w;
             w *= 0.95f;
         }
         *ao = vclamp(1.0f - 3.0f * occ, 0.0f, 1.0f);
@@ -408,6 +430,8 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     VT w[PACKETS], prev[PACKETS], stp[PACKETS];  // over-relaxation: factor, |d| before, step
     VT tl[PACKETS], land[PACKETS];  // the end of each ray's march, its plane beyond (ray_span)
     const int limited = U[U_ESC] != 0.0f && U[U_SPANS] != 0.0f;
+    const int wide = U[U_WIDE] != 0.0f;
+    (void)wide;
     VI act[PACKETS], hit[PACKETS], steps[PACKETS];
     const VI lx = IOTA % TX + (ox + gx * TX);
 #define SETUP(k)                                                                           \
@@ -429,8 +453,13 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // the unbounding spheres of consecutive points overlap, else undo to a safe point, w = 1
 #define PRIMARY_STEP(k)                                                                    \
     if (VANY(act[k])) {                                                                    \
-        VT d = scene_dist_live(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k],    \
-                               SCENE_ARGS, act[k]);                                        \
+        VT dk = scene_dist_live(ex + dx[k] * t[k], ey + dy[k] * t[k], ez + dz[k] * t[k],   \
+                                SCENE_ARGS, act[k]);                                       \
+        PRIMARY_AFTER(k, dk)                                                               \
+    }
+#define PRIMARY_AFTER(k, D)                                                                \
+    {                                                                                      \
+        VT d = (D);                                                                        \
         steps[k] -= act[k];                                                                \
         VT r = fabs(d);                                                                    \
         VI fail = VM(w[k] > 1.0f) & VM(r + prev[k] < stp[k]);                              \
@@ -446,6 +475,28 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         act[k] &= (t[k] < tmax);                                                           \
         any_active |= act[k];                                                              \
     }
+#ifdef SCENE_WIDE
+// with the tape's wide interpreter (U_WIDE) the packets' steps are one run of it, when more
+// than one packet is still marching (the same distances as one run a packet: tape_run.cl)
+#define WIDE_POINT(k)                                                                      \
+    qx[k] = ex + dx[k] * t[k]; qy[k] = ey + dy[k] * t[k]; qz[k] = ez + dz[k] * t[k];       \
+    marching += VANY(act[k]);
+#define PRIMARY_WIDE(k) if (VANY(act[k])) PRIMARY_AFTER(k, dw[k])
+#define PRIMARY_ROUND                                                                      \
+    {                                                                                      \
+        VT qx[PACKETS], qy[PACKETS], qz[PACKETS], dw[PACKETS];                             \
+        int marching = 0;                                                                  \
+        FOR_PACKETS(WIDE_POINT)                                                            \
+        if (wide && marching > 1) {                                                        \
+            scene_dist_wide(qx, qy, qz, SCENE_ARGS, act, dw);                              \
+            FOR_PACKETS(PRIMARY_WIDE)                                                      \
+        } else {                                                                           \
+            FOR_PACKETS(PRIMARY_STEP)                                                      \
+        }                                                                                  \
+    }
+#else
+#define PRIMARY_ROUND FOR_PACKETS(PRIMARY_STEP)
+#endif
 #define FIXED_MARCH(k)                                                                     \
     {                                                                                      \
         VI hk = hit[k], sk = steps[k];                                                     \
@@ -460,7 +511,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     } else {
         for (int i = 0; i < max_steps; i++) {
             VI any_active = (VI)(0);
-            FOR_PACKETS(PRIMARY_STEP)
+            PRIMARY_ROUND
             if (!VANY(any_active)) break;
         }
     }
@@ -516,8 +567,13 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // costs about a fifth of a step in open space
 #define SHADOW_BODY(k, LX, LY, LZ, LD)                                                     \
         if (VANY(sact[k])) {                                                               \
-            VT d = scene_dist_live(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], \
-                                   SCENE_ARGS, sact[k]);                                   \
+            VT dk = scene_dist_live(sx[k] + LX * st[k], sy[k] + LY * st[k], sz[k] + LZ * st[k], \
+                                    SCENE_ARGS, sact[k]);                                  \
+            SHADOW_AFTER(k, dk, LX, LY, LZ, LD)                                            \
+        }
+#define SHADOW_AFTER(k, D, LX, LY, LZ, LD)                                                 \
+        {                                                                                  \
+            VT d = (D);                                                                    \
             VI blocked = VM(d < eps * vmax(st[k], (VT)(1.0f))) & sact[k];                  \
             vis[k] = VSEL(vis[k], (VT)(0.0f), blocked);                                    \
             sact[k] &= ~blocked;                                                           \
@@ -566,10 +622,36 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 // a directional light's direction is uniform: scalars keep the loop's registers for the rays
 #define SHADOW_STEP_DIR(k) SHADOW_BODY(k, L[1], L[2], L[3], tmax)
 #define SHADOW_STEP_POINT(k) SHADOW_BODY(k, Lx[k], Ly[k], Lz[k], ldist[k])
-#define SHADOW_MARCH(STEP)                                                                 \
+#ifdef SCENE_WIDE
+// as the primary rays' (PRIMARY_ROUND): the packets' steps in one run of the wide interpreter
+#define SHADOW_POINT_DIR(k) SHADOW_POINT(k, L[1], L[2], L[3])
+#define SHADOW_POINT_LIGHT(k) SHADOW_POINT(k, Lx[k], Ly[k], Lz[k])
+#define SHADOW_POINT(k, LX, LY, LZ)                                                        \
+            qx[k] = sx[k] + LX * st[k]; qy[k] = sy[k] + LY * st[k];                        \
+            qz[k] = sz[k] + LZ * st[k];                                                    \
+            marching += VANY(sact[k]);
+#define SHADOW_WIDE_DIR(k) if (VANY(sact[k])) SHADOW_AFTER(k, dw[k], L[1], L[2], L[3], tmax)
+#define SHADOW_WIDE_POINT(k)                                                               \
+            if (VANY(sact[k])) SHADOW_AFTER(k, dw[k], Lx[k], Ly[k], Lz[k], ldist[k])
+#define SHADOW_ROUND(STEP, POINT, WIDE)                                                    \
+            {                                                                              \
+                VT qx[PACKETS], qy[PACKETS], qz[PACKETS], dw[PACKETS];                     \
+                int marching = 0;                                                          \
+                FOR_PACKETS(POINT)                                                         \
+                if (wide && marching > 1) {                                                \
+                    scene_dist_wide(qx, qy, qz, SCENE_ARGS, sact, dw);                     \
+                    FOR_PACKETS(WIDE)                                                      \
+                } else {                                                                   \
+                    FOR_PACKETS(STEP)                                                      \
+                }                                                                          \
+            }
+#else
+#define SHADOW_ROUND(STEP, POINT, WIDE) FOR_PACKETS(STEP)
+#endif
+#define SHADOW_MARCH(STEP, POINT, WIDE)                                                    \
         for (int j = 0; j < SHADOW_STEPS; j++) {                                           \
             VI any_active = (VI)(0);                                                       \
-            FOR_PACKETS(STEP)                                                              \
+            SHADOW_ROUND(STEP, POINT, WIDE)                                                \
             if (!VANY(any_active)) break;                                                  \
         }
 // shadow rays with march = fixed: the same walk from the same start without bisection,
@@ -585,12 +667,12 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
         if (fixed) {
             FOR_PACKETS(SHADOW_FIXED)
         } else if (point) {
-            SHADOW_MARCH(SHADOW_STEP_POINT)
+            SHADOW_MARCH(SHADOW_STEP_POINT, SHADOW_POINT_LIGHT, SHADOW_WIDE_POINT)
             if (shadows == 2) {
                 FOR_PACKETS(LIGHT_END)
             }
         } else {
-            SHADOW_MARCH(SHADOW_STEP_DIR)
+            SHADOW_MARCH(SHADOW_STEP_DIR, SHADOW_POINT_DIR, SHADOW_WIDE_DIR)
         }
 #define ACCUMULATE(k)                                                                      \
         {                                                                                  \

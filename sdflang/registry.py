@@ -21,7 +21,7 @@ An IR node (`ir.Node`) names its op; `OPS[name]` says, for that op:
              (or after a, b): what both engines pass, literals or U slots in the compiled
              engine, the tape's operands; derived constants (a sine, 1/h) are computed here
              once on the host (with `values.sop`, so that they stay symbolic for params)
-  arity      len(operands(...)): the tape's operand count (tape.cl's dispatch is generated)
+  arity      len(operands(...)): the tape's operand count (tape_run.cl's dispatch is generated)
   box        the bounding-box rule, on compile-time args only (bounds.py calls it when no arg
              is a Sym):
                PRIMITIVE   box(*args) -> (lo, hi) or None (unbounded)

@@ -342,3 +342,37 @@ def test_each_frame_is_written_into_arrays_of_its_own(engine, device):
     assert bare.aov is None
     np.testing.assert_array_equal(bare.rgba, kept[0])
     assert first.rgba[..., 3].max() == 1.0 and np.isfinite(first.aov[..., 1:]).all()
+
+
+@pytest.mark.parametrize("text", [None, big_scene(300, "soft")], ids=["examples", "big-soft"])
+def test_the_wide_interpreter_gives_the_packets_own_pictures(text, device, monkeypatch):
+    # the tracer's steps of a work-item's packets in one run of the wide interpreter
+    # (kernels/tape_run.cl, U_WIDE) give each packet the distances of a run of its own: its
+    # groups run if any packet's do and ORDER orders by all the packets, but a skip never
+    # changes a union's value. So the pictures are the same (the examples and the benchmark's
+    # scenes: groups, ORDER pairs, smooth booleans, textures, soft and hard shadows, point
+    # lights, occlusion): the same bits but where the two copies of the interpreter, compiled
+    # with fast math, round an operation differently (a few pixels of a few scenes, by a
+    # float32 ulp or two)
+    from sdflang.opencl import layout, tape
+
+    source = program.tape_source(3)
+    assert "tape_run_wide" in source and "#define SCENE_WIDE 1" in source
+    lanes = device.lanes
+    assert lanes > 1 and program.PACKET_SHAPES[lanes][2] > 1  # (so the wide one is built)
+    scenes = ([sdflang.load(p) for p in SCENES] if text is None
+              else [sdflang.load(text, "big.sdf")])
+    for scene in scenes:
+        frames = {}
+        for wide in (True, False):
+            monkeypatch.setattr(tape, "WIDE", wide)
+            u = program.uniforms(scene, scene.param_values(),
+                                 scene.settings.render.resolved(scene.param_values()), "tape")
+            assert u[layout.FIELDS["WIDE"].at] == float(wide)
+            frames[wide] = render(scene, width=96, height=54, aa=1, aov=True, engine="tape")
+        a, b, name = frames[True], frames[False], scene.source.name
+        same = np.all(a.rgba == b.rgba, axis=-1) & np.all(a.aov == b.aov, axis=-1)
+        assert same.mean() >= 0.98, (name, same.mean())
+        assert np.mean(np.abs(a.rgba - b.rgba).max(axis=-1) <= 1e-5) >= 0.999, name
+        assert np.mean(a.aov[..., 4] == b.aov[..., 4]) >= 0.999, name  # the steps
+        np.testing.assert_array_equal(a.rgba[..., 3], b.rgba[..., 3], err_msg=name)

@@ -86,6 +86,8 @@ FRAME_PART = (
     ("STEP", 1, "the fixed march's step"),
     ("ROW0", 1, "the image row the pixel buffers start at (0; a band of a frame rendered "
                 "alone, as a cluster's tile: its first row)"),
+    ("WIDE", 1, "1: the tape engine runs the steps of a work-item's packets in one "
+                "interpreter run (kernels/tape_run.cl's wide copy; 0 one by one, for tests)"),
 )
 FIELDS: dict[str, Field] = _fields((("field", FIELD_PART), ("frame", FRAME_PART)))
 HEADER_SIZE = max(f.at + f.size for f in FIELDS.values())

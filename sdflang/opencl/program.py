@@ -22,12 +22,14 @@ from .codegen import SCENE_BASE, Emitted, emit_scene
 from .hostfill import fill_source
 from .layout import LIGHT_STRIDE, describe, defines as layout_defines, pack
 from ..library import family_ops, kernel_files
+from . import tape
 from .tape import DEPTH, Tape, TooDeep, TooLong, cases, defines, encode, library_ops
 
 LIBRARY = ("prelude.cl", "sdf.cl", "ops.cl")
 FIELD = "field.cl"  # the kernels at points and on lattices
 TRACER = "trace.cl"  # camera, tracer, shading
-INTERPRETER = "tape.cl"
+INTERPRETER = "tape.cl"  # the tape engine's scene functions, around ...
+INTERPRETER_RUN = "tape_run.cl"  # ... the interpreter, written out once per width (tape.cl)
 # lanes -> (TX, TY, PACKETS): a work-item traces PACKETS packets of TX x TY pixels, one pixel a
 # lane: 8 x 2 with 16 lanes (AVX-512), 8 x 1 with 8 (AVX2); three packets interleaved step by step
 # keep the core busy (docs/rendering.md, "Packets")
@@ -273,8 +275,9 @@ def tape_source(dim: int, extra: frozenset = frozenset()) -> str:
     parts = _library("", extra)
     parts.append(f"// ---- the tape interpreter's opcodes (sdflang/opencl/tape.py)\n"
                  f"#define SCENE_{dim}D 1\n#define TAPE_DEPTH {DEPTH}\n{defines()}")
-    interpreter = read_text("kernels", INTERPRETER).replace("// @GENERATED_CASES@",
-                                                            cases(extra))
+    run = read_text("kernels", INTERPRETER_RUN).replace("// @GENERATED_CASES@", cases(extra))
+    interpreter = read_text("kernels", INTERPRETER).replace(
+        "// @TAPE_RUN@", f"// ---- kernels/{INTERPRETER_RUN}\n" + run)
     parts.append(f"// ---- kernels/{INTERPRETER}\n" + interpreter)
     return "\n".join(parts + _kernels())
 
@@ -329,8 +332,9 @@ def uniforms(scene, params: dict, render, engine: str = "compiled", row0: int = 
     (the tracer's tighter bounds outside groups' boxes). `render`: the scene's RenderSettings,
     resolved for `params`; `row0`: the image row the pixel buffers start at (a band)."""
     values, slots = field_values(scene, params, engine)
+    wide = {"WIDE": (float(tape.WIDE),)} if engine == "tape" else {}  # (the tape's alone)
     return pack({**values, "CONTRACT": (0.0,), **frame_values(scene, params, render),
-                 "ROW0": (float(row0),)}, slots)
+                 "ROW0": (float(row0),), **wide}, slots)
 
 
 def escape_values(scene) -> dict[str, tuple]:

@@ -1,4 +1,6 @@
-"""IR -> tape: the scene as instructions for the fixed interpreter kernel (kernels/tape.cl).
+"""IR -> tape: the scene as instructions for the fixed interpreter kernel (kernels/tape_run.cl,
+held by kernels/tape.cl twice: for one packet, and for all of a work-item's packets at once,
+each instruction run on every packet before the next, with shared decisions: WIDE).
 
 The tape engine's program text is the same for every scene, so PoCL builds it once per
 machine (its disk cache keeps it); a scene is only data, a float buffer T:
@@ -36,7 +38,7 @@ and the colour stack of the textures, and the best distance so far for skipping 
 
 A generic registry op (sdflang/registry.py) is one instruction, its name in capitals followed
 by its operands (a point op with a post function also NAME_POST and the same operands, after
-its child); their cases in tape.cl are generated (`cases`).
+its child); their cases in tape_run.cl are generated (`cases`).
 
 The thresholds are codegen.py's, so both engines compute the same distances; the tape also
 runs the nearer of a pair of groups first (ORDER), and so skips more:
@@ -74,13 +76,17 @@ from ..registry import COMBINATOR, POINT, PRIMITIVE
 from ..values import sop
 
 DEPTH = 32  # the interpreter's stack depth (kernels/tape.cl, TAPE_DEPTH)
+# the tracer's steps of all a work-item's packets in one run of the interpreter (the wide one,
+# kernels/tape_run.cl: the same distances, U_WIDE); False: a run per packet, as the tests
+# compare
+WIDE = True
 # groups below a pair of bvh's tree for ORDER to run the nearer one first: the pairs of the
 # lowest levels, whose groups lie close together, keep the tree's order (on the benchmark's
 # dense scene of 100 spheres, ordering every pair renders 16 % slower than ordering none, this
 # 6 %; from 1,000 spheres on it is the fastest of the three: bench/README.md, "Dense scenes")
 ORDER_MIN = 8
 
-# the instructions written by hand in kernels/tape.cl
+# the instructions written by hand in kernels/tape_run.cl
 HAND = (
     "END",
     # primitives with operand lists of any length (or by hand)
@@ -102,7 +108,7 @@ HAND = (
     "TDIV",
 )
 # the registry's generic ops (registry.py), in its order: one instruction each (a point op
-# with a post function two: NAME and NAME_POST); their cases in tape.cl are generated
+# with a post function two: NAME and NAME_POST); their cases in tape_run.cl are generated
 GENERIC = tuple(op for op in OPS.values() if op.generic)
 
 
@@ -128,7 +134,7 @@ FLAGS = {"F_AT": 1024, "F_UNION": 2048, "F_SMOOTH": 4096, "F_DIFF": 8192, "F_ROT
 FOLDS = True  # whether the encoder folds (False: one instruction per operation, for tests)
 # In the buffer the kernel reads, an instruction's first word is an int's bits (stored as the
 # float32 of the same bits): its opcode and flags, and from LEN_SHIFT up its length in words,
-# which the interpreter adds to find the next instruction (kernels/tape.cl). The jump targets
+# which the interpreter adds to find the next instruction (kernels/tape_run.cl). The jump targets
 # (GROUP's skip, ORDER's two) are ints' bits too. The template keeps both as floats;
 # `Tape.values` writes the bits.
 LEN_SHIFT = 18
@@ -158,29 +164,33 @@ def _args(n: int) -> str:
 
 
 def case(op) -> str:
-    """The interpreter's case(s) of a generic op (registry.py's ABI)."""
+    """The interpreter's case(s) of a generic op (registry.py's ABI), on each packet k of the
+    run (kernels/tape_run.cl: EACH, top[k], D[sd - 1][k], PX[pp][k])."""
     name, n = op.name.upper(), op.arity
     if op.kind == PRIMITIVE:
         pt = "qx, qy, qz" if op.dims == (3,) else "qx, qy"
-        return (f"        case OP_{name}: {{ PRIM_POINT PRIM_DONE({op.kernel}({pt}{_args(n)}), "
-                f"{n}) break; }}")
+        return f"        case OP_{name}: {{ PRIM({op.kernel}({pt}{_args(n)}), {n}) break; }}"
     if op.kind == COMBINATOR:
-        pick = {"nearer": "PICK(VM(D[sd - 1] <= top)); ",
-                "farther": "PICK(VM(D[sd - 1] >= top)); "}.get(op.material, "")
+        pick = {"nearer": "PICK(VM(D[sd - 1][k] <= top[k])); ",
+                "farther": "PICK(VM(D[sd - 1][k] >= top[k])); "}.get(op.material, "")
         if op.material == "blend":
-            return (f"        case OP_{name}: {{\n            VT h;\n            top = "
-                    f"{op.kernel}(D[sd - 1], top{_args(n)}, &h);\n"
-                    f"            BLEND(h);\n            sd--; pc = next;\n"
-                    "            break;\n        }")
-        return (f"        case OP_{name}: {pick}top = {op.kernel}(D[sd - 1], top"
-                f"{_args(n)}); sd--; pc = next; break;")
-    text = (f"        case OP_{name}: {{\n"
-            "            VT nx_ = PX[pp], ny_ = PY[pp], nz_ = PZ[pp], w_ = (VT)(0.0f);\n"
-            f"            {op.kernel}(&nx_, &ny_, &nz_, &w_{_args(n)});\n"
-            "            pp++; PX[pp] = nx_; PY[pp] = ny_; PZ[pp] = nz_; PW[pp] = w_;\n"
-            f"            pc = next;\n            break;\n        }}")
+            return (f"        case OP_{name}:\n            EACH {{\n                VT h;\n"
+                    f"                top[k] = {op.kernel}(D[sd - 1][k], top[k]{_args(n)}, &h);\n"
+                    "                BLEND(h);\n            }\n"
+                    "            sd--; pc = next;\n            break;")
+        return (f"        case OP_{name}:\n            EACH {{ {pick}top[k] = {op.kernel}("
+                f"D[sd - 1][k], top[k]{_args(n)}); }}\n            sd--; pc = next; break;")
+    text = (f"        case OP_{name}:\n"
+            "            EACH {\n"
+            "                VT nx_ = PX[pp][k], ny_ = PY[pp][k], nz_ = PZ[pp][k], "
+            "w_ = (VT)(0.0f);\n"
+            f"                {op.kernel}(&nx_, &ny_, &nz_, &w_{_args(n)});\n"
+            "                PX[pp + 1][k] = nx_; PY[pp + 1][k] = ny_; PZ[pp + 1][k] = nz_;\n"
+            "                PW[pp + 1][k] = w_;\n"
+            "            }\n"
+            "            pp++; pc = next;\n            break;")
     if op.post:
-        text += (f"\n        case OP_{name}_POST: top = {op.post}(top, PW[pp]"
+        text += (f"\n        case OP_{name}_POST: EACH top[k] = {op.post}(top[k], PW[pp][k]"
                  f"{_args(n)}); pc = next; break;")
     return text
 
