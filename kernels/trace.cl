@@ -146,7 +146,8 @@ FN VI floor_steps(constant float *U, VT x, VT y, VT z, VT lx, VT ly, VT lz, VT s
 }
 
 // where primary rays march (sdflang/shading.py, ray_spans): only inside the top-level shapes'
-// box grown by m = eps*max(tmax, 1), from *start to the returned limit; outside it only a
+// box grown by m = eps*max(tmax, 1), from *start to the returned limit (a ray that enters the
+// box itself from where it enters the box grown by its own smaller margin); outside it only a
 // top-level plane can be hit, first where the height of a plane it moves towards falls below
 // the hit threshold eps*max(1, t) (*land, INFINITY for none before tmax). With the eye within
 // m of a plane: everywhere.
@@ -174,22 +175,39 @@ FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT
     *start = (VT)(tmax);
     if (E[1] == 0.0f)
         return (VT)(tmax);
-    VT t0 = (VT)(0.0f), t1 = (VT)(tmax);
-#define SLAB(e, d, LO, HI)                                                                     \
-    {                                                                                          \
-        const float lo = (LO) - m, hi = (HI) + m;                                              \
-        const int inside = e >= lo && e <= hi;                                                 \
-        VI z = VM(d == 0.0f);                                                                  \
-        VT dd = VSEL(d, (VT)(1.0f), z);                                                        \
-        VT ta = (lo - e) / dd, tb = (hi - e) / dd;                                             \
-        t0 = vmax(t0, VSEL(vmin(ta, tb), (VT)(inside ? -INFINITY : INFINITY), z));              \
-        t1 = vmin(t1, VSEL(vmax(ta, tb), (VT)(inside ? INFINITY : -INFINITY), z));              \
+    VT t0 = (VT)(0.0f), t1 = (VT)(tmax);  // the box grown by m
+    VT u0 = (VT)(0.0f), u1 = (VT)(tmax);  // the box itself
+    VT ta[3], tb[3];                      // each axis's crossings of the box itself
+    const float e3[3] = {ex, ey, ez};
+    const VT d3[3] = {dx, dy, dz};
+    for (int a = 0; a < 3; a++) {
+        const float e = e3[a], lo = E[2 + a], hi = E[5 + a];
+        const VT d = d3[a];
+        VI z = VM(d == 0.0f);
+        VT inv = 1.0f / VSEL(d, (VT)(1.0f), z);
+        VT p = (lo - e) * inv, q = (hi - e) * inv;
+        VT mg = m * fabs(inv);  // how much earlier and later the grown box is crossed
+        ta[a] = vmin(p, q); tb[a] = vmax(p, q);
+        const int in = e >= lo && e <= hi, in_m = e >= lo - m && e <= hi + m;
+        u0 = vmax(u0, VSEL(ta[a], (VT)(in ? -INFINITY : INFINITY), z));
+        u1 = vmin(u1, VSEL(tb[a], (VT)(in ? INFINITY : -INFINITY), z));
+        t0 = vmax(t0, VSEL(ta[a] - mg, (VT)(in_m ? -INFINITY : INFINITY), z));
+        t1 = vmin(t1, VSEL(tb[a] + mg, (VT)(in_m ? INFINITY : -INFINITY), z));
     }
-    SLAB(ex, dx, E[2], E[5])
-    SLAB(ey, dy, E[3], E[6])
-    SLAB(ez, dz, E[4], E[7])
-#undef SLAB
     VI crossed = VM(t0 <= t1);
+    // a ray that enters the box itself at u0 starts where it enters the box grown by
+    // g = 2*eps*max(u0, 1) (at most m): before that it is at least g from the box, with a
+    // threshold of at most g/2
+    VT g = vmin(2.0f * eps * vmax(u0, (VT)(1.0f)), (VT)(m));
+    VT g0 = (VT)(0.0f);
+    for (int a = 0; a < 3; a++) {
+        const float e = e3[a], lo = E[2 + a], hi = E[5 + a];
+        VI z = VM(d3[a] == 0.0f);
+        VT gg = g / vmax(fabs(d3[a]), (VT)(1e-30f));
+        VI in_g = VM(e >= lo - g) & VM(e <= hi + g);
+        g0 = vmax(g0, VSEL(ta[a] - gg, VSEL((VT)(INFINITY), (VT)(-INFINITY), in_g), z));
+    }
+    t0 = VSEL(t0, vmax(t0, g0), VM(u0 <= u1));
     *start = VSEL((VT)(tmax), t0, crossed);
     return VSEL((VT)(tmax), t1, crossed);
 }

@@ -339,7 +339,12 @@ def ray_spans(eye, dirs, escape, eps: float, tmax: float) -> Spans:
     height of a plane the ray moves towards falls below the hit threshold eps*max(1, t) (one it
     moves away from or along keeps its height above m).
     So a ray marches only inside the grown box — from where it enters it to where it leaves it —
-    and lands on a plane analytically before or after that, or misses. With the eye within m
+    and lands on a plane analytically before or after that, or misses. A ray that enters the
+    box itself, at u, starts later, where it enters the box grown by only
+    g = min(2*eps*max(u, 1), m): every point before that is at least g from the box, and its
+    threshold eps*max(t, 1) is at most g/2 (t <= u), so none of them can hit either; a ray
+    meeting a face of the box there (the top of a row of boxes) starts a hair above it instead
+    of m above it, and hits within a step or two rather than crawling down the last m. With the eye within m
     of a plane, every ray marches all the way (start 0, limit tmax, no landing).
     Only with `escape.above`."""
     n = len(dirs)
@@ -362,16 +367,31 @@ def ray_spans(eye, dirs, escape, eps: float, tmax: float) -> Spans:
     land = np.where(land < tmax, land, np.inf)
     start, limit = np.full(n, float(tmax)), np.full(n, float(tmax))
     if lo is not None:
-        t0, t1 = np.zeros(n), np.full(n, float(tmax))
-        for a in range(3):
-            l, h, e, d = lo[a] - m, hi[a] + m, eye[a], dirs[:, a]
-            zero = d == 0
-            dd = np.where(zero, 1.0, d)
-            ta, tb = (l - e) / dd, (h - e) / dd
-            inside = l <= e <= h
-            t0 = np.maximum(t0, np.where(zero, -np.inf if inside else np.inf, np.minimum(ta, tb)))
-            t1 = np.minimum(t1, np.where(zero, np.inf if inside else -np.inf, np.maximum(ta, tb)))
+        t0, t1 = _slabs(eye, dirs, lo, hi, m, tmax)
         crossed = t0 <= t1
+        # a ray that enters the box itself at u is at least g = 2*eps*max(u, 1) from it until
+        # it enters the box grown by g, and the threshold there is at most half that: it
+        # starts there (nearer the box than at m, where the limit needs m)
+        u0, u1 = _slabs(eye, dirs, lo, hi, 0.0, tmax)
+        g = np.minimum(2.0 * eps * np.maximum(u0, 1.0), m)
+        g0, _ = _slabs(eye, dirs, lo, hi, g, tmax)
+        t0 = np.where(u0 <= u1, np.maximum(t0, g0), t0)
         start = np.where(crossed, t0, tmax)
         limit = np.where(crossed, t1, tmax)
     return Spans(start, limit, land)
+
+
+def _slabs(eye, dirs, lo, hi, grow, tmax):
+    """Where each ray from `eye` along `dirs` enters and leaves the box lo..hi grown by `grow`
+    (a number, or one per ray), clipped to [0, tmax]: (t0, t1), t0 > t1 where it misses."""
+    n = len(dirs)
+    t0, t1 = np.zeros(n), np.full(n, float(tmax))
+    for a in range(3):
+        l, h, e, d = lo[a] - grow, hi[a] + grow, eye[a], dirs[:, a]
+        zero = d == 0
+        dd = np.where(zero, 1.0, d)
+        ta, tb = (l - e) / dd, (h - e) / dd
+        inside = (l <= e) & (e <= h)
+        t0 = np.maximum(t0, np.where(zero, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb)))
+        t1 = np.minimum(t1, np.where(zero, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb)))
+    return t0, t1

@@ -615,6 +615,8 @@ def test_the_first_launch_is_a_thin_band_and_the_tiles_make_the_frame(device, mo
     np.testing.assert_array_equal(banded, whole)
 
 
+ROW_OF_BOXES = ("camera(eye = (0, 3, -6), target = (0, 0, 0)); plane((0, 1, 0), -1);"
+                " for i in range(3) translate((i * 2.5 - 2.5, -0.5, 0)) box(1);")
 RAY_LIMIT_SCENES = [
     "showcase", "blend", "primitives",
     # the eye a hair above the floor, rays grazing it: the plane's own reach decides
@@ -625,6 +627,8 @@ RAY_LIMIT_SCENES = [
     " box((2, 0.01, 2));",
     # no floor: a thin far wall is the box's far face, hit just before the rays leave the box
     "camera(eye = (0, 0, -6), target = (0, 0, 0)); sphere(1); translate(0, 0, 6) box((8, 8, 0.1));",
+    # a row of boxes whose tops are the top face of the box of them all (rays start just above)
+    ROW_OF_BOXES,
 ]
 
 
@@ -680,6 +684,15 @@ def test_primary_rays_march_only_their_spans(src):
         for nrm, o in esc.planes:
             h = (pts @ np.asarray(nrm) - o).reshape(ts.shape)
             assert np.all(h[:, :-1] >= eps * np.maximum(ts[:, :-1], 1.0))
+    if src == ROW_OF_BOXES:
+        # a ray meeting a face of the box at its entry starts within twice its hit threshold
+        # of it, not m = eps*max_distance above it: it hits within three steps
+        top = hit1 & (np.abs(eye[1] + dirs[:, 1] * t1) < 2 * eps * np.maximum(t1, 1.0))
+        assert top.sum() > 200
+        rise = (t1[top] - spans.start[top]) * -dirs[top, 1]
+        assert np.all(rise <= 2.001 * eps * np.maximum(t1[top], 1.0))
+        assert np.all(steps1[top] <= 3)
+        _compare_renders(scene, 64, 36)
     if "8, 8, 0.1" in src:  # the kernel's spans (kernels/trace.cl, ray_span) keep the wall
         _compare_renders(scene, 64, 36)
         k = render(scene, width=64, height=36, aa=1, aov=True, engine="compiled")
