@@ -376,3 +376,35 @@ def test_the_wide_interpreter_gives_the_packets_own_pictures(text, device, monke
         assert np.mean(np.abs(a.rgba - b.rgba).max(axis=-1) <= 1e-5) >= 0.999, name
         assert np.mean(a.aov[..., 4] == b.aov[..., 4]) >= 0.999, name  # the steps
         np.testing.assert_array_equal(a.rgba[..., 3], b.rgba[..., 3], err_msg=name)
+
+
+@pytest.mark.parametrize("text", [
+    "plane((0, 1, 0), -1); sphere(1); translate(2, 0, 0) box(1);",  # the default material
+    "material(color = checker(0.5, (1, 0, 0), (0, 0, 1)), specular = 0.3) {"
+    " plane((0, 1, 0), -1); smooth_union(0.3) { sphere(1); translate(1, 0, 0) box(1); } }",
+    "color(0.2, 0.4, 0.6) material(color = (0.8, 0.7, 0.6), specular = 0) union {"
+    " plane((0, 1, 0), -1); repeat((3, 0, 3)) sphere(0.5); }",
+])
+def test_one_material_everywhere_is_its_colour_without_the_distances(text, device,
+                                                                       monkeypatch):
+    # a scene with one material wrapped around it all (or none) has the same material at
+    # every point: the material tape is that material alone, none of the shapes' distances,
+    # and gives the whole tape's colours exactly
+    from sdflang.opencl import tape
+
+    scene = sdflang.load(text, "one.sdf")
+    t = tape.encode(scene.root, 3)
+    ops = [tape.OPCODES[int(t.template[s]) & (tape.FLAGS["F_AT"] - 1)] for s in t.starts]
+    mat = ops[ops.index("END") + 1:]
+    assert "PLANE" in mat and mat.count("PLANE") == 1 and len(mat) <= 12
+    pts = sample_points(scene, 3000, seed=8)
+    short = scene.color(pts, backend="opencl", engine="tape")
+    monkeypatch.setattr(tape, "_one_material", lambda root: None)
+    whole = sdflang.load(text, "one2.sdf")
+    ops2 = [tape.OPCODES[int(x) & (tape.FLAGS["F_AT"] - 1)]
+            for x in tape.encode(whole.root, 3).template[tape.encode(whole.root, 3).starts]]
+    assert len(ops2[ops2.index("END") + 1:]) > len(mat)
+    np.testing.assert_array_equal(whole.color(pts, backend="opencl", engine="tape"), short)
+    a = render(scene, width=64, height=36, aa=1, engine="tape")
+    b = render(whole, width=64, height=36, aa=1, engine="tape")
+    np.testing.assert_array_equal(a.rgba, b.rgba)

@@ -7,6 +7,9 @@ machine (its disk cache keeps it); a scene is only data, a float buffer T:
 
     T[0] = start of the distance tape, T[1] = start of the material tape, then the tapes.
 
+(A 3D scene with one material around all of it has a material tape of that material alone:
+`_one_material`, `_Encoder.uniform`.)
+
 An instruction is its opcode (a small whole number, exact as a float in the template) and its
 operands; in the buffer the kernel reads, its first word is an int's bits, with its flags and
 its length (LEN_SHIFT), and so are the jump targets. The interpreter is a stack machine over
@@ -596,6 +599,23 @@ class _Encoder:
             self.grow("p", -1)
         self.unhide(hide)
 
+    def uniform(self, chain):
+        """The material tape of a scene with one material everywhere (_one_material): the
+        chain's materials at the scene's point, and one distance (0, a plane with no normal)
+        that takes the innermost; the tracer's 3D caller reads only the colour (a 2D render
+        reads the distance too, so 2D scenes keep the whole tape)."""
+        for n in chain:
+            color, spec, shin = n.args
+            self.texture(color)
+            self.emit("MATERIAL", spec, shin)
+            self.grow("c", -1)
+            self.grow("m", 1)
+        self.emit("PLANE", 0.0, 0.0, 0.0, 0.0)
+        self.grow("d", 1)
+        for _ in chain:
+            self.emit("MATERIAL_POP")
+            self.grow("m", -1)
+
     # ---------------------------------------------------------------- textures
     def texture(self, n: Node):
         """Code pushing the texture's colour at the current point."""
@@ -615,6 +635,26 @@ class _Encoder:
         else:
             self.emit("NOISE", a[0])
         self.grow("c", -1)
+
+
+def _one_material(root: Node):
+    """The materials wrapped around the whole scene (outermost first), when no other material
+    lies below them: the material is then the innermost one's at every point (or the default,
+    with none), whatever shape is nearest; else None."""
+    chain, n = [], root
+    while n.op == "material":
+        chain.append(n)
+        n = n.children[0]
+    seen, stack = set(), [n]
+    while stack:
+        m = stack.pop()
+        if id(m) in seen:
+            continue
+        seen.add(id(m))
+        if m.op == "material":
+            return None
+        stack.extend(m.children)
+    return chain
 
 
 def _matrix(m) -> list:
@@ -657,7 +697,11 @@ def encode(root: Node, dim: int) -> Tape:
     starts, lengths, jumps = [], [], []
     for k, material in enumerate((False, True)):
         e = _Encoder(dim, material, memo)
-        e.node(root, False)
+        chain = _one_material(root) if material and dim == 3 else None
+        if chain is None:
+            e.node(root, False)
+        else:  # the same material everywhere: its colour, without the shapes' distances
+            e.uniform(chain)
         e.emit("END")
         off = len(body)
         body[k] = float(off)
