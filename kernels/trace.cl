@@ -577,7 +577,10 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
             soff[k] = off;                                                                 \
         }                                                                                  \
         st[k] = (VT)(0.0f); sused[k] = (VI)(0);                                            \
-        vis[k] = (VT)(1.0f);
+        vis[k] = (VT)(1.0f);                                                               \
+        /* a hard shadow ray that starts out of everything's reach takes no step at all */ \
+        if (escape && !fixed && VANY(sact[k]))                                             \
+            sact[k] &= ~shadow_escaped(U, sx[k], sy[k], sz[k], Lx[k], Ly[k], Lz[k]);
         FOR_PACKETS(LIGHT_SETUP)
 // one step of every packet's shadow ray towards a light in direction (LX, LY, LZ), as far as LD.
 // The early exits are tested every other step: a ray that may stop still may one step later,

@@ -474,6 +474,22 @@ def test_hard_shadow_rays_stop_where_nothing_can_block_them():
 
     assert escaped(p + 3 * L, L, esc).mean() > 0.2  # the exit is taken by many of these rays
     np.testing.assert_array_equal(trace.visibility(*args), trace.visibility(*args, esc))
+    # a ray that starts out of reach (above the boxes, towards the sky) evaluates nothing:
+    # the exit is tested before the first step too (both back ends)
+    up = np.abs(L) * (0, 1, 0) + L * (1, 0, 1)
+    up[:, 1] = np.maximum(up[:, 1], 0.3)
+    up /= np.linalg.norm(up, axis=1, keepdims=True)
+    top = p * (1, 0, 1) + (0, 0.96, 0)
+    counted = []
+
+    class Counting(trace.Field):
+        def distance(self, root, q):
+            counted.append(len(q))
+            return super().distance(root, q)
+
+    vis = trace.visibility(Counting(scene.param_values()), scene.root, top, n, np.ones(len(p)),
+                           up, np.full(len(p), 100.0), 1, 1e-4, 8.0, esc)
+    assert np.all(vis == 1.0) and sum(counted) == 0
     # a shape without a box at the top level (a slanted moved plane) turns the early exit off
     assert shadow_escape(sdflang.load("translate(0, 1, 0) plane((1, 1, 0), 0); sphere(1);")) is None
     # an axis-aligned one is a half-space box

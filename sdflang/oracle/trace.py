@@ -210,6 +210,8 @@ def visibility(field, root, p, n, t, L, ldist, mode, eps, softness, escape=None,
     act = np.ones(len(p), bool)
     used = np.zeros(len(p), np.int64)  # steps taken, evaluated or the floor's
     floor = shading.floor_steps_apply(escape)
+    if mode == 1 and escape is not None:  # a ray that starts out of everything's reach
+        act &= ~escaped(s0, L, escape)
     while True:
         idx = np.nonzero(act)[0]
         if len(idx) == 0:
