@@ -401,7 +401,9 @@ FN void TAPE_RUN(const VT *x, const VT *y, const VT *z, global const float *rest
             break;
         case OP_RESTORE: sb--; EACH best[k] = BS[sb][k]; pc = next; break;
         case OP_TMIN: EACH best[k] = vmin(best[k], top[k]); pc = next; break;
-        // ---- textures and materials
+        // ---- textures and materials (the material tape's alone: not in the wide copy,
+        // which runs distances)
+#if TW == 1
         case OP_RGB:
             EACH { CR[sc][k] = (VT)(a[0]); CG[sc][k] = (VT)(a[1]); CB[sc][k] = (VT)(a[2]); }
             sc++; pc = next;
@@ -448,6 +450,7 @@ FN void TAPE_RUN(const VT *x, const VT *y, const VT *z, global const float *rest
             sc--; pc = next;
             break;
         case OP_MATERIAL_POP: sm--; pc = next; break;
+#endif
         // ---- the tracer's value of a node of factor L: the contract's times 1/L
         case OP_TDIV: if (!contract) EACH top[k] = top[k] * a[0]; pc = next; break;
         default:  // OP_END

@@ -708,7 +708,6 @@ def test_primary_rays_march_only_their_spans(src):
         rise = (t1[top] - spans.start[top]) * -dirs[top, 1]
         assert np.all(rise <= 2.001 * eps * np.maximum(t1[top], 1.0))
         assert np.all(steps1[top] <= 3)
-        _compare_renders(scene, 64, 36)
     if "8, 8, 0.1" in src:  # the kernel's spans (kernels/trace.cl, ray_span) keep the wall
         _compare_renders(scene, 64, 36)
         k = render(scene, width=64, height=36, aa=1, aov=True, engine="compiled")
