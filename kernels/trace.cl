@@ -177,16 +177,18 @@ FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT
         return (VT)(tmax);
     VT t0 = (VT)(0.0f), t1 = (VT)(tmax);  // the box grown by m
     VT u0 = (VT)(0.0f), u1 = (VT)(tmax);  // the box itself
-    VT ta[3], tb[3];                      // each axis's crossings of the box itself
+    VT ta[3], tb[3], ai[3];               // each axis's crossings of the box itself, 1/|d|
     const float e3[3] = {ex, ey, ez};
     const VT d3[3] = {dx, dy, dz};
+    _Pragma("unroll")
     for (int a = 0; a < 3; a++) {
         const float e = e3[a], lo = E[2 + a], hi = E[5 + a];
         const VT d = d3[a];
         VI z = VM(d == 0.0f);
         VT inv = 1.0f / VSEL(d, (VT)(1.0f), z);
         VT p = (lo - e) * inv, q = (hi - e) * inv;
-        VT mg = m * fabs(inv);  // how much earlier and later the grown box is crossed
+        ai[a] = fabs(inv);
+        VT mg = m * ai[a];  // how much earlier and later the grown box is crossed
         ta[a] = vmin(p, q); tb[a] = vmax(p, q);
         const int in = e >= lo && e <= hi, in_m = e >= lo - m && e <= hi + m;
         u0 = vmax(u0, VSEL(ta[a], (VT)(in ? -INFINITY : INFINITY), z));
@@ -200,12 +202,12 @@ FN VT ray_span(constant float *U, float ex, float ey, float ez, VT dx, VT dy, VT
     // threshold of at most g/2
     VT g = vmin(2.0f * eps * vmax(u0, (VT)(1.0f)), (VT)(m));
     VT g0 = (VT)(0.0f);
+    _Pragma("unroll")
     for (int a = 0; a < 3; a++) {
         const float e = e3[a], lo = E[2 + a], hi = E[5 + a];
         VI z = VM(d3[a] == 0.0f);
-        VT gg = g / vmax(fabs(d3[a]), (VT)(1e-30f));
         VI in_g = VM(e >= lo - g) & VM(e <= hi + g);
-        g0 = vmax(g0, VSEL(ta[a] - gg, VSEL((VT)(INFINITY), (VT)(-INFINITY), in_g), z));
+        g0 = vmax(g0, VSEL(ta[a] - g * ai[a], VSEL((VT)(INFINITY), (VT)(-INFINITY), in_g), z));
     }
     t0 = VSEL(t0, vmax(t0, g0), VM(u0 <= u1));
     *start = VSEL((VT)(tmax), t0, crossed);
@@ -235,6 +237,8 @@ FN void scene_dists(const VT *x, const VT *y, const VT *z, SCENE_PARAMS, int n, 
             scene_dist_wide(x + i, y + i, z + i, SCENE_ARGS, all, d + i);
     }
 #endif
+    // (written out: the compiled engine's scene code inlined at each, as independent chains)
+    _Pragma("unroll")
     for (; i < n; i++) d[i] = scene_dist(x[i], y[i], z[i], SCENE_ARGS);
 }
 
