@@ -178,6 +178,16 @@ FN void TAPE_RUN(const VT *x, const VT *y, const VT *z, global const float *rest
         }                                                                                  \
         sd--; pc = next;                                                                   \
     }
+// the same by a smooth F(left, right, k = a[0], &h), the materials blended by h
+#define SMOOTH_COMBINE(F)                                                                  \
+    {                                                                                      \
+        EACH {                                                                             \
+            VT h;                                                                          \
+            top[k] = F(D[sd - 1][k], top[k], a[0], &h);                                    \
+            BLEND(h);                                                                      \
+        }                                                                                  \
+        sd--; pc = next;                                                                   \
+    }
 #define NEARER(l, r) ((l) <= (r))
 #define FARTHER(l, r) ((l) >= (r))
     for (;;) {
@@ -265,22 +275,8 @@ FN void TAPE_RUN(const VT *x, const VT *y, const VT *z, global const float *rest
             EACH top[k] = op_difference(D[sd - 1][k], top[k]);
             sd--; pc = next;
             break;
-        case OP_SMOOTH_UNION:
-            EACH {
-                VT h;
-                top[k] = op_smooth_union(D[sd - 1][k], top[k], a[0], &h);
-                BLEND(h);
-            }
-            sd--; pc = next;
-            break;
-        case OP_SMOOTH_INTERSECTION:
-            EACH {
-                VT h;
-                top[k] = op_smooth_intersection(D[sd - 1][k], top[k], a[0], &h);
-                BLEND(h);
-            }
-            sd--; pc = next;
-            break;
+        case OP_SMOOTH_UNION: SMOOTH_COMBINE(op_smooth_union) break;
+        case OP_SMOOTH_INTERSECTION: SMOOTH_COMBINE(op_smooth_intersection) break;
         case OP_SMOOTH_DIFFERENCE:
             EACH top[k] = op_smooth_difference(D[sd - 1][k], top[k], a[0]);
             sd--; pc = next;
@@ -419,28 +415,28 @@ FN void TAPE_RUN(const VT *x, const VT *y, const VT *z, global const float *rest
             sc--; pc = next;
             break;
         }
+// the top two texture colours mixed by N (packet k's), into sc-2
+#define CMIX(N)                                                                            \
+    EACH {                                                                                 \
+        VT n = (N);                                                                        \
+        CR[sc - 2][k] = CR[sc - 2][k] + (CR[sc - 1][k] - CR[sc - 2][k]) * n;               \
+        CG[sc - 2][k] = CG[sc - 2][k] + (CG[sc - 1][k] - CG[sc - 2][k]) * n;               \
+        CB[sc - 2][k] = CB[sc - 2][k] + (CB[sc - 1][k] - CB[sc - 2][k]) * n;               \
+    }                                                                                      \
+    sc--; pc = next;
+#ifdef SCENE_3D
+#define WAVES_IN_3D 1.0f
+#else
+#define WAVES_IN_3D 0.0f
+#endif
         case OP_NOISE:
-            EACH {
-                VT n = tx_noise(PX[pp][k] / a[0], PY[pp][k] / a[0], PZ[pp][k] / a[0]);
-                CR[sc - 2][k] = CR[sc - 2][k] + (CR[sc - 1][k] - CR[sc - 2][k]) * n;
-                CG[sc - 2][k] = CG[sc - 2][k] + (CG[sc - 1][k] - CG[sc - 2][k]) * n;
-                CB[sc - 2][k] = CB[sc - 2][k] + (CB[sc - 1][k] - CB[sc - 2][k]) * n;
-            }
-            sc--; pc = next;
+            CMIX(tx_noise(PX[pp][k] / a[0], PY[pp][k] / a[0], PZ[pp][k] / a[0]))
             break;
         case OP_WAVES:
-            EACH {
-#ifdef SCENE_3D
-                VT n = 0.5f * (tx_waves(PT, a[0], 1.0f) + 1.0f);
-#else
-                VT n = 0.5f * (tx_waves(PT, a[0], 0.0f) + 1.0f);
-#endif
-                CR[sc - 2][k] = CR[sc - 2][k] + (CR[sc - 1][k] - CR[sc - 2][k]) * n;
-                CG[sc - 2][k] = CG[sc - 2][k] + (CG[sc - 1][k] - CG[sc - 2][k]) * n;
-                CB[sc - 2][k] = CB[sc - 2][k] + (CB[sc - 1][k] - CB[sc - 2][k]) * n;
-            }
-            sc--; pc = next;
+            CMIX(0.5f * (tx_waves(PT, a[0], WAVES_IN_3D) + 1.0f))
             break;
+#undef CMIX
+#undef WAVES_IN_3D
         case OP_MATERIAL:
             sm++;
             EACH {
@@ -469,6 +465,7 @@ done:
 #undef PUSHED
 #undef PRIM
 #undef COMBINE
+#undef SMOOTH_COMBINE
 #undef NEARER
 #undef FARTHER
 #undef PICK

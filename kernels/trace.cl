@@ -504,18 +504,22 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
     qx[k] = ex + dx[k] * t[k]; qy[k] = ey + dy[k] * t[k]; qz[k] = ez + dz[k] * t[k];       \
     marching += VANY(act[k]);
 #define PRIMARY_WIDE(k) if (VANY(act[k])) PRIMARY_AFTER(k, dw[k])
-#define PRIMARY_ROUND                                                                      \
+// a round of steps: POINT(k) puts packet k's point in (qx, qy, qz)[k] and counts it in
+// `marching`; with more than one packet marching, one wide run for all (ACT their live
+// lanes) and WIDE(k) takes dw[k], else STEP(k) per packet
+#define WIDE_ROUND(POINT, ACT, WIDE, STEP)                                                 \
     {                                                                                      \
         VT qx[PACKETS], qy[PACKETS], qz[PACKETS], dw[PACKETS];                             \
         int marching = 0;                                                                  \
-        FOR_PACKETS(WIDE_POINT)                                                            \
+        FOR_PACKETS(POINT)                                                                 \
         if (wide && marching > 1) {                                                        \
-            scene_dist_wide(qx, qy, qz, SCENE_ARGS, act, dw);                              \
-            FOR_PACKETS(PRIMARY_WIDE)                                                      \
+            scene_dist_wide(qx, qy, qz, SCENE_ARGS, ACT, dw);                              \
+            FOR_PACKETS(WIDE)                                                              \
         } else {                                                                           \
-            FOR_PACKETS(PRIMARY_STEP)                                                      \
+            FOR_PACKETS(STEP)                                                              \
         }                                                                                  \
     }
+#define PRIMARY_ROUND WIDE_ROUND(WIDE_POINT, act, PRIMARY_WIDE, PRIMARY_STEP)
 #else
 #define PRIMARY_ROUND FOR_PACKETS(PRIMARY_STEP)
 #endif
@@ -658,18 +662,7 @@ kernel void render(global float *restrict rgba, global float *restrict aov,
 #define SHADOW_WIDE_DIR(k) if (VANY(sact[k])) SHADOW_AFTER(k, dw[k], L[1], L[2], L[3], tmax)
 #define SHADOW_WIDE_POINT(k)                                                               \
             if (VANY(sact[k])) SHADOW_AFTER(k, dw[k], Lx[k], Ly[k], Lz[k], ldist[k])
-#define SHADOW_ROUND(STEP, POINT, WIDE)                                                    \
-            {                                                                              \
-                VT qx[PACKETS], qy[PACKETS], qz[PACKETS], dw[PACKETS];                     \
-                int marching = 0;                                                          \
-                FOR_PACKETS(POINT)                                                         \
-                if (wide && marching > 1) {                                                \
-                    scene_dist_wide(qx, qy, qz, SCENE_ARGS, sact, dw);                     \
-                    FOR_PACKETS(WIDE)                                                      \
-                } else {                                                                   \
-                    FOR_PACKETS(STEP)                                                      \
-                }                                                                          \
-            }
+#define SHADOW_ROUND(STEP, POINT, WIDE) WIDE_ROUND(POINT, sact, WIDE, STEP)
 #else
 #define SHADOW_ROUND(STEP, POINT, WIDE) FOR_PACKETS(STEP)
 #endif
