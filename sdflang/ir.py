@@ -144,8 +144,9 @@ def eval_sym(x, params: dict[str, np.ndarray], memo: dict | None = None):
     return value
 
 
-def node_count(root: Node) -> int:
-    """Distinct nodes reachable from root."""
+def reachable(root: Node, args: bool = False):
+    """The distinct nodes reachable from root through children (with `args`, through Node
+    arguments too: a material's texture), each once however often it is shared."""
     seen = set()
     stack = [root]
     while stack:
@@ -153,9 +154,15 @@ def node_count(root: Node) -> int:
         if id(n) in seen:
             continue
         seen.add(id(n))
+        yield n
         stack.extend(n.children)
-        stack.extend(a for a in n.args if isinstance(a, Node))
-    return len(seen)
+        if args:
+            stack.extend(a for a in n.args if isinstance(a, Node))
+
+
+def node_count(root: Node) -> int:
+    """Distinct nodes reachable from root."""
+    return sum(1 for _ in reachable(root, args=True))
 
 
 def bare(node: Node) -> Node:

@@ -401,8 +401,8 @@ def test_one_material_everywhere_is_its_colour_without_the_distances(text, devic
     short = scene.color(pts, backend="opencl", engine="tape")
     monkeypatch.setattr(tape, "_one_material", lambda root: None)
     whole = sdflang.load(text, "one2.sdf")
-    ops2 = [tape.OPCODES[int(x) & (tape.FLAGS["F_AT"] - 1)]
-            for x in tape.encode(whole.root, 3).template[tape.encode(whole.root, 3).starts]]
+    t2 = tape.encode(whole.root, 3)
+    ops2 = [tape.OPCODES[int(x) & (tape.FLAGS["F_AT"] - 1)] for x in t2.template[t2.starts]]
     assert len(ops2[ops2.index("END") + 1:]) > len(mat)
     np.testing.assert_array_equal(whole.color(pts, backend="opencl", engine="tape"), short)
     a = render(scene, width=64, height=36, aa=1, engine="tape")

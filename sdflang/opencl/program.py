@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import cachedir
-from ..ir import eval_sym
+from ..ir import eval_sym, reachable
 from ..resources import read_text
 from .. import shading
 from ..shading import (AMBIENT, MARCH_MODES, SHADOW_MODES, camera_basis, flat_background,
@@ -57,15 +57,10 @@ def ir_size(scene) -> int:
     once), a polygon counting its vertices too (its loop is unrolled)."""
     cached = getattr(scene, "_ir_size", None)
     if cached is None:
-        seen, stack, size = set(), [scene.root], 0
-        while stack:
-            n = stack.pop()
-            if id(n) not in seen:
-                seen.add(id(n))
-                size += 1 + (len(n.args[0]) if n.op == "polygon" else
-                             int(n.args[0]) if n.op == "regular_polygon" else 0)
-                stack.extend(n.children)
-        cached = scene._ir_size = size
+        cached = scene._ir_size = sum(
+            1 + (len(n.args[0]) if n.op == "polygon" else
+                 int(n.args[0]) if n.op == "regular_polygon" else 0)
+            for n in reachable(scene.root))
     return cached
 
 

@@ -73,7 +73,7 @@ import numpy as np
 
 from ..bounds import divides
 from ..bvh import GROUPS, SHIFTED, loose, passes, reaches_group, shift, subtracted
-from ..ir import Node, Sym, eval_sym, regular_polygon_unit
+from ..ir import Node, Sym, eval_sym, reachable, regular_polygon_unit
 from ..library import CORE_OPS, OPS
 from ..registry import COMBINATOR, POINT, PRIMITIVE
 from ..values import sop
@@ -207,16 +207,8 @@ def cases(extra=frozenset()) -> str:
 
 def library_ops(root: Node) -> frozenset:
     """The generic library ops (not the core's) a scene's IR reaches."""
-    seen, stack, out = set(), [root], set()
-    while stack:
-        n = stack.pop()
-        if id(n) in seen:
-            continue
-        seen.add(id(n))
-        if OPS[n.op].generic and n.op not in CORE_OPS:
-            out.add(n.op)
-        stack.extend(n.children)
-    return frozenset(out)
+    return frozenset(n.op for n in reachable(root)
+                     if OPS[n.op].generic and n.op not in CORE_OPS)
 
 
 def _vertices(points, scale):
@@ -645,16 +637,7 @@ def _one_material(root: Node):
     while n.op == "material":
         chain.append(n)
         n = n.children[0]
-    seen, stack = set(), [n]
-    while stack:
-        m = stack.pop()
-        if id(m) in seen:
-            continue
-        seen.add(id(m))
-        if m.op == "material":
-            return None
-        stack.extend(m.children)
-    return chain
+    return None if any(m.op == "material" for m in reachable(n)) else chain
 
 
 def _matrix(m) -> list:
